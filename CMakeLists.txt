@@ -1,0 +1,45 @@
+cmake_minimum_required(VERSION 3.22)
+project(ratslam VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(RATSLAM_WERROR "Treat warnings as errors" OFF)
+option(RATSLAM_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+option(RATSLAM_BUILD_TOOLS "Build the host tools (needs OpenCV, toml++)" ON)
+option(RATSLAM_BUILD_TESTS "Build the tests" ON)
+option(RATSLAM_BUILD_BENCH "Build the benchmarks (needs Google Benchmark)" ON)
+
+# Compiler flags shared by every target of the project.
+add_library(ratslam_flags INTERFACE)
+target_compile_options(ratslam_flags INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Woverloaded-virtual
+  -Wcast-align -Wimplicit-fallthrough -Wmissing-declarations
+  # Determinism: no fused multiply-add contraction, so -O0 and -O3 (and x86 and ARM)
+  # round every operation the same way. No -ffast-math anywhere.
+  -ffp-contract=off)
+if(RATSLAM_WERROR)
+  target_compile_options(ratslam_flags INTERFACE -Werror)
+endif()
+if(RATSLAM_SANITIZE)
+  target_compile_options(ratslam_flags INTERFACE
+    -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  target_link_options(ratslam_flags INTERFACE -fsanitize=address,undefined)
+endif()
+
+add_subdirectory(core)
+if(RATSLAM_BUILD_TOOLS)
+  add_subdirectory(io)
+  add_subdirectory(sim)
+  add_subdirectory(eval)
+  add_subdirectory(tools)
+endif()
+if(RATSLAM_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(RATSLAM_BUILD_BENCH AND RATSLAM_BUILD_TOOLS)
+  add_subdirectory(bench)
+endif()

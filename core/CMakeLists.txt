@@ -1,0 +1,11 @@
+# The RatSLAM engine: pure computation, no I/O, no clocks, no allocation per frame.
+add_library(ratslam_core STATIC
+  src/engine.cpp
+  src/experience_map.cpp
+  src/local_view.cpp
+  src/map_file.cpp
+  src/params.cpp
+  src/pose_cells.cpp
+  src/visual_odometry.cpp)
+target_include_directories(ratslam_core PUBLIC include)
+target_link_libraries(ratslam_core PRIVATE ratslam_flags)

@@ -1,0 +1,176 @@
+// The RatSLAM engine: a robot's own state (pose cells, dead reckoning, view
+// cell activity) working on a shared structure X = [V, B, G] (templates, their
+// pose-cell links, the experience map), as in thesis section 3.3.2.2.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "ratslam/experience_map.hpp"
+#include "ratslam/image.hpp"
+#include "ratslam/local_view.hpp"
+#include "ratslam/params.hpp"
+#include "ratslam/pose_cells.hpp"
+#include "ratslam/visual_odometry.hpp"
+
+namespace ratslam {
+
+// The part of a robot's state that several robots can share: templates V,
+// their links to the pose cells B (inside TemplateStore::Info) and the
+// experience map G.
+class SharedMap {
+public:
+    explicit SharedMap(const Params& params);
+
+    TemplateStore& templates() { return templates_; }
+    const TemplateStore& templates() const { return templates_; }
+    ExperienceMap& experiences() { return experiences_; }
+    const ExperienceMap& experiences() const { return experiences_; }
+
+    // Adds an experience and threads it onto its template's list.
+    std::uint32_t add_experience(const Experience& e);
+    void clear();
+
+private:
+    TemplateStore templates_;
+    ExperienceMap experiences_;
+};
+
+enum class Stage { VisualOdometry, LocalView, PoseCells, ExperienceMap, kCount };
+
+// Called after each stage of a frame, so a caller can time the stages without
+// the engine reading a clock.
+class StageObserver {
+public:
+    virtual ~StageObserver() = default;
+    virtual void stage_done(Stage stage) = 0;
+};
+
+enum class Action { None, CreateExperience, LinkExperience, SetExperience };
+
+struct FrameResult {
+    ViewMatch view;             // best match (index = the frame's template)
+    bool new_template = false;  // the frame created a template
+    Odometry odometry;          // what drove the frame (wheel or visual)
+    double dt = 0.0;
+    CellPose pose_cell;         // best pose-cell estimate after the update
+    Action action = Action::None;
+    std::uint32_t experience = kNone;  // current experience after the frame
+    bool loop_closure = false;         // a new link between two existing experiences
+    std::uint32_t closure_from = kNone;
+};
+
+struct RobotCounters {
+    std::uint64_t frames = 0;
+    std::uint32_t templates_created = 0, experiences_created = 0, links_created = 0;
+    std::uint32_t loop_closures = 0;
+    std::uint32_t templates_refused = 0, experiences_refused = 0, links_refused = 0;
+};
+
+// The robot's pose in the experience map: the current experience and the
+// motion dead-reckoned since it, in that experience's own frame.
+struct RelativePose {
+    std::uint32_t experience = kNone;
+    double dx = 0.0, dy = 0.0, dth = 0.0;
+};
+
+// Map-frame pose of a relative pose: experience pose composed with the offset.
+struct MapPose {
+    double x = 0.0, y = 0.0, th = 0.0;
+};
+MapPose compose(const Experience& e, const RelativePose& r);
+
+class Robot {
+public:
+    Robot(const Params& params, std::uint16_t robot_id, SharedMap& map, int image_width, int image_height);
+
+    // One camera frame at time t (s). `wheel` is the odometry since the
+    // previous frame (speeds); nullptr uses visual odometry from the frame.
+    // Does not allocate.
+    FrameResult process(const ImageView& image, double t, const Odometry* wheel, StageObserver* observer = nullptr);
+
+    std::uint16_t id() const { return id_; }
+    const Params& params() const { return p_; }
+    SharedMap& map() { return map_; }
+    const SharedMap& map() const { return map_; }
+    PoseCells& pose_cells() { return pose_cells_; }
+    const PoseCells& pose_cells() const { return pose_cells_; }
+    const LocalView& local_view() const { return local_view_; }
+    const RobotCounters& counters() const { return counters_; }
+    RelativePose relative_pose() const { return pose_; }
+    CellPose best_cell() const { return best_; }
+    std::uint32_t previous_template() const { return prev_template_; }
+
+    // Everything below is the robot's private state, exposed for map files.
+    struct State {
+        RelativePose pose;
+        CellPose best;
+        std::uint32_t prev_template = kNone;
+        double time_since_experience = 0.0;
+        double t_prev = 0.0;
+        bool has_t_prev = false;
+        std::uint64_t frame = 0;
+        RobotCounters counters;
+        // Sequence numbers of what this robot created (its own GlobalId.seq).
+        std::uint32_t next_template_seq = 0, next_experience_seq = 0, next_link_seq = 0;
+    };
+    State state() const;
+    void restore(const State& s);
+    // Per-template view-cell activity (decay and the frame it was last set).
+    std::vector<float>& template_decay() { return decay_; }
+    std::vector<std::uint64_t>& template_decay_frame() { return decay_frame_; }
+    const std::vector<float>& template_decay() const { return decay_; }
+    const std::vector<std::uint64_t>& template_decay_frame() const { return decay_frame_; }
+    VisualOdometry& visual_odometry() { return vo_; }
+    const VisualOdometry& visual_odometry() const { return vo_; }
+
+private:
+    std::uint32_t select_template(const ViewMatch& match, bool& created);
+    void inject_view(std::uint32_t index, float relative_heading);
+    void dead_reckon(const Odometry& odo, double dt);
+    Action choose_action(std::uint32_t templ, FrameResult& result);
+    std::uint32_t create_experience(std::uint32_t templ, double t);
+    void link_to(std::uint32_t target, FrameResult& result);
+    bool is_own_newest(std::uint32_t templ) const;
+
+    Params p_;
+    std::uint16_t id_;
+    SharedMap& map_;
+    LocalView local_view_;
+    PoseCells pose_cells_;
+    VisualOdometry vo_;
+    std::vector<float> decay_;
+    std::vector<std::uint64_t> decay_frame_;
+    RelativePose pose_;
+    CellPose best_;
+    std::uint32_t prev_template_ = kNone;
+    double time_since_experience_ = 0.0;
+    double t_prev_ = 0.0;
+    bool has_t_prev_ = false;
+    std::uint64_t frame_ = 0;
+    RobotCounters counters_;
+    std::uint32_t next_template_seq_ = 0, next_experience_seq_ = 0, next_link_seq_ = 0;
+};
+
+// A single robot with a map of its own.
+class Engine {
+public:
+    Engine(const Params& params, std::uint16_t robot_id, int image_width, int image_height)
+        : map_(params), robot_(params, robot_id, map_, image_width, image_height) {}
+    Engine(const Engine&) = delete;
+    Engine& operator=(const Engine&) = delete;
+
+    FrameResult process(const ImageView& image, double t, const Odometry* wheel, StageObserver* observer = nullptr) {
+        return robot_.process(image, t, wheel, observer);
+    }
+    SharedMap& map() { return map_; }
+    const SharedMap& map() const { return map_; }
+    Robot& robot() { return robot_; }
+    const Robot& robot() const { return robot_; }
+
+private:
+    SharedMap map_;
+    Robot robot_;
+};
+
+}  // namespace ratslam

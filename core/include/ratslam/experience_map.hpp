@@ -1,0 +1,89 @@
+// The experience map G = [E, L]: a graph of experiences (map poses tied to a
+// pose-cell position and a view template) and links carrying the odometry
+// between them. Arenas sized at start-up; adjacency kept as intrusive lists.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "ratslam/ids.hpp"
+#include "ratslam/params.hpp"
+#include "ratslam/pose_cells.hpp"
+
+namespace ratslam {
+
+struct Experience {
+    GlobalId id;
+    double x = 0.0, y = 0.0, th = 0.0;  // map pose (m, m, rad)
+    CellPose pc;                        // pose-cell position it stands for
+    std::uint32_t template_index = kNone;
+    double t_created = 0.0;
+    std::uint32_t next_same_template = kNone;  // list of a template's experiences
+    std::uint32_t first_out = kNone, first_in = kNone;
+};
+
+struct Link {
+    GlobalId id;
+    std::uint32_t from = kNone, to = kNone;
+    double d = 0.0;        // distance from `from` to `to`
+    double heading = 0.0;  // direction of `to` seen from `from`, relative to from.th
+    double facing = 0.0;   // to.th - from.th
+    double dt = 0.0;       // travel time between them
+    std::uint32_t next_out = kNone, next_in = kNone;
+};
+
+// Relative motion from one pose to another expressed as a link's geometry.
+struct LinkGeometry {
+    double d = 0.0, heading = 0.0, facing = 0.0;
+};
+
+class ExperienceMap {
+public:
+    explicit ExperienceMap(const ExperienceMapParams& params);
+
+    std::uint32_t size() const { return static_cast<std::uint32_t>(count_); }
+    std::uint32_t link_count() const { return static_cast<std::uint32_t>(link_count_); }
+    std::uint32_t capacity() const { return static_cast<std::uint32_t>(experiences_.size()); }
+    std::uint32_t link_capacity() const { return static_cast<std::uint32_t>(links_.size()); }
+    const Experience& experience(std::uint32_t i) const { return experiences_[i]; }
+    Experience& experience(std::uint32_t i) { return experiences_[i]; }
+    const Link& link(std::uint32_t i) const { return links_[i]; }
+    Link& link(std::uint32_t i) { return links_[i]; }
+
+    // Appends an experience; kNone when the arena is full. The caller keeps
+    // the template's list of experiences (see SharedMap).
+    std::uint32_t add_experience(const Experience& e);
+    // Appends a link from -> to; kNone when the arena is full.
+    std::uint32_t add_link(GlobalId id, std::uint32_t from, std::uint32_t to, LinkGeometry g, double dt);
+    // True when a link from -> to (either direction) exists already.
+    bool linked(std::uint32_t a, std::uint32_t b) const;
+
+    // Graph relaxation: `loops` passes; in each, every link moves both of its
+    // ends towards agreement by exp_correction of the disagreement (position
+    // and heading), in place, in link order.
+    void relax(int loops);
+
+    // Shortest path by link time (Dijkstra), links usable both ways. Writes
+    // the experience indices from `from` to `to` into `path` (cleared first;
+    // reserve it to avoid allocation) and returns the total time, or a
+    // negative value when `to` is unreachable.
+    double shortest_path(std::uint32_t from, std::uint32_t to, std::vector<std::uint32_t>& path);
+
+    void clear();
+
+    static LinkGeometry geometry(double from_x, double from_y, double from_th, double to_x, double to_y,
+                                 double to_th);
+
+private:
+    ExperienceMapParams p_;
+    std::vector<Experience> experiences_;
+    std::vector<Link> links_;
+    std::size_t count_ = 0, link_count_ = 0;
+    // Dijkstra work arrays, sized with the arena.
+    std::vector<double> dist_;
+    std::vector<std::uint32_t> prev_, heap_, heap_pos_;
+};
+
+double wrap_angle(double a);  // to (-pi, pi]
+
+}  // namespace ratslam

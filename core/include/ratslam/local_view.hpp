@@ -1,0 +1,108 @@
+// Local view cells: visual templates and their matching.
+//
+// A frame becomes a template: crop, block-average downsampling, optional
+// global and patch normalisation, then 8-bit quantisation. Templates live in
+// one contiguous arena sized at start-up. Matching is the mean absolute
+// difference over horizontal shifts (forward camera) or circular shifts
+// (panoramic camera, which also yields a relative heading).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "ratslam/ids.hpp"
+#include "ratslam/image.hpp"
+#include "ratslam/params.hpp"
+
+namespace ratslam {
+
+// The shared set V of templates plus their links B to the pose cells.
+// Pixels are stored row-major, one template after another.
+class TemplateStore {
+public:
+    struct Info {
+        GlobalId id;
+        float mean = 0.0f;  // mean intensity in [0, 1]
+        // Link B: the pose-cell position (in cells) where it was learned.
+        float pc_x = 0.0f, pc_y = 0.0f, pc_th = 0.0f;
+        // Head of the list of experiences made with this template.
+        std::uint32_t first_experience = kNone;
+    };
+
+    TemplateStore(std::uint32_t capacity, int width, int height);
+
+    std::uint32_t size() const { return size_; }
+    std::uint32_t capacity() const { return capacity_; }
+    bool full() const { return size_ == capacity_; }
+    int width() const { return width_; }
+    int height() const { return height_; }
+    int cells() const { return width_ * height_; }
+
+    const std::uint8_t* pixels(std::uint32_t index) const {
+        return pixels_.data() + static_cast<std::size_t>(index) * static_cast<std::size_t>(cells());
+    }
+    const Info& info(std::uint32_t index) const { return info_[index]; }
+    Info& info(std::uint32_t index) { return info_[index]; }
+
+    // Appends a template; returns its index, or kNone when the arena is full.
+    std::uint32_t add(GlobalId id, const std::uint8_t* pixels, const Info& info);
+    // Index of a template by its global identity, or kNone (linear search:
+    // used off the per-frame path, by merging and tests).
+    std::uint32_t find(GlobalId id) const;
+    void clear() { size_ = 0; }
+
+private:
+    std::uint32_t capacity_;
+    int width_, height_;
+    std::uint32_t size_ = 0;
+    std::vector<std::uint8_t> pixels_;
+    std::vector<Info> info_;
+};
+
+struct ViewMatch {
+    std::uint32_t index = kNone;  // best template, kNone if there are none
+    float error = 1.0f;           // mean absolute difference in [0, 1]
+    int shift = 0;                // template columns the view is displaced to the right
+    float relative_heading = 0.0f;  // current heading minus the template's (panoramic), rad
+};
+
+// Turns frames into templates and matches them. All buffers are sized in the
+// constructor; make_template and match do not allocate.
+class LocalView {
+public:
+    LocalView(const LocalViewParams& params, int image_width, int image_height);
+
+    // Computes the current frame's 8-bit template into an internal buffer.
+    void make_template(const ImageView& image);
+    const std::uint8_t* current() const { return current_.data(); }
+    float current_mean() const { return current_mean_; }
+
+    // Best match of the current template among the stored ones.
+    ViewMatch match(const TemplateStore& store) const;
+    // Mean absolute difference of two templates at a given column offset
+    // (forward: stored columns [o, o+X-2S) against current [S, X-S);
+    // panoramic: stored column (x+o) mod X against current column x).
+    float difference(const std::uint8_t* current, const std::uint8_t* stored, int offset) const;
+
+    int template_width() const { return tx_; }
+    int template_height() const { return ty_; }
+    bool panoramic() const { return panoramic_; }
+
+private:
+    std::uint32_t sad_at(const std::uint8_t* cur, const std::uint8_t* stored, int offset,
+                         std::uint32_t give_up_above) const;
+    int offset_count() const;
+    int offset_value(int k) const;
+
+    LocalViewParams p_;
+    int tx_, ty_;
+    int x0_, x1_, y0_, y1_;  // crop window
+    int block_w_, block_h_;
+    bool panoramic_;
+    std::vector<float> work_;          // tx*ty floats
+    std::vector<float> patch_;         // patch normalisation output
+    std::vector<std::uint8_t> current_;
+    float current_mean_ = 0.0f;
+};
+
+}  // namespace ratslam

@@ -1,0 +1,49 @@
+// Map files: a robot's whole state in one versioned, checksummed byte string.
+//
+// Layout (all integers and floats little-endian, floats as IEEE-754 bits):
+//   magic "RATSLAM\x1a" | u32 version | u32 flags (0) | u64 payload size |
+//   payload | u32 CRC-32 (IEEE 802.3) of everything before it.
+// The payload holds the structural parameters, the templates (V) with their
+// pose-cell links (B), the experience map (G), and the robot's own state:
+// pose cells (P), dead reckoning, view-cell activity and visual odometry.
+// Encoding and decoding are pure (bytes in, bytes out); files are the
+// caller's business.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "ratslam/engine.hpp"
+
+namespace ratslam {
+
+inline constexpr std::uint32_t kMapFormatVersion = 1;
+
+// What a map file says about itself, readable without a Robot.
+struct MapInfo {
+    std::uint32_t version = 0;
+    std::uint16_t robot = 0;
+    int image_width = 0, image_height = 0;
+    int template_x_size = 0, template_y_size = 0;
+    int pc_dim_xy = 0, pc_dim_th = 0;
+    int vt_panoramic = 0;
+    std::uint32_t templates = 0, experiences = 0, links = 0;
+    std::uint64_t frames = 0;
+};
+
+std::vector<std::uint8_t> encode_map(const Robot& robot, int image_width, int image_height);
+
+// Checks the envelope (magic, version, size, checksum) and reads the header.
+bool read_map_info(const std::uint8_t* data, std::size_t size, MapInfo& info, std::string& error);
+
+// Replaces the robot's state and its shared map with the file's. The robot
+// must have been built with the same structural parameters and image size,
+// and capacities at least the file's counts; otherwise nothing is changed
+// and the error says which.
+bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int image_width, int image_height,
+                std::string& error);
+
+std::uint32_t crc32(const std::uint8_t* data, std::size_t size);
+
+}  // namespace ratslam

@@ -1,0 +1,111 @@
+// RatSLAM parameters.
+//
+// Every field that exists in OpenRatSLAM keeps its name, meaning and default
+// (Ball et al. 2013; see docs/configuration.md). Fields that OpenRatSLAM does
+// not have are grouped at the end of each struct and documented as ours.
+#pragma once
+
+#include <cstdint>
+
+namespace ratslam {
+
+// Local view cells: template extraction and matching ([ratslam] section).
+struct LocalViewParams {
+    // Crop window in input pixels, half-open [min, max); -1 as max = full size.
+    int image_crop_x_min = 0;
+    int image_crop_x_max = -1;
+    int image_crop_y_min = 0;
+    int image_crop_y_max = -1;
+    // Template size in cells (block-average downsampling of the crop).
+    int template_x_size = 1;
+    int template_y_size = 1;
+    // Matching: shifts 0, step, ..., 2*shift (forward) or circular (panoramic).
+    int vt_shift_match = 25;
+    int vt_step_match = 5;
+    double vt_match_threshold = 0.03;
+    // Global normalisation target mean (0 = off).
+    double vt_normalisation = 0.0;
+    // Patch normalisation half-size p (0 = off) and the std below which a
+    // cell is set to 0.5.
+    int vt_patch_normalise = 0;
+    double vt_min_patch_normalisation_std = 0.0;
+    // 1 = panoramic camera: circular matching that yields a relative heading.
+    int vt_panoramic = 0;
+
+    // --- ours ---
+    // Capacity of the template arena, allocated at start-up. When it is full
+    // no template is created: the frame is assigned its best match (see
+    // docs/configuration.md, "When an arena is full").
+    std::uint32_t vt_max_templates = 20000;
+};
+
+// Pose cell network ([ratslam] section).
+struct PoseCellParams {
+    int pc_dim_xy = 21;
+    int pc_dim_th = 36;
+    int pc_w_e_dim = 7;
+    int pc_w_i_dim = 5;
+    double pc_w_e_var = 1.0;
+    double pc_w_i_var = 2.0;
+    double pc_global_inhib = 0.00002;
+    double vt_active_decay = 1.0;
+    double pc_vt_inject_energy = 0.15;
+    double pc_vt_restore = 0.05;
+    double pc_cell_x_size = 1.0;
+    double exp_delta_pc_threshold = 2.0;
+
+    // --- ours ---
+    // The newest templates a robot created itself do not inject energy, so a
+    // robot does not relocalise onto what it has just seen. OpenRatSLAM
+    // hard-codes 10 (and wraps an unsigned subtraction below 10 templates).
+    int pc_vt_no_inject_newest = 10;
+};
+
+// Experience map ([ratslam] section).
+struct ExperienceMapParams {
+    double exp_correction = 0.5;
+    int exp_loops = 10;
+    double exp_initial_em_deg = 90.0;
+
+    // --- ours ---
+    std::uint32_t exp_max_experiences = 40000;
+    std::uint32_t exp_max_links = 80000;
+};
+
+// Visual odometry ([visual_odometry] section). Region bounds in input pixels,
+// half-open; -1 as max = full size.
+struct VisualOdometryParams {
+    int vtrans_image_x_min = 0;
+    int vtrans_image_x_max = -1;
+    int vtrans_image_y_min = 0;
+    int vtrans_image_y_max = -1;
+    int vrot_image_x_min = 0;
+    int vrot_image_x_max = -1;
+    int vrot_image_y_min = 0;
+    int vrot_image_y_max = -1;
+    double camera_fov_deg = 50.0;
+    double camera_hz = 10.0;
+    double vtrans_scaling = 100.0;
+    double vtrans_max = 20.0;
+};
+
+struct Params {
+    LocalViewParams lv;
+    PoseCellParams pc;
+    ExperienceMapParams em;
+    VisualOdometryParams vo;
+};
+
+// What is wrong with a parameter set, if anything: the key and why.
+struct ParamError {
+    const char* key = nullptr;
+    const char* message = nullptr;
+    explicit operator bool() const { return key != nullptr; }
+};
+
+// Checks that the parameters are usable for images of the given size (the
+// crop fits, the template fits the crop, kernels fit the network, capacities
+// are at least 1, ...). Checks that do not depend on the image take size 0.
+ParamError validate(const Params& p, int image_width, int image_height);
+
+}  // namespace ratslam

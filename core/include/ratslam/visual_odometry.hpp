@@ -1,0 +1,54 @@
+// Visual odometry from column intensity profiles (OpenRatSLAM's method),
+// driven by the frames' own timestamps.
+#pragma once
+
+#include <vector>
+
+#include "ratslam/image.hpp"
+#include "ratslam/params.hpp"
+
+namespace ratslam {
+
+struct Odometry {
+    double vtrans = 0.0;  // m/s
+    double vrot = 0.0;    // rad/s, counter-clockwise positive
+};
+
+class VisualOdometry {
+public:
+    // Largest profile shift tried, in columns (OpenRatSLAM uses 40).
+    static constexpr int kMaxShift = 40;
+
+    VisualOdometry(const VisualOdometryParams& params, int image_width, int image_height);
+
+    // Speeds over the interval since the previous frame. The first frame (and
+    // any frame with dt <= 0) only primes the profiles and reports zero
+    // motion: it is never compared with an empty profile.
+    Odometry process(const ImageView& image, double dt);
+
+    bool primed() const { return primed_; }
+    // State, for map files.
+    const std::vector<float>& trans_profile() const { return trans_prev_; }
+    const std::vector<float>& rot_profile() const { return rot_prev_; }
+    void restore(bool primed, const std::vector<float>& trans, const std::vector<float>& rot);
+
+    // Best shift of `cur` against `prev` (columns, cur[x] ~ prev[x - shift])
+    // within +-max_shift, and the mean absolute difference there. The overlap
+    // never falls below half the profile.
+    static void compare(const std::vector<float>& prev, const std::vector<float>& cur, int max_shift, int& shift,
+                        float& difference);
+
+private:
+    struct Region {
+        int x0, x1, y0, y1;
+    };
+    static void profile(const ImageView& image, Region r, std::vector<float>& out);
+
+    VisualOdometryParams p_;
+    int width_;
+    Region trans_region_, rot_region_;
+    std::vector<float> trans_cur_, trans_prev_, rot_cur_, rot_prev_;
+    bool primed_ = false;
+};
+
+}  // namespace ratslam

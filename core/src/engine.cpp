@@ -1,0 +1,286 @@
+#include "ratslam/engine.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace ratslam {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+
+void notify(StageObserver* observer, Stage stage) {
+    if (observer != nullptr) observer->stage_done(stage);
+}
+}  // namespace
+
+SharedMap::SharedMap(const Params& params)
+    : templates_(params.lv.vt_max_templates, params.lv.template_x_size, params.lv.template_y_size),
+      experiences_(params.em) {}
+
+std::uint32_t SharedMap::add_experience(const Experience& e) {
+    const std::uint32_t index = experiences_.add_experience(e);
+    if (index == kNone) return kNone;
+    // Thread onto the end of the template's list, so lists stay in creation order.
+    TemplateStore::Info& info = templates_.info(e.template_index);
+    if (info.first_experience == kNone) {
+        info.first_experience = index;
+    } else {
+        std::uint32_t last = info.first_experience;
+        while (experiences_.experience(last).next_same_template != kNone)
+            last = experiences_.experience(last).next_same_template;
+        experiences_.experience(last).next_same_template = index;
+    }
+    return index;
+}
+
+void SharedMap::clear() {
+    templates_.clear();
+    experiences_.clear();
+}
+
+MapPose compose(const Experience& e, const RelativePose& r) {
+    const double c = std::cos(e.th), s = std::sin(e.th);
+    return MapPose{e.x + c * r.dx - s * r.dy, e.y + s * r.dx + c * r.dy, wrap_angle(e.th + r.dth)};
+}
+
+Robot::Robot(const Params& params, std::uint16_t robot_id, SharedMap& map, int image_width, int image_height)
+    : p_(params),
+      id_(robot_id),
+      map_(map),
+      local_view_(params.lv, image_width, image_height),
+      pose_cells_(params.pc),
+      vo_(params.vo, image_width, image_height),
+      decay_(params.lv.vt_max_templates, static_cast<float>(params.pc.vt_active_decay)),
+      decay_frame_(params.lv.vt_max_templates, 0) {
+    best_ = pose_cells_.best();
+}
+
+bool Robot::is_own_newest(std::uint32_t templ) const {
+    // The newest templates this robot made itself do not inject (OpenRatSLAM
+    // hard-codes 10 and, below 10 templates, wraps an unsigned subtraction so
+    // that every template injects; here nothing this recent ever does).
+    const GlobalId id = map_.templates().info(templ).id;
+    if (id.robot != id_) return false;
+    return next_template_seq_ - id.seq <= static_cast<std::uint32_t>(std::max(0, p_.pc.pc_vt_no_inject_newest));
+}
+
+std::uint32_t Robot::select_template(const ViewMatch& match, bool& created) {
+    created = false;
+    TemplateStore& store = map_.templates();
+    if (match.index != kNone && match.error <= static_cast<float>(p_.lv.vt_match_threshold)) return match.index;
+    if (store.full()) {
+        // Arena full: no new template; the frame takes its best match.
+        ++counters_.templates_refused;
+        return match.index;
+    }
+    TemplateStore::Info info;
+    info.mean = local_view_.current_mean();
+    // Link B: the pose-cell position where the template is learned.
+    info.pc_x = best_.x;
+    info.pc_y = best_.y;
+    info.pc_th = best_.th;
+    const std::uint32_t index = store.add(GlobalId{id_, next_template_seq_++}, local_view_.current(), info);
+    decay_[index] = static_cast<float>(p_.pc.vt_active_decay);
+    decay_frame_[index] = frame_;
+    ++counters_.templates_created;
+    created = true;
+    return index;
+}
+
+void Robot::inject_view(std::uint32_t index, float relative_heading) {
+    if (is_own_newest(index)) return;
+    // Lazy restore: the decay falls by pc_vt_restore every frame since it
+    // was last set, never below vt_active_decay; then this activation adds
+    // vt_active_decay. Same result as OpenRatSLAM's loop over every
+    // template every frame, in O(1).
+    const double active = p_.pc.vt_active_decay;
+    const double elapsed = static_cast<double>(frame_ - decay_frame_[index]);
+    const double restored = std::max(active, static_cast<double>(decay_[index]) - p_.pc.pc_vt_restore * elapsed);
+    const double decay = restored + active;
+    decay_[index] = static_cast<float>(decay);
+    decay_frame_[index] = frame_;
+    const double energy = p_.pc.pc_vt_inject_energy * (30.0 - std::exp(1.2 * decay)) / 30.0;
+    if (energy <= 0.0) return;
+    const TemplateStore::Info& info = map_.templates().info(index);
+    CellPose where{info.pc_x, info.pc_y,
+                   info.pc_th + static_cast<float>(relative_heading * pose_cells_.dim_th() / (2.0 * kPi))};
+    pose_cells_.inject(where, static_cast<float>(energy));
+}
+
+void Robot::dead_reckon(const Odometry& odo, double dt) {
+    // In the current experience's frame: turn, then move along the new heading.
+    pose_.dth = wrap_angle(pose_.dth + odo.vrot * dt);
+    pose_.dx += odo.vtrans * dt * std::cos(pose_.dth);
+    pose_.dy += odo.vtrans * dt * std::sin(pose_.dth);
+    time_since_experience_ += dt;
+}
+
+std::uint32_t Robot::create_experience(std::uint32_t templ, double t) {
+    ExperienceMap& em = map_.experiences();
+    Experience e;
+    e.id = GlobalId{id_, next_experience_seq_};
+    e.pc = best_;
+    e.template_index = templ;
+    e.t_created = t;
+    if (pose_.experience == kNone) {
+        e.x = 0.0;
+        e.y = 0.0;
+        e.th = wrap_angle(p_.em.exp_initial_em_deg * kPi / 180.0 + pose_.dth);
+    } else {
+        const MapPose m = compose(em.experience(pose_.experience), pose_);
+        e.x = m.x;
+        e.y = m.y;
+        e.th = m.th;
+    }
+    const std::uint32_t index = map_.add_experience(e);
+    if (index == kNone) {
+        ++counters_.experiences_refused;
+        return kNone;
+    }
+    ++next_experience_seq_;
+    ++counters_.experiences_created;
+    if (pose_.experience != kNone) {
+        const std::uint32_t l = em.add_link(GlobalId{id_, next_link_seq_},
+                                            pose_.experience, index,
+                                            LinkGeometry{std::hypot(pose_.dx, pose_.dy), std::atan2(pose_.dy, pose_.dx),
+                                                         pose_.dth},
+                                            time_since_experience_);
+        if (l == kNone) {
+            ++counters_.links_refused;
+        } else {
+            ++next_link_seq_;
+            ++counters_.links_created;
+        }
+    }
+    pose_ = RelativePose{index, 0.0, 0.0, 0.0};
+    time_since_experience_ = 0.0;
+    return index;
+}
+
+void Robot::link_to(std::uint32_t target, FrameResult& result) {
+    ExperienceMap& em = map_.experiences();
+    const std::uint32_t from = pose_.experience;
+    if (!em.linked(from, target)) {
+        // The link records the motion dead-reckoned since `from` (its own
+        // frame); relaxation then pulls the two ends into agreement.
+        const std::uint32_t l = em.add_link(GlobalId{id_, next_link_seq_}, from, target,
+                                            LinkGeometry{std::hypot(pose_.dx, pose_.dy), std::atan2(pose_.dy, pose_.dx),
+                                                         pose_.dth},
+                                            time_since_experience_);
+        if (l == kNone) {
+            ++counters_.links_refused;
+        } else {
+            ++next_link_seq_;
+            ++counters_.links_created;
+            ++counters_.loop_closures;
+            result.loop_closure = true;
+            result.closure_from = from;
+        }
+    }
+    pose_ = RelativePose{target, 0.0, 0.0, 0.0};
+    time_since_experience_ = 0.0;
+}
+
+Action Robot::choose_action(std::uint32_t templ, FrameResult& result) {
+    if (templ == kNone) return Action::None;
+    const ExperienceMap& em = map_.experiences();
+    const std::uint32_t first = map_.templates().info(templ).first_experience;
+    if (pose_.experience == kNone || first == kNone) {
+        return create_experience(templ, t_prev_) != kNone ? Action::CreateExperience : Action::None;
+    }
+    const float threshold = static_cast<float>(p_.pc.exp_delta_pc_threshold);
+    const float delta = pose_cells_.distance(best_, em.experience(pose_.experience).pc);
+    if (delta <= threshold && templ == prev_template_) return Action::None;
+
+    // The template's experience nearest in pose-cell space.
+    std::uint32_t nearest = kNone;
+    float nearest_delta = 0.0f;
+    for (std::uint32_t e = first; e != kNone; e = em.experience(e).next_same_template) {
+        const float d = pose_cells_.distance(best_, em.experience(e).pc);
+        if (nearest == kNone || d < nearest_delta) {
+            nearest = e;
+            nearest_delta = d;
+        }
+    }
+    if (nearest_delta < threshold) {
+        if (nearest == pose_.experience) return Action::None;
+        link_to(nearest, result);
+        return result.loop_closure ? Action::LinkExperience : Action::SetExperience;
+    }
+    return create_experience(templ, t_prev_) != kNone ? Action::CreateExperience : Action::None;
+}
+
+FrameResult Robot::process(const ImageView& image, double t, const Odometry* wheel, StageObserver* observer) {
+    FrameResult result;
+    // The motion reported with a frame covers the interval since the previous
+    // one; the first frame (or a clock that went backwards) moves nothing.
+    result.dt = (has_t_prev_ && t > t_prev_) ? t - t_prev_ : 0.0;
+    t_prev_ = t;
+    has_t_prev_ = true;
+
+    if (wheel != nullptr) {
+        result.odometry = *wheel;
+    } else {
+        result.odometry = vo_.process(image, result.dt);
+        notify(observer, Stage::VisualOdometry);
+    }
+
+    local_view_.make_template(image);
+    result.view = local_view_.match(map_.templates());
+    const std::uint32_t templ = select_template(result.view, result.new_template);
+    if (result.new_template) {
+        result.view.index = templ;
+        result.view.relative_heading = 0.0f;
+        result.view.shift = 0;
+    }
+    notify(observer, Stage::LocalView);
+
+    if (templ != kNone && !result.new_template) inject_view(templ, result.view.relative_heading);
+    pose_cells_.step(result.odometry.vtrans, result.odometry.vrot, result.dt);
+    best_ = pose_cells_.best();
+    result.pose_cell = best_;
+    notify(observer, Stage::PoseCells);
+
+    dead_reckon(result.odometry, result.dt);
+    result.action = choose_action(templ, result);
+    map_.experiences().relax(p_.em.exp_loops);
+    result.experience = pose_.experience;
+    prev_template_ = templ;
+    notify(observer, Stage::ExperienceMap);
+
+    ++frame_;
+    ++counters_.frames;
+    return result;
+}
+
+Robot::State Robot::state() const {
+    State s;
+    s.pose = pose_;
+    s.best = best_;
+    s.prev_template = prev_template_;
+    s.time_since_experience = time_since_experience_;
+    s.t_prev = t_prev_;
+    s.has_t_prev = has_t_prev_;
+    s.frame = frame_;
+    s.counters = counters_;
+    s.next_template_seq = next_template_seq_;
+    s.next_experience_seq = next_experience_seq_;
+    s.next_link_seq = next_link_seq_;
+    return s;
+}
+
+void Robot::restore(const State& s) {
+    pose_ = s.pose;
+    best_ = s.best;
+    prev_template_ = s.prev_template;
+    time_since_experience_ = s.time_since_experience;
+    t_prev_ = s.t_prev;
+    has_t_prev_ = s.has_t_prev;
+    frame_ = s.frame;
+    counters_ = s.counters;
+    next_template_seq_ = s.next_template_seq;
+    next_experience_seq_ = s.next_experience_seq;
+    next_link_seq_ = s.next_link_seq;
+}
+
+}  // namespace ratslam

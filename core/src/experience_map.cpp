@@ -1,0 +1,178 @@
+#include "ratslam/experience_map.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace ratslam {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+}  // namespace
+
+double wrap_angle(double a) {
+    if (a > -kPi && a <= kPi) return a;
+    a = std::fmod(a, 2.0 * kPi);
+    if (a <= -kPi) a += 2.0 * kPi;
+    if (a > kPi) a -= 2.0 * kPi;
+    return a;
+}
+
+ExperienceMap::ExperienceMap(const ExperienceMapParams& params)
+    : p_(params),
+      experiences_(params.exp_max_experiences),
+      links_(params.exp_max_links),
+      dist_(params.exp_max_experiences),
+      prev_(params.exp_max_experiences),
+      heap_(params.exp_max_experiences),
+      heap_pos_(params.exp_max_experiences) {}
+
+void ExperienceMap::clear() {
+    count_ = 0;
+    link_count_ = 0;
+}
+
+std::uint32_t ExperienceMap::add_experience(const Experience& e) {
+    if (count_ == experiences_.size()) return kNone;
+    experiences_[count_] = e;
+    experiences_[count_].first_out = kNone;
+    experiences_[count_].first_in = kNone;
+    experiences_[count_].next_same_template = kNone;
+    return static_cast<std::uint32_t>(count_++);
+}
+
+LinkGeometry ExperienceMap::geometry(double from_x, double from_y, double from_th, double to_x, double to_y,
+                                     double to_th) {
+    LinkGeometry g;
+    const double dx = to_x - from_x, dy = to_y - from_y;
+    g.d = std::sqrt(dx * dx + dy * dy);
+    g.heading = wrap_angle(std::atan2(dy, dx) - from_th);
+    g.facing = wrap_angle(to_th - from_th);
+    return g;
+}
+
+std::uint32_t ExperienceMap::add_link(GlobalId id, std::uint32_t from, std::uint32_t to, LinkGeometry g, double dt) {
+    if (link_count_ == links_.size()) return kNone;
+    const std::uint32_t index = static_cast<std::uint32_t>(link_count_++);
+    Link& l = links_[index];
+    l.id = id;
+    l.from = from;
+    l.to = to;
+    l.d = g.d;
+    l.heading = g.heading;
+    l.facing = g.facing;
+    l.dt = dt;
+    l.next_out = experiences_[from].first_out;
+    experiences_[from].first_out = index;
+    l.next_in = experiences_[to].first_in;
+    experiences_[to].first_in = index;
+    return index;
+}
+
+bool ExperienceMap::linked(std::uint32_t a, std::uint32_t b) const {
+    for (std::uint32_t l = experiences_[a].first_out; l != kNone; l = links_[l].next_out)
+        if (links_[l].to == b) return true;
+    for (std::uint32_t l = experiences_[a].first_in; l != kNone; l = links_[l].next_in)
+        if (links_[l].from == b) return true;
+    return false;
+}
+
+void ExperienceMap::relax(int loops) {
+    const double k = p_.exp_correction;
+    for (int pass = 0; pass < loops; ++pass) {
+        for (std::size_t i = 0; i < link_count_; ++i) {
+            const Link& l = links_[i];
+            Experience& a = experiences_[l.from];
+            Experience& b = experiences_[l.to];
+            // Where the link says `b` should be, seen from `a`.
+            const double lx = a.x + l.d * std::cos(a.th + l.heading);
+            const double ly = a.y + l.d * std::sin(a.th + l.heading);
+            const double ex = (b.x - lx) * k, ey = (b.y - ly) * k;
+            a.x += ex;
+            a.y += ey;
+            b.x -= ex;
+            b.y -= ey;
+            const double eth = wrap_angle(b.th - (a.th + l.facing)) * k;
+            a.th = wrap_angle(a.th + eth);
+            b.th = wrap_angle(b.th - eth);
+        }
+    }
+}
+
+double ExperienceMap::shortest_path(std::uint32_t from, std::uint32_t to, std::vector<std::uint32_t>& path) {
+    path.clear();
+    const std::uint32_t n = size();
+    if (from >= n || to >= n) return -1.0;
+    const double inf = std::numeric_limits<double>::infinity();
+    constexpr std::uint32_t kNotInHeap = kNone;
+    for (std::uint32_t i = 0; i < n; ++i) {
+        dist_[i] = inf;
+        prev_[i] = kNone;
+        heap_pos_[i] = kNotInHeap;
+    }
+    // Binary min-heap of experience indices keyed by dist_, with positions so
+    // keys can decrease in place; fixed arrays, no allocation.
+    std::uint32_t heap_size = 0;
+    auto swap_nodes = [&](std::uint32_t i, std::uint32_t j) {
+        std::swap(heap_[i], heap_[j]);
+        heap_pos_[heap_[i]] = i;
+        heap_pos_[heap_[j]] = j;
+    };
+    auto sift_up = [&](std::uint32_t i) {
+        while (i > 0) {
+            const std::uint32_t parent = (i - 1) / 2;
+            if (dist_[heap_[parent]] <= dist_[heap_[i]]) break;
+            swap_nodes(i, parent);
+            i = parent;
+        }
+    };
+    auto sift_down = [&](std::uint32_t i) {
+        for (;;) {
+            const std::uint32_t l = 2 * i + 1, r = l + 1;
+            std::uint32_t m = i;
+            if (l < heap_size && dist_[heap_[l]] < dist_[heap_[m]]) m = l;
+            if (r < heap_size && dist_[heap_[r]] < dist_[heap_[m]]) m = r;
+            if (m == i) break;
+            swap_nodes(i, m);
+            i = m;
+        }
+    };
+    auto relax_edge = [&](std::uint32_t u, std::uint32_t v, double w) {
+        const double nd = dist_[u] + w;
+        if (nd >= dist_[v]) return;
+        dist_[v] = nd;
+        prev_[v] = u;
+        if (heap_pos_[v] == kNotInHeap) {
+            heap_[heap_size] = v;
+            heap_pos_[v] = heap_size;
+            ++heap_size;
+        }
+        sift_up(heap_pos_[v]);
+    };
+
+    dist_[from] = 0.0;
+    heap_[0] = from;
+    heap_pos_[from] = 0;
+    heap_size = 1;
+    while (heap_size > 0) {
+        const std::uint32_t u = heap_[0];
+        if (u == to) break;
+        --heap_size;
+        if (heap_size > 0) {
+            heap_[0] = heap_[heap_size];
+            heap_pos_[heap_[0]] = 0;
+            sift_down(0);
+        }
+        heap_pos_[u] = kNotInHeap - 1;  // settled: never re-inserted (weights >= 0)
+        for (std::uint32_t l = experiences_[u].first_out; l != kNone; l = links_[l].next_out)
+            if (heap_pos_[links_[l].to] != kNotInHeap - 1) relax_edge(u, links_[l].to, std::max(0.0, links_[l].dt));
+        for (std::uint32_t l = experiences_[u].first_in; l != kNone; l = links_[l].next_in)
+            if (heap_pos_[links_[l].from] != kNotInHeap - 1) relax_edge(u, links_[l].from, std::max(0.0, links_[l].dt));
+    }
+    if (dist_[to] == inf) return -1.0;
+    for (std::uint32_t v = to; v != kNone; v = prev_[v]) path.push_back(v);
+    std::reverse(path.begin(), path.end());
+    return dist_[to];
+}
+
+}  // namespace ratslam

@@ -1,0 +1,209 @@
+#include "ratslam/local_view.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+
+namespace ratslam {
+
+namespace {
+
+constexpr float kPi = 3.14159265358979323846f;
+
+// OpenRatSLAM skips stored templates whose mean differs from the current one
+// by more than the match threshold plus this margin.
+constexpr float kMeanFilterMargin = 0.005f;
+
+int resolve_max(int max_value, int full) { return max_value < 0 ? full : std::min(max_value, full); }
+
+std::uint8_t quantise(float v) {
+    const float c = std::clamp(v, 0.0f, 1.0f);
+    return static_cast<std::uint8_t>(std::lround(c * 255.0f));
+}
+
+}  // namespace
+
+TemplateStore::TemplateStore(std::uint32_t capacity, int width, int height)
+    : capacity_(capacity),
+      width_(width),
+      height_(height),
+      pixels_(static_cast<std::size_t>(capacity) * static_cast<std::size_t>(width * height)),
+      info_(capacity) {}
+
+std::uint32_t TemplateStore::add(GlobalId id, const std::uint8_t* pixels, const Info& info) {
+    if (full()) return kNone;
+    const std::uint32_t index = size_++;
+    std::memcpy(pixels_.data() + static_cast<std::size_t>(index) * static_cast<std::size_t>(cells()),
+                pixels, static_cast<std::size_t>(cells()));
+    info_[index] = info;
+    info_[index].id = id;
+    return index;
+}
+
+std::uint32_t TemplateStore::find(GlobalId id) const {
+    for (std::uint32_t i = 0; i < size_; ++i)
+        if (info_[i].id == id) return i;
+    return kNone;
+}
+
+LocalView::LocalView(const LocalViewParams& params, int image_width, int image_height)
+    : p_(params),
+      tx_(params.template_x_size),
+      ty_(params.template_y_size),
+      x0_(params.image_crop_x_min),
+      x1_(resolve_max(params.image_crop_x_max, image_width)),
+      y0_(params.image_crop_y_min),
+      y1_(resolve_max(params.image_crop_y_max, image_height)),
+      block_w_((x1_ - x0_) / tx_),
+      block_h_((y1_ - y0_) / ty_),
+      panoramic_(params.vt_panoramic != 0),
+      work_(static_cast<std::size_t>(tx_ * ty_)),
+      patch_(static_cast<std::size_t>(tx_ * ty_)),
+      current_(static_cast<std::size_t>(tx_ * ty_)) {}
+
+void LocalView::make_template(const ImageView& image) {
+    // Block averages, leftovers at the right and bottom dropped (OpenRatSLAM).
+    const float block_scale = 1.0f / (255.0f * static_cast<float>(block_w_ * block_h_));
+    for (int ty = 0; ty < ty_; ++ty) {
+        for (int tx = 0; tx < tx_; ++tx) {
+            std::uint32_t sum = 0;
+            for (int y = 0; y < block_h_; ++y) {
+                const std::uint8_t* row = image.row(y0_ + ty * block_h_ + y) + x0_ + tx * block_w_;
+                for (int x = 0; x < block_w_; ++x) sum += row[x];
+            }
+            work_[static_cast<std::size_t>(ty * tx_ + tx)] = static_cast<float>(sum) * block_scale;
+        }
+    }
+    const std::size_t n = work_.size();
+
+    if (p_.vt_normalisation > 0.0) {
+        float mean = 0.0f;
+        for (float v : work_) mean += v;
+        mean /= static_cast<float>(n);
+        if (mean > 0.0f) {
+            const float gain = static_cast<float>(p_.vt_normalisation) / mean;
+            for (float& v : work_) v = std::clamp(v * gain, 0.0f, 1.0f);
+        }
+    }
+
+    if (p_.vt_patch_normalise > 0) {
+        const int r = p_.vt_patch_normalise;
+        const float min_std = static_cast<float>(p_.vt_min_patch_normalisation_std);
+        for (int y = 0; y < ty_; ++y) {
+            for (int x = 0; x < tx_; ++x) {
+                // Neighbourhood clamped at the borders.
+                const int ya = std::max(0, y - r), yb = std::min(ty_ - 1, y + r);
+                const int xa = std::max(0, x - r), xb = std::min(tx_ - 1, x + r);
+                float sum = 0.0f, sum2 = 0.0f;
+                for (int yy = ya; yy <= yb; ++yy)
+                    for (int xx = xa; xx <= xb; ++xx) {
+                        const float v = work_[static_cast<std::size_t>(yy * tx_ + xx)];
+                        sum += v;
+                        sum2 += v * v;
+                    }
+                const float count = static_cast<float>((yb - ya + 1) * (xb - xa + 1));
+                const float mu = sum / count;
+                const float var = std::max(0.0f, sum2 / count - mu * mu);
+                const float sigma = std::sqrt(var);
+                const float v = work_[static_cast<std::size_t>(y * tx_ + x)];
+                float out = 0.5f;
+                if (sigma > min_std && sigma > 0.0f)
+                    out = std::clamp(((v - mu) / sigma + 3.0f) / 6.0f, 0.0f, 1.0f);
+                patch_[static_cast<std::size_t>(y * tx_ + x)] = out;
+            }
+        }
+        std::copy(patch_.begin(), patch_.end(), work_.begin());
+    }
+
+    std::uint32_t total = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        current_[i] = quantise(work_[i]);
+        total += current_[i];
+    }
+    current_mean_ = static_cast<float>(total) / (255.0f * static_cast<float>(n));
+}
+
+int LocalView::offset_count() const {
+    const int step = std::max(1, p_.vt_step_match);
+    if (panoramic_) return (tx_ + step - 1) / step;
+    return (2 * p_.vt_shift_match) / step + 1;
+}
+
+int LocalView::offset_value(int k) const { return k * std::max(1, p_.vt_step_match); }
+
+std::uint32_t LocalView::sad_at(const std::uint8_t* cur, const std::uint8_t* stored, int offset,
+                                std::uint32_t give_up_above) const {
+    std::uint32_t sad = 0;
+    if (panoramic_) {
+        // Current column x against stored column (x + offset) mod X: two runs.
+        const int first = tx_ - offset;
+        for (int y = 0; y < ty_; ++y) {
+            const std::uint8_t* c = cur + y * tx_;
+            const std::uint8_t* s = stored + y * tx_;
+            for (int x = 0; x < first; ++x) sad += static_cast<std::uint32_t>(std::abs(c[x] - s[x + offset]));
+            for (int x = first; x < tx_; ++x)
+                sad += static_cast<std::uint32_t>(std::abs(c[x] - s[x + offset - tx_]));
+            if (sad > give_up_above) return sad;  // early exit: cannot win any more
+        }
+    } else {
+        const int shift = p_.vt_shift_match;
+        const int width = tx_ - 2 * shift;
+        for (int y = 0; y < ty_; ++y) {
+            const std::uint8_t* c = cur + y * tx_ + shift;
+            const std::uint8_t* s = stored + y * tx_ + offset;
+            for (int x = 0; x < width; ++x) sad += static_cast<std::uint32_t>(std::abs(c[x] - s[x]));
+            if (sad > give_up_above) return sad;
+        }
+    }
+    return sad;
+}
+
+float LocalView::difference(const std::uint8_t* current, const std::uint8_t* stored, int offset) const {
+    const int width = panoramic_ ? tx_ : tx_ - 2 * p_.vt_shift_match;
+    const std::uint32_t sad = sad_at(current, stored, offset, 0xFFFFFFFFu);
+    return static_cast<float>(sad) / (255.0f * static_cast<float>(width * ty_));
+}
+
+ViewMatch LocalView::match(const TemplateStore& store) const {
+    ViewMatch best;
+    const int width = panoramic_ ? tx_ : tx_ - 2 * p_.vt_shift_match;
+    const float norm = 255.0f * static_cast<float>(width * ty_);
+    const float mean_gate = static_cast<float>(p_.vt_match_threshold) + kMeanFilterMargin;
+    std::uint32_t best_sad = 0xFFFFFFFFu;
+    int best_offset = 0;
+    const int offsets = offset_count();
+    for (std::uint32_t t = 0; t < store.size(); ++t) {
+        if (std::fabs(store.info(t).mean - current_mean_) > mean_gate) continue;
+        const std::uint8_t* stored = store.pixels(t);
+        for (int k = 0; k < offsets; ++k) {
+            const int offset = offset_value(k);
+            // Strictly better only: the first minimum wins, so early exit at
+            // ">= best" gives the same answer as the exhaustive search.
+            const std::uint32_t sad = sad_at(current_.data(), stored, offset, best_sad == 0 ? 0 : best_sad - 1);
+            if (sad < best_sad) {
+                best_sad = sad;
+                best.index = t;
+                best_offset = offset;
+            }
+        }
+    }
+    if (best.index == kNone) return best;
+    best.error = static_cast<float>(best_sad) / norm;
+    if (panoramic_) {
+        // Columns run clockwise (left to right as seen), 360 degrees across the
+        // width: a view turned left by a moves the scene right by a*X/2pi.
+        int o = best_offset;
+        if (o > tx_ / 2) o -= tx_;
+        best.shift = -o;
+        float rel = -2.0f * kPi * static_cast<float>(best_offset) / static_cast<float>(tx_);
+        while (rel <= -kPi) rel += 2.0f * kPi;
+        while (rel > kPi) rel -= 2.0f * kPi;
+        best.relative_heading = rel;
+    } else {
+        best.shift = p_.vt_shift_match - best_offset;
+    }
+    return best;
+}
+
+}  // namespace ratslam

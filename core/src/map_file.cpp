@@ -1,0 +1,508 @@
+#include "ratslam/map_file.hpp"
+
+#include <array>
+#include <cstring>
+
+namespace ratslam {
+
+namespace {
+
+constexpr std::array<std::uint8_t, 8> kMagic = {'R', 'A', 'T', 'S', 'L', 'A', 'M', 0x1a};
+constexpr std::size_t kHeaderSize = 8 + 4 + 4 + 8;
+constexpr std::size_t kTrailerSize = 4;
+
+std::array<std::uint32_t, 256> make_crc_table() {
+    std::array<std::uint32_t, 256> table{};
+    for (std::uint32_t i = 0; i < 256; ++i) {
+        std::uint32_t c = i;
+        for (int k = 0; k < 8; ++k) c = (c & 1u) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+        table[i] = c;
+    }
+    return table;
+}
+
+class Writer {
+public:
+    void u8(std::uint8_t v) { out_.push_back(v); }
+    void u16(std::uint16_t v) { put(v, 2); }
+    void u32(std::uint32_t v) { put(v, 4); }
+    void u64(std::uint64_t v) { put(v, 8); }
+    void i32(int v) { u32(static_cast<std::uint32_t>(v)); }
+    void f32(float v) {
+        std::uint32_t bits;
+        std::memcpy(&bits, &v, 4);
+        u32(bits);
+    }
+    void f64(double v) {
+        std::uint64_t bits;
+        std::memcpy(&bits, &v, 8);
+        u64(bits);
+    }
+    void bytes(const std::uint8_t* p, std::size_t n) { out_.insert(out_.end(), p, p + n); }
+    std::vector<std::uint8_t>& buffer() { return out_; }
+
+private:
+    void put(std::uint64_t v, int n) {
+        for (int i = 0; i < n; ++i) out_.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
+    }
+    std::vector<std::uint8_t> out_;
+};
+
+// Bounds-checked reader: once a read runs past the end, every later read
+// returns zero and ok() is false.
+class Reader {
+public:
+    Reader(const std::uint8_t* p, std::size_t n) : p_(p), n_(n) {}
+    bool ok() const { return ok_; }
+    std::size_t remaining() const { return n_ - pos_; }
+    std::uint8_t u8() { return static_cast<std::uint8_t>(get(1)); }
+    std::uint16_t u16() { return static_cast<std::uint16_t>(get(2)); }
+    std::uint32_t u32() { return static_cast<std::uint32_t>(get(4)); }
+    std::uint64_t u64() { return get(8); }
+    int i32() { return static_cast<int>(u32()); }
+    float f32() {
+        const std::uint32_t bits = u32();
+        float v;
+        std::memcpy(&v, &bits, 4);
+        return v;
+    }
+    double f64() {
+        const std::uint64_t bits = u64();
+        double v;
+        std::memcpy(&v, &bits, 8);
+        return v;
+    }
+    const std::uint8_t* bytes(std::size_t n) {
+        if (!ok_ || n > remaining()) {
+            ok_ = false;
+            return nullptr;
+        }
+        const std::uint8_t* p = p_ + pos_;
+        pos_ += n;
+        return p;
+    }
+
+private:
+    std::uint64_t get(int n) {
+        if (!ok_ || static_cast<std::size_t>(n) > remaining()) {
+            ok_ = false;
+            return 0;
+        }
+        std::uint64_t v = 0;
+        for (int i = 0; i < n; ++i) v |= static_cast<std::uint64_t>(p_[pos_ + static_cast<std::size_t>(i)]) << (8 * i);
+        pos_ += static_cast<std::size_t>(n);
+        return v;
+    }
+    const std::uint8_t* p_;
+    std::size_t n_;
+    std::size_t pos_ = 0;
+    bool ok_ = true;
+};
+
+void write_id(Writer& w, GlobalId id) {
+    w.u16(id.robot);
+    w.u32(id.seq);
+}
+GlobalId read_id(Reader& r) {
+    GlobalId id;
+    id.robot = r.u16();
+    id.seq = r.u32();
+    return id;
+}
+void write_cell(Writer& w, CellPose c) {
+    w.f32(c.x);
+    w.f32(c.y);
+    w.f32(c.th);
+}
+CellPose read_cell(Reader& r) {
+    CellPose c;
+    c.x = r.f32();
+    c.y = r.f32();
+    c.th = r.f32();
+    return c;
+}
+
+void write_counters(Writer& w, const RobotCounters& c) {
+    w.u64(c.frames);
+    w.u32(c.templates_created);
+    w.u32(c.experiences_created);
+    w.u32(c.links_created);
+    w.u32(c.loop_closures);
+    w.u32(c.templates_refused);
+    w.u32(c.experiences_refused);
+    w.u32(c.links_refused);
+}
+RobotCounters read_counters(Reader& r) {
+    RobotCounters c;
+    c.frames = r.u64();
+    c.templates_created = r.u32();
+    c.experiences_created = r.u32();
+    c.links_created = r.u32();
+    c.loop_closures = r.u32();
+    c.templates_refused = r.u32();
+    c.experiences_refused = r.u32();
+    c.links_refused = r.u32();
+    return c;
+}
+
+void write_floats(Writer& w, const std::vector<float>& v) {
+    w.u32(static_cast<std::uint32_t>(v.size()));
+    for (float f : v) w.f32(f);
+}
+
+bool read_floats(Reader& r, std::vector<float>& v, std::size_t limit) {
+    const std::uint32_t n = r.u32();
+    if (!r.ok() || n > limit || n > r.remaining() / 4) return false;
+    v.resize(n);
+    for (float& f : v) f = r.f32();
+    return r.ok();
+}
+
+struct Header {
+    std::uint16_t robot;
+    int image_width, image_height, template_x_size, template_y_size, pc_dim_xy, pc_dim_th, vt_panoramic;
+    std::uint32_t templates, experiences, links;
+    std::uint64_t frames;
+};
+
+void write_header(Writer& w, const Header& h) {
+    w.u16(h.robot);
+    w.i32(h.image_width);
+    w.i32(h.image_height);
+    w.i32(h.template_x_size);
+    w.i32(h.template_y_size);
+    w.i32(h.pc_dim_xy);
+    w.i32(h.pc_dim_th);
+    w.i32(h.vt_panoramic);
+    w.u32(h.templates);
+    w.u32(h.experiences);
+    w.u32(h.links);
+    w.u64(h.frames);
+}
+
+Header read_header(Reader& r) {
+    Header h;
+    h.robot = r.u16();
+    h.image_width = r.i32();
+    h.image_height = r.i32();
+    h.template_x_size = r.i32();
+    h.template_y_size = r.i32();
+    h.pc_dim_xy = r.i32();
+    h.pc_dim_th = r.i32();
+    h.vt_panoramic = r.i32();
+    h.templates = r.u32();
+    h.experiences = r.u32();
+    h.links = r.u32();
+    h.frames = r.u64();
+    return h;
+}
+
+// Validates the envelope; on success points `payload` at the payload.
+bool open_envelope(const std::uint8_t* data, std::size_t size, std::uint32_t& version, Reader& payload,
+                   std::string& error) {
+    if (size < kHeaderSize + kTrailerSize || std::memcmp(data, kMagic.data(), kMagic.size()) != 0) {
+        error = size < kMagic.size() || std::memcmp(data, kMagic.data(), kMagic.size()) != 0
+                    ? "not a RatSLAM map file (bad magic)"
+                    : "truncated map file (no room for a header)";
+        return false;
+    }
+    Reader head(data + kMagic.size(), kHeaderSize - kMagic.size());
+    version = head.u32();
+    head.u32();  // flags
+    const std::uint64_t payload_size = head.u64();
+    if (version != kMapFormatVersion) {
+        error = "unsupported map file version " + std::to_string(version) + " (this build reads version " +
+                std::to_string(kMapFormatVersion) + ")";
+        return false;
+    }
+    if (payload_size != size - kHeaderSize - kTrailerSize) {
+        error = "truncated or padded map file: the header announces " + std::to_string(payload_size) +
+                " payload bytes, the file holds " +
+                std::to_string(size < kHeaderSize + kTrailerSize ? 0 : size - kHeaderSize - kTrailerSize);
+        return false;
+    }
+    Reader trailer(data + size - kTrailerSize, kTrailerSize);
+    const std::uint32_t stored = trailer.u32();
+    if (stored != crc32(data, size - kTrailerSize)) {
+        error = "corrupted map file: checksum mismatch";
+        return false;
+    }
+    payload = Reader(data + kHeaderSize, static_cast<std::size_t>(payload_size));
+    return true;
+}
+
+}  // namespace
+
+std::uint32_t crc32(const std::uint8_t* data, std::size_t size) {
+    static const std::array<std::uint32_t, 256> table = make_crc_table();
+    std::uint32_t c = 0xFFFFFFFFu;
+    for (std::size_t i = 0; i < size; ++i) c = table[(c ^ data[i]) & 0xFFu] ^ (c >> 8);
+    return c ^ 0xFFFFFFFFu;
+}
+
+std::vector<std::uint8_t> encode_map(const Robot& robot, int image_width, int image_height) {
+    const SharedMap& map = robot.map();
+    const TemplateStore& store = map.templates();
+    const ExperienceMap& em = map.experiences();
+    const Params& p = robot.params();
+    const Robot::State s = robot.state();
+
+    Writer w;
+    w.bytes(kMagic.data(), kMagic.size());
+    w.u32(kMapFormatVersion);
+    w.u32(0);
+    w.u64(0);  // payload size, patched below
+
+    write_header(w, Header{robot.id(), image_width, image_height, p.lv.template_x_size, p.lv.template_y_size,
+                           p.pc.pc_dim_xy, p.pc.pc_dim_th, p.lv.vt_panoramic, store.size(), em.size(),
+                           em.link_count(), s.frame});
+    for (std::uint32_t i = 0; i < store.size(); ++i) {
+        const TemplateStore::Info& t = store.info(i);
+        write_id(w, t.id);
+        w.f32(t.mean);
+        w.f32(t.pc_x);
+        w.f32(t.pc_y);
+        w.f32(t.pc_th);
+        w.u32(t.first_experience);
+        w.bytes(store.pixels(i), static_cast<std::size_t>(store.cells()));
+    }
+    for (std::uint32_t i = 0; i < em.size(); ++i) {
+        const Experience& e = em.experience(i);
+        write_id(w, e.id);
+        w.f64(e.x);
+        w.f64(e.y);
+        w.f64(e.th);
+        write_cell(w, e.pc);
+        w.u32(e.template_index);
+        w.f64(e.t_created);
+        w.u32(e.next_same_template);
+        w.u32(e.first_out);
+        w.u32(e.first_in);
+    }
+    for (std::uint32_t i = 0; i < em.link_count(); ++i) {
+        const Link& l = em.link(i);
+        write_id(w, l.id);
+        w.u32(l.from);
+        w.u32(l.to);
+        w.f64(l.d);
+        w.f64(l.heading);
+        w.f64(l.facing);
+        w.f64(l.dt);
+        w.u32(l.next_out);
+        w.u32(l.next_in);
+    }
+    // The robot's own state.
+    w.u32(s.pose.experience);
+    w.f64(s.pose.dx);
+    w.f64(s.pose.dy);
+    w.f64(s.pose.dth);
+    write_cell(w, s.best);
+    w.u32(s.prev_template);
+    w.f64(s.time_since_experience);
+    w.f64(s.t_prev);
+    w.u8(s.has_t_prev ? 1 : 0);
+    write_counters(w, s.counters);
+    w.u32(s.next_template_seq);
+    w.u32(s.next_experience_seq);
+    w.u32(s.next_link_seq);
+    const PoseCells& pc = robot.pose_cells();
+    for (std::size_t i = 0; i < pc.cell_count(); ++i) w.f32(pc.activity()[i]);
+    for (std::uint32_t i = 0; i < store.size(); ++i) {
+        w.f32(robot.template_decay()[i]);
+        w.u64(robot.template_decay_frame()[i]);
+    }
+    const VisualOdometry& vo = robot.visual_odometry();
+    w.u8(vo.primed() ? 1 : 0);
+    write_floats(w, vo.trans_profile());
+    write_floats(w, vo.rot_profile());
+
+    std::vector<std::uint8_t>& out = w.buffer();
+    const std::uint64_t payload = out.size() - kHeaderSize;
+    for (int i = 0; i < 8; ++i) out[16 + static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(payload >> (8 * i));
+    const std::uint32_t crc = crc32(out.data(), out.size());
+    for (int i = 0; i < 4; ++i) out.push_back(static_cast<std::uint8_t>(crc >> (8 * i)));
+    return std::move(out);
+}
+
+bool read_map_info(const std::uint8_t* data, std::size_t size, MapInfo& info, std::string& error) {
+    Reader payload(nullptr, 0);
+    std::uint32_t version = 0;
+    if (!open_envelope(data, size, version, payload, error)) return false;
+    const Header h = read_header(payload);
+    if (!payload.ok()) {
+        error = "truncated map file header";
+        return false;
+    }
+    info = MapInfo{version,       h.robot,     h.image_width, h.image_height, h.template_x_size, h.template_y_size,
+                   h.pc_dim_xy,   h.pc_dim_th, h.vt_panoramic, h.templates,   h.experiences,     h.links,
+                   h.frames};
+    return true;
+}
+
+bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int image_width, int image_height,
+                std::string& error) {
+    Reader r(nullptr, 0);
+    std::uint32_t version = 0;
+    if (!open_envelope(data, size, version, r, error)) return false;
+    const Header h = read_header(r);
+    const Params& p = robot.params();
+    SharedMap& map = robot.map();
+    auto mismatch = [&](const char* what, long file, long config) {
+        error = std::string("map file was made with ") + what + " = " + std::to_string(file) +
+                ", the configuration has " + std::to_string(config);
+        return false;
+    };
+    if (!r.ok()) {
+        error = "truncated map file header";
+        return false;
+    }
+    if (h.template_x_size != p.lv.template_x_size) return mismatch("template_x_size", h.template_x_size, p.lv.template_x_size);
+    if (h.template_y_size != p.lv.template_y_size) return mismatch("template_y_size", h.template_y_size, p.lv.template_y_size);
+    if (h.pc_dim_xy != p.pc.pc_dim_xy) return mismatch("pc_dim_xy", h.pc_dim_xy, p.pc.pc_dim_xy);
+    if (h.pc_dim_th != p.pc.pc_dim_th) return mismatch("pc_dim_th", h.pc_dim_th, p.pc.pc_dim_th);
+    if (h.vt_panoramic != p.lv.vt_panoramic) return mismatch("vt_panoramic", h.vt_panoramic, p.lv.vt_panoramic);
+    if (h.image_width != image_width) return mismatch("an image width", h.image_width, image_width);
+    if (h.image_height != image_height) return mismatch("an image height", h.image_height, image_height);
+    if (h.templates > map.templates().capacity()) return mismatch("templates (more than vt_max_templates)", h.templates, map.templates().capacity());
+    if (h.experiences > map.experiences().capacity())
+        return mismatch("experiences (more than exp_max_experiences)", h.experiences, map.experiences().capacity());
+    if (h.links > map.experiences().link_capacity())
+        return mismatch("links (more than exp_max_links)", h.links, map.experiences().link_capacity());
+
+    // Decode into temporaries first, so a bad file changes nothing.
+    const std::size_t cells = static_cast<std::size_t>(p.lv.template_x_size * p.lv.template_y_size);
+    if (static_cast<std::uint64_t>(h.templates) * cells > r.remaining()) {
+        error = "truncated map file: templates";
+        return false;
+    }
+    std::vector<TemplateStore::Info> infos(h.templates);
+    std::vector<std::uint8_t> pixels(static_cast<std::size_t>(h.templates) * cells);
+    for (std::uint32_t i = 0; i < h.templates; ++i) {
+        TemplateStore::Info& t = infos[i];
+        t.id = read_id(r);
+        t.mean = r.f32();
+        t.pc_x = r.f32();
+        t.pc_y = r.f32();
+        t.pc_th = r.f32();
+        t.first_experience = r.u32();
+        const std::uint8_t* px = r.bytes(cells);
+        if (px == nullptr) break;
+        std::memcpy(pixels.data() + static_cast<std::size_t>(i) * cells, px, cells);
+    }
+    auto bad_index = [&](std::uint32_t v, std::uint32_t n) { return v != kNone && v >= n; };
+    std::vector<Experience> exps;
+    if (r.ok()) exps.resize(h.experiences);
+    for (std::uint32_t i = 0; r.ok() && i < h.experiences; ++i) {
+        Experience& e = exps[i];
+        e.id = read_id(r);
+        e.x = r.f64();
+        e.y = r.f64();
+        e.th = r.f64();
+        e.pc = read_cell(r);
+        e.template_index = r.u32();
+        e.t_created = r.f64();
+        e.next_same_template = r.u32();
+        e.first_out = r.u32();
+        e.first_in = r.u32();
+        if (e.template_index >= h.templates || bad_index(e.next_same_template, h.experiences) ||
+            bad_index(e.first_out, h.links) || bad_index(e.first_in, h.links)) {
+            error = "corrupted map file: experience " + std::to_string(i) + " refers outside the map";
+            return false;
+        }
+    }
+    std::vector<Link> links;
+    if (r.ok()) links.resize(h.links);
+    for (std::uint32_t i = 0; r.ok() && i < h.links; ++i) {
+        Link& l = links[i];
+        l.id = read_id(r);
+        l.from = r.u32();
+        l.to = r.u32();
+        l.d = r.f64();
+        l.heading = r.f64();
+        l.facing = r.f64();
+        l.dt = r.f64();
+        l.next_out = r.u32();
+        l.next_in = r.u32();
+        if (l.from >= h.experiences || l.to >= h.experiences || bad_index(l.next_out, h.links) ||
+            bad_index(l.next_in, h.links)) {
+            error = "corrupted map file: link " + std::to_string(i) + " refers outside the map";
+            return false;
+        }
+    }
+    for (const TemplateStore::Info& t : infos)
+        if (bad_index(t.first_experience, h.experiences)) {
+            error = "corrupted map file: a template refers outside the map";
+            return false;
+        }
+    Robot::State s;
+    s.pose.experience = r.u32();
+    s.pose.dx = r.f64();
+    s.pose.dy = r.f64();
+    s.pose.dth = r.f64();
+    s.best = read_cell(r);
+    s.prev_template = r.u32();
+    s.time_since_experience = r.f64();
+    s.t_prev = r.f64();
+    s.has_t_prev = r.u8() != 0;
+    s.counters = read_counters(r);
+    s.next_template_seq = r.u32();
+    s.next_experience_seq = r.u32();
+    s.next_link_seq = r.u32();
+    s.frame = s.counters.frames;
+    const std::size_t n_cells = robot.pose_cells().cell_count();
+    std::vector<float> activity(n_cells);
+    for (float& v : activity) v = r.f32();
+    std::vector<float> decay(h.templates);
+    std::vector<std::uint64_t> decay_frame(h.templates);
+    for (std::uint32_t i = 0; i < h.templates; ++i) {
+        decay[i] = r.f32();
+        decay_frame[i] = r.u64();
+    }
+    const bool primed = r.u8() != 0;
+    std::vector<float> trans, rot;
+    const bool profiles_ok = read_floats(r, trans, static_cast<std::size_t>(image_width)) &&
+                             read_floats(r, rot, static_cast<std::size_t>(image_width));
+    if (!r.ok() || !profiles_ok) {
+        error = "truncated map file";
+        return false;
+    }
+    if (r.remaining() != 0) {
+        error = "corrupted map file: " + std::to_string(r.remaining()) + " unexpected bytes at the end";
+        return false;
+    }
+    if (bad_index(s.pose.experience, h.experiences) || bad_index(s.prev_template, h.templates)) {
+        error = "corrupted map file: the robot state refers outside the map";
+        return false;
+    }
+
+    // Commit.
+    map.clear();
+    for (std::uint32_t i = 0; i < h.templates; ++i)
+        map.templates().add(infos[i].id, pixels.data() + static_cast<std::size_t>(i) * cells, infos[i]);
+    ExperienceMap& em = map.experiences();
+    for (const Experience& e : exps) {
+        const std::uint32_t index = em.add_experience(e);
+        Experience& stored = em.experience(index);
+        stored.next_same_template = e.next_same_template;
+        stored.first_out = e.first_out;
+        stored.first_in = e.first_in;
+    }
+    for (const Link& l : links) {
+        const std::uint32_t index = em.add_link(l.id, l.from, l.to, LinkGeometry{l.d, l.heading, l.facing}, l.dt);
+        em.link(index).next_out = l.next_out;
+        em.link(index).next_in = l.next_in;
+    }
+    // add_link threads lists; restore the stored heads exactly.
+    for (std::uint32_t i = 0; i < h.experiences; ++i) {
+        em.experience(i).first_out = exps[i].first_out;
+        em.experience(i).first_in = exps[i].first_in;
+    }
+    std::copy(activity.begin(), activity.end(), robot.pose_cells().activity());
+    std::copy(decay.begin(), decay.end(), robot.template_decay().begin());
+    std::copy(decay_frame.begin(), decay_frame.end(), robot.template_decay_frame().begin());
+    robot.visual_odometry().restore(primed, trans, rot);
+    robot.restore(s);
+    return true;
+}
+
+}  // namespace ratslam

@@ -1,0 +1,263 @@
+#include "ratslam/pose_cells.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace ratslam {
+
+namespace {
+
+constexpr double kTwoPi = 6.28318530717958647692;
+// Half-size of the box averaged around the peak for the best estimate
+// (OpenRatSLAM's PC_CELLS_TO_AVG): a 7x7x7 box.
+constexpr int kBestBoxHalf = 3;
+
+// 1-D Gaussian exp(-d^2 / (2 var^2)) over offsets -c..w-1-c, normalised to a
+// sum of 1, so the separable 3-D kernel sums to 1 (OpenRatSLAM uses the
+// configured "var" as the standard deviation).
+std::vector<float> gaussian_kernel(int width, double sigma) {
+    std::vector<double> w(static_cast<std::size_t>(width));
+    const int centre = width / 2;
+    double total = 0.0;
+    for (int k = 0; k < width; ++k) {
+        const double d = static_cast<double>(k - centre);
+        w[static_cast<std::size_t>(k)] = std::exp(-(d * d) / (2.0 * sigma * sigma));
+        total += w[static_cast<std::size_t>(k)];
+    }
+    std::vector<float> out(static_cast<std::size_t>(width));
+    for (int k = 0; k < width; ++k)
+        out[static_cast<std::size_t>(k)] = static_cast<float>(w[static_cast<std::size_t>(k)] / total);
+    return out;
+}
+
+int wrap(long v, int n) {
+    long r = v % n;
+    if (r < 0) r += n;
+    return static_cast<int>(r);
+}
+
+float wrap_cells(double v, int n) {
+    double r = std::fmod(v, static_cast<double>(n));
+    if (r < 0.0) r += n;
+    if (r >= n) r -= n;
+    return static_cast<float>(r);
+}
+
+// One circular 1-D convolution pass along an axis of length n with the given
+// stride between neighbours; `lines` independent lines start at line_start(i).
+template <typename LineStart>
+void convolve_axis(const std::vector<float>& kernel, const float* in, float* out, int n, std::size_t stride,
+                   std::size_t lines, LineStart line_start) {
+    const int width = static_cast<int>(kernel.size());
+    const int centre = width / 2;
+    for (std::size_t line = 0; line < lines; ++line) {
+        const std::size_t base = line_start(line);
+        for (int i = 0; i < n; ++i) {
+            float acc = 0.0f;
+            for (int k = 0; k < width; ++k) {
+                int src = i + k - centre;
+                if (src < 0) src += n;
+                if (src >= n) src -= n;
+                acc += kernel[static_cast<std::size_t>(k)] * in[base + static_cast<std::size_t>(src) * stride];
+            }
+            out[base + static_cast<std::size_t>(i) * stride] = acc;
+        }
+    }
+}
+
+}  // namespace
+
+PoseCells::PoseCells(const PoseCellParams& params)
+    : p_(params),
+      nxy_(params.pc_dim_xy),
+      nth_(params.pc_dim_th),
+      activity_(static_cast<std::size_t>(nxy_) * static_cast<std::size_t>(nxy_) * static_cast<std::size_t>(nth_)),
+      tmp_a_(activity_.size()),
+      tmp_b_(activity_.size()),
+      excite_kernel_(gaussian_kernel(params.pc_w_e_dim, params.pc_w_e_var)),
+      inhibit_kernel_(gaussian_kernel(params.pc_w_i_dim, params.pc_w_i_var)),
+      layer_cos_(static_cast<std::size_t>(nth_)),
+      layer_sin_(static_cast<std::size_t>(nth_)) {
+    for (int th = 0; th < nth_; ++th) {
+        const double angle = kTwoPi * th / nth_;
+        layer_cos_[static_cast<std::size_t>(th)] = static_cast<float>(std::cos(angle));
+        layer_sin_[static_cast<std::size_t>(th)] = static_cast<float>(std::sin(angle));
+    }
+    reset();
+}
+
+void PoseCells::reset() {
+    std::fill(activity_.begin(), activity_.end(), 0.0f);
+    activity_[index(nxy_ / 2, nxy_ / 2, nth_ / 2)] = 1.0f;
+}
+
+void PoseCells::inject(CellPose where, float energy) {
+    const double fx = std::floor(where.x), fy = std::floor(where.y), ft = std::floor(where.th);
+    const float ax = static_cast<float>(where.x - fx), ay = static_cast<float>(where.y - fy),
+                at = static_cast<float>(where.th - ft);
+    const int x0 = wrap(static_cast<long>(fx), nxy_), y0 = wrap(static_cast<long>(fy), nxy_),
+              t0 = wrap(static_cast<long>(ft), nth_);
+    const int x1 = (x0 + 1) % nxy_, y1 = (y0 + 1) % nxy_, t1 = (t0 + 1) % nth_;
+    const float wx[2] = {1.0f - ax, ax}, wy[2] = {1.0f - ay, ay}, wt[2] = {1.0f - at, at};
+    const int xs[2] = {x0, x1}, ys[2] = {y0, y1}, ts[2] = {t0, t1};
+    for (int k = 0; k < 2; ++k)
+        for (int j = 0; j < 2; ++j)
+            for (int i = 0; i < 2; ++i) activity_[index(xs[i], ys[j], ts[k])] += energy * wx[i] * wy[j] * wt[k];
+}
+
+void PoseCells::convolve(const std::vector<float>& kernel, const float* in, float* out) {
+    const std::size_t nx = static_cast<std::size_t>(nxy_), nt = static_cast<std::size_t>(nth_);
+    // Along x (contiguous), then y, then theta; in -> a -> b -> out.
+    convolve_axis(kernel, in, tmp_a_.data(), nxy_, 1, nx * nt, [&](std::size_t line) { return line * nx; });
+    convolve_axis(kernel, tmp_a_.data(), tmp_b_.data(), nxy_, nx, nx * nt,
+                  [&](std::size_t line) { return (line / nx) * nx * nx + (line % nx); });
+    convolve_axis(kernel, tmp_b_.data(), out, nth_, nx * nx, nx * nx, [](std::size_t line) { return line; });
+}
+
+void PoseCells::attract() {
+    // Remember the peak in case global inhibition silences every cell.
+    const std::size_t peak =
+        static_cast<std::size_t>(std::max_element(activity_.begin(), activity_.end()) - activity_.begin());
+
+    // Excitation: activity <- activity * W_exc (the result overwrites activity;
+    // convolve only reads `in` in its first pass).
+    convolve(excite_kernel_, activity_.data(), activity_.data());
+    // Inhibition: activity <- activity - activity * W_inh. The inhibition
+    // lands in tmp_a_, which convolve's last pass is free to write.
+    convolve(inhibit_kernel_, activity_.data(), tmp_a_.data());
+    const float global = static_cast<float>(p_.pc_global_inhib);
+    double total = 0.0;
+    for (std::size_t i = 0; i < activity_.size(); ++i) {
+        const float v = activity_[i] - tmp_a_[i] - global;
+        activity_[i] = v > 0.0f ? v : 0.0f;
+        total += activity_[i];
+    }
+    if (total <= 0.0) {
+        std::fill(activity_.begin(), activity_.end(), 0.0f);
+        activity_[peak] = 1.0f;
+        return;
+    }
+    const float scale = static_cast<float>(1.0 / total);
+    for (float& v : activity_) v *= scale;
+}
+
+void PoseCells::translate_layers(double cells) {
+    if (cells == 0.0) return;
+    const std::size_t layer = static_cast<std::size_t>(nxy_) * static_cast<std::size_t>(nxy_);
+    for (int th = 0; th < nth_; ++th) {
+        const double dx = cells * layer_cos_[static_cast<std::size_t>(th)];
+        const double dy = cells * layer_sin_[static_cast<std::size_t>(th)];
+        const double ix = std::floor(dx), iy = std::floor(dy);
+        const float fx = static_cast<float>(dx - ix), fy = static_cast<float>(dy - iy);
+        // Shift by (ix, iy) whole cells then by (fx, fy) in [0,1): each output
+        // cell takes its four source cells with weights that sum to 1.
+        const int sx = wrap(static_cast<long>(ix), nxy_), sy = wrap(static_cast<long>(iy), nxy_);
+        const float w00 = (1.0f - fx) * (1.0f - fy), w10 = fx * (1.0f - fy), w01 = (1.0f - fx) * fy, w11 = fx * fy;
+        float* src = activity_.data() + static_cast<std::size_t>(th) * layer;
+        float* dst = tmp_a_.data();
+        for (int y = 0; y < nxy_; ++y) {
+            const int ya = wrap(y - sy, nxy_), yb = wrap(y - sy - 1, nxy_);
+            for (int x = 0; x < nxy_; ++x) {
+                const int xa = wrap(x - sx, nxy_), xb = wrap(x - sx - 1, nxy_);
+                const std::size_t n = static_cast<std::size_t>(nxy_);
+                dst[static_cast<std::size_t>(y) * n + static_cast<std::size_t>(x)] =
+                    w00 * src[static_cast<std::size_t>(ya) * n + static_cast<std::size_t>(xa)] +
+                    w10 * src[static_cast<std::size_t>(ya) * n + static_cast<std::size_t>(xb)] +
+                    w01 * src[static_cast<std::size_t>(yb) * n + static_cast<std::size_t>(xa)] +
+                    w11 * src[static_cast<std::size_t>(yb) * n + static_cast<std::size_t>(xb)];
+            }
+        }
+        std::copy(dst, dst + layer, src);
+    }
+}
+
+void PoseCells::rotate_layers(double layers) {
+    if (layers == 0.0) return;
+    const double whole = std::floor(layers);
+    const float frac = static_cast<float>(layers - whole);
+    const int shift = wrap(static_cast<long>(whole), nth_);
+    const std::size_t layer = static_cast<std::size_t>(nxy_) * static_cast<std::size_t>(nxy_);
+    for (int th = 0; th < nth_; ++th) {
+        const float* a = activity_.data() + static_cast<std::size_t>(wrap(th - shift, nth_)) * layer;
+        const float* b = activity_.data() + static_cast<std::size_t>(wrap(th - shift - 1, nth_)) * layer;
+        float* out = tmp_a_.data() + static_cast<std::size_t>(th) * layer;
+        for (std::size_t i = 0; i < layer; ++i) out[i] = (1.0f - frac) * a[i] + frac * b[i];
+    }
+    std::copy(tmp_a_.begin(), tmp_a_.end(), activity_.begin());
+}
+
+void PoseCells::path_integrate(double vtrans, double vrot, double dt) {
+    translate_layers(vtrans * dt / p_.pc_cell_x_size);
+    rotate_layers(vrot * dt / (kTwoPi / nth_));
+}
+
+void PoseCells::step(double vtrans, double vrot, double dt) {
+    attract();
+    path_integrate(vtrans, vrot, dt);
+}
+
+void PoseCells::roll(int dx, int dy, int dth) {
+    for (int th = 0; th < nth_; ++th)
+        for (int y = 0; y < nxy_; ++y)
+            for (int x = 0; x < nxy_; ++x)
+                tmp_a_[index(wrap(x + dx, nxy_), wrap(y + dy, nxy_), wrap(th + dth, nth_))] = activity_[index(x, y, th)];
+    std::copy(tmp_a_.begin(), tmp_a_.end(), activity_.begin());
+}
+
+CellPose PoseCells::best() const {
+    const std::size_t peak =
+        static_cast<std::size_t>(std::max_element(activity_.begin(), activity_.end()) - activity_.begin());
+    const int px = static_cast<int>(peak % static_cast<std::size_t>(nxy_));
+    const int py = static_cast<int>((peak / static_cast<std::size_t>(nxy_)) % static_cast<std::size_t>(nxy_));
+    const int pt = static_cast<int>(peak / (static_cast<std::size_t>(nxy_) * static_cast<std::size_t>(nxy_)));
+    const int hxy = std::min(kBestBoxHalf, (nxy_ - 1) / 2), hth = std::min(kBestBoxHalf, (nth_ - 1) / 2);
+
+    // Marginal sums of the box along each axis...
+    double mx[2 * kBestBoxHalf + 1] = {}, my[2 * kBestBoxHalf + 1] = {}, mt[2 * kBestBoxHalf + 1] = {};
+    for (int dt = -hth; dt <= hth; ++dt) {
+        const int t = wrap(pt + dt, nth_);
+        for (int dy = -hxy; dy <= hxy; ++dy) {
+            const int y = wrap(py + dy, nxy_);
+            for (int dx = -hxy; dx <= hxy; ++dx) {
+                const double v = activity_[index(wrap(px + dx, nxy_), y, t)];
+                mx[dx + hxy] += v;
+                my[dy + hxy] += v;
+                mt[dt + hth] += v;
+            }
+        }
+    }
+    // ...then their circular means, so a packet across the wrap is averaged
+    // correctly.
+    auto circular_mean = [](const double* m, int half, int centre, int n) {
+        double s = 0.0, c = 0.0;
+        for (int d = -half; d <= half; ++d) {
+            const double angle = kTwoPi * wrap(centre + d, n) / n;
+            s += m[d + half] * std::sin(angle);
+            c += m[d + half] * std::cos(angle);
+        }
+        return wrap_cells(std::atan2(s, c) * n / kTwoPi, n);
+    };
+    CellPose out;
+    out.x = circular_mean(mx, hxy, px, nxy_);
+    out.y = circular_mean(my, hxy, py, nxy_);
+    out.th = circular_mean(mt, hth, pt, nth_);
+    return out;
+}
+
+float PoseCells::distance(CellPose a, CellPose b) const {
+    auto axis = [](float u, float v, int n) {
+        float d = std::fabs(u - v);
+        d = std::fmod(d, static_cast<float>(n));
+        return std::min(d, static_cast<float>(n) - d);
+    };
+    const float dx = axis(a.x, b.x, nxy_), dy = axis(a.y, b.y, nxy_), dt = axis(a.th, b.th, nth_);
+    return std::sqrt(dx * dx + dy * dy + dt * dt);
+}
+
+float PoseCells::sum() const {
+    double total = 0.0;
+    for (float v : activity_) total += v;
+    return static_cast<float>(total);
+}
+
+}  // namespace ratslam

@@ -1,0 +1,22 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Helper: one GoogleTest executable per area, registered with ctest.
+# Tests find the shared data (../shared next to the checkout) through this macro.
+get_filename_component(RATSLAM_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
+function(ratslam_add_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE ratslam_flags GTest::gtest GTest::gtest_main GTest::gmock)
+  target_compile_definitions(${name} PRIVATE
+    RATSLAM_SHARED_DIR="${RATSLAM_SHARED_DIR}"
+    RATSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    RATSLAM_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+add_subdirectory(core)
+if(RATSLAM_BUILD_TOOLS)
+  add_subdirectory(io)
+  add_subdirectory(sim)
+  add_subdirectory(eval)
+endif()

@@ -1,0 +1,11 @@
+ratslam_add_test(core_tests
+  test_pose_cells.cpp
+  test_local_view.cpp
+  test_experience_map.cpp
+  test_engine.cpp
+  test_visual_odometry.cpp)
+target_link_libraries(core_tests PRIVATE ratslam_core)
+
+# Replaces the global allocator to count allocations: its own executable.
+ratslam_add_test(core_alloc_tests test_no_allocation.cpp)
+target_link_libraries(core_alloc_tests PRIVATE ratslam_core)

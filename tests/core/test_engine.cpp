@@ -1,0 +1,307 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <vector>
+
+#include "loop_world.hpp"
+#include "ratslam/engine.hpp"
+#include "ratslam/map_file.hpp"
+
+namespace ratslam {
+namespace {
+
+using testing::Image;
+using testing::LoopWorld;
+using testing::random_image;
+
+constexpr double kPi = 3.14159265358979323846;
+
+// Root-mean-square distance between two point sets after the best rigid 2-D
+// alignment of `a` onto `b` (closed form: centroids, then the rotation from
+// the cross-covariance).
+double aligned_rmse(const std::vector<std::pair<double, double>>& a, const std::vector<std::pair<double, double>>& b) {
+    const std::size_t n = a.size();
+    double ax = 0, ay = 0, bx = 0, by = 0;
+    for (std::size_t i = 0; i < n; ++i) ax += a[i].first, ay += a[i].second, bx += b[i].first, by += b[i].second;
+    ax /= n, ay /= n, bx /= n, by /= n;
+    double sxx = 0, sxy = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        const double px = a[i].first - ax, py = a[i].second - ay, qx = b[i].first - bx, qy = b[i].second - by;
+        sxx += px * qx + py * qy;
+        sxy += px * qy - py * qx;
+    }
+    const double rot = std::atan2(sxy, sxx), c = std::cos(rot), s = std::sin(rot);
+    double err = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        const double px = a[i].first - ax, py = a[i].second - ay;
+        const double ex = c * px - s * py + bx - b[i].first, ey = s * px + c * py + by - b[i].second;
+        err += ex * ex + ey * ey;
+    }
+    return std::sqrt(err / n);
+}
+
+struct LoopRun {
+    std::vector<std::pair<double, double>> map, odometry, truth;
+    RobotCounters counters;
+    std::uint32_t experiences_after_first_lap = 0, experiences = 0;
+};
+
+LoopRun drive(const LoopWorld& world, int laps, const Params& params) {
+    auto engine = std::make_unique<Engine>(params, 0, world.width, world.height);
+    LoopRun run;
+    std::vector<RelativePose> poses;
+    double ox = 0, oy = 0, oth = 0;
+    const int frames = laps * world.places + 1;
+    for (int i = 0; i < frames; ++i) {
+        const Image img = world.frame(i);
+        const Odometry odo = world.odometry();
+        engine->process(img.view(), i * world.dt, &odo);
+        poses.push_back(engine->robot().relative_pose());
+        if (i > 0) {
+            oth += odo.vrot * world.dt;
+            ox += odo.vtrans * world.dt * std::cos(oth);
+            oy += odo.vtrans * world.dt * std::sin(oth);
+        }
+        run.odometry.emplace_back(ox, oy);
+        double tx, ty;
+        world.truth(i, tx, ty);
+        run.truth.emplace_back(tx, ty);
+        if (i == world.places) run.experiences_after_first_lap = engine->map().experiences().size();
+    }
+    for (const RelativePose& r : poses) {
+        const MapPose m = compose(engine->map().experiences().experience(r.experience), r);
+        run.map.emplace_back(m.x, m.y);
+    }
+    run.counters = engine->robot().counters();
+    run.experiences = engine->map().experiences().size();
+    return run;
+}
+
+TEST(Engine, UnseenInputCreatesATemplateAndSeenInputMatchesIt) {
+    Params p = LoopWorld::params();
+    Engine engine(p, 3, 32, 8);
+    const Image a = random_image(32, 8, 1), b = random_image(32, 8, 2);
+    const Odometry still{0, 0};
+    FrameResult r = engine.process(a.view(), 0.0, &still);
+    EXPECT_TRUE(r.new_template);
+    EXPECT_EQ(r.view.index, 0u);
+    EXPECT_EQ(engine.map().templates().info(0).id, (GlobalId{3, 0}));
+    r = engine.process(b.view(), 0.1, &still);
+    EXPECT_TRUE(r.new_template);
+    EXPECT_EQ(r.view.index, 1u);
+    r = engine.process(testing::add_noise(a, 5, 2).view(), 0.2, &still);
+    EXPECT_FALSE(r.new_template);
+    EXPECT_EQ(r.view.index, 0u);
+    EXPECT_LT(r.view.error, 0.01f);
+    EXPECT_EQ(engine.map().templates().size(), 2u);
+    EXPECT_EQ(engine.robot().counters().templates_created, 2u);
+}
+
+TEST(Engine, FirstFrameCreatesAnExperienceAtTheOriginWithTheInitialHeading) {
+    Params p = LoopWorld::params();
+    p.em.exp_initial_em_deg = 90.0;
+    p.pc.pc_cell_x_size = 10.0;  // the packet stays within the threshold
+    Engine engine(p, 0, 32, 8);
+    const Odometry odo{1.0, 0.0};
+    FrameResult r = engine.process(random_image(32, 8, 1).view(), 5.0, &odo);
+    EXPECT_EQ(r.action, Action::CreateExperience);
+    EXPECT_EQ(r.dt, 0.0);  // the first frame's motion is ignored
+    const Experience& e = engine.map().experiences().experience(0);
+    EXPECT_EQ(e.x, 0.0);
+    EXPECT_NEAR(e.th, kPi / 2, 1e-12);
+    // Moving 3 m "up" (heading 90 degrees) then seeing a new place: the new
+    // experience is there, linked from the first with dt = 3 s.
+    for (int i = 1; i <= 30; ++i) engine.process(random_image(32, 8, 1).view(), 5.0 + 0.1 * i, &odo);
+    r = engine.process(random_image(32, 8, 2).view(), 8.1, &odo);
+    EXPECT_EQ(r.action, Action::CreateExperience);
+    const Experience& e1 = engine.map().experiences().experience(r.experience);
+    EXPECT_NEAR(e1.x, 0.0, 1e-9);
+    EXPECT_NEAR(e1.y, 3.1, 1e-9);
+    const Link& l = engine.map().experiences().link(0);
+    EXPECT_EQ(l.from, 0u);
+    EXPECT_NEAR(l.d, 3.1, 1e-9);
+    // Link time is the travel time between the two experiences only.
+    EXPECT_NEAR(l.dt, 3.1, 1e-9);
+}
+
+TEST(Engine, NewExperienceWhenThePoseCellsMovedAway) {
+    // The same view seen again after the packet has moved further than
+    // exp_delta_pc_threshold is a new place for RatSLAM (no match nearby).
+    Params p = LoopWorld::params();
+    p.pc.pc_vt_inject_energy = 0.0;  // no relocalisation in this test
+    Engine engine(p, 0, 32, 8);
+    const Image a = random_image(32, 8, 1);
+    const Odometry stop{0, 0}, go{10.0, 0};  // 1 cell per frame
+    engine.process(a.view(), 0.0, &stop);
+    engine.process(random_image(32, 8, 2).view(), 0.1, &go);
+    engine.process(random_image(32, 8, 2).view(), 0.2, &go);
+    engine.process(random_image(32, 8, 2).view(), 0.3, &go);
+    const FrameResult r = engine.process(a.view(), 0.4, &go);
+    EXPECT_EQ(r.action, Action::CreateExperience);
+    EXPECT_EQ(engine.map().experiences().size(), 3u);
+    EXPECT_EQ(engine.map().templates().size(), 2u);
+}
+
+TEST(Engine, ReturningToAKnownPlaceLinksInsteadOfCreating) {
+    // Exact odometry round a loop: on the second lap every view is known and
+    // the pose cells agree, so the robot links into lap 1's experiences.
+    LoopWorld world;
+    const LoopRun run = drive(world, 2, LoopWorld::params());
+    EXPECT_GE(run.counters.loop_closures, 1u);
+    EXPECT_EQ(run.counters.templates_created, static_cast<std::uint32_t>(world.places));
+    EXPECT_LE(run.experiences - run.experiences_after_first_lap, 3u);
+}
+
+TEST(Engine, ClosesANoisyLoopFarBelowTheOdometryError) {
+    LoopWorld world;
+    world.odo_scale = 1.08;
+    world.vrot_bias = 0.06;  // 0.006 rad per frame: 17 degrees per lap
+    const LoopRun run = drive(world, 3, LoopWorld::params());
+    const double map_err = aligned_rmse(run.map, run.truth);
+    const double odo_err = aligned_rmse(run.odometry, run.truth);
+    RecordProperty("map_rmse", std::to_string(map_err));
+    RecordProperty("odometry_rmse", std::to_string(odo_err));
+    EXPECT_GE(run.counters.loop_closures, 1u);
+    EXPECT_LT(map_err, 0.35 * odo_err) << "map " << map_err << " odometry " << odo_err;
+}
+
+TEST(Engine, NewestOwnTemplatesDoNotInject) {
+    // Views X, Y, X: the second X is a known template, but one of the robot's
+    // own ten newest, so it must not inject: the pose cells end exactly as
+    // if the third view had been new. With the window at 0 it injects.
+    const Image x = random_image(32, 8, 1), y = random_image(32, 8, 2), z = random_image(32, 8, 3);
+    const Odometry odo{2.0, 0.3};
+    auto run = [&](int window, const Image& third) {
+        Params p = LoopWorld::params();
+        p.pc.pc_vt_no_inject_newest = window;
+        auto e = std::make_unique<Engine>(p, 0, 32, 8);
+        e->process(x.view(), 0.0, &odo);
+        e->process(y.view(), 0.1, &odo);
+        e->process(third.view(), 0.2, &odo);
+        return std::vector<float>(e->robot().pose_cells().activity(),
+                                  e->robot().pose_cells().activity() + e->robot().pose_cells().cell_count());
+    };
+    EXPECT_EQ(run(10, x), run(10, z));
+    EXPECT_NE(run(0, x), run(0, z));
+}
+
+TEST(Engine, ViewCellDecayGrowsWhileActiveAndRestoresOverTime) {
+    Params p = LoopWorld::params();
+    p.pc.pc_vt_no_inject_newest = 0;
+    p.pc.vt_active_decay = 1.0;
+    p.pc.pc_vt_restore = 0.25;
+    Engine engine(p, 0, 32, 8);
+    const Image a = random_image(32, 8, 1), b = random_image(32, 8, 2);
+    const Odometry still{0, 0};
+    engine.process(a.view(), 0.0, &still);  // created: decay = vt_active_decay
+    EXPECT_FLOAT_EQ(engine.robot().template_decay()[0], 1.0f);
+    engine.process(a.view(), 0.1, &still);  // active: 1 restored to >= 1, + 1
+    EXPECT_FLOAT_EQ(engine.robot().template_decay()[0], 2.0f);
+    engine.process(a.view(), 0.2, &still);  // 2 - 0.25 + 1
+    EXPECT_FLOAT_EQ(engine.robot().template_decay()[0], 2.75f);
+    for (int i = 0; i < 4; ++i) engine.process(b.view(), 0.3 + 0.1 * i, &still);  // 4 frames away
+    engine.process(a.view(), 0.7, &still);  // 2.75 - 5*0.25 = 1.5, + 1
+    EXPECT_FLOAT_EQ(engine.robot().template_decay()[0], 2.5f);
+}
+
+std::vector<std::uint8_t> run_and_encode(const LoopWorld& world, int frames, int save_at,
+                                         std::vector<std::uint8_t>* snapshot) {
+    const Params p = LoopWorld::params();
+    auto engine = std::make_unique<Engine>(p, 1, world.width, world.height);
+    for (int i = 0; i < frames; ++i) {
+        if (i == save_at && snapshot != nullptr) *snapshot = encode_map(engine->robot(), world.width, world.height);
+        const Image img = world.frame(i);
+        const Odometry odo = world.odometry();
+        engine->process(img.view(), i * world.dt, &odo);
+    }
+    return encode_map(engine->robot(), world.width, world.height);
+}
+
+TEST(Engine, IsDeterministic) {
+    LoopWorld world;
+    world.odo_scale = 1.05;
+    EXPECT_EQ(run_and_encode(world, 120, -1, nullptr), run_and_encode(world, 120, -1, nullptr));
+}
+
+TEST(MapFile, SavedAndReloadedMapReplaysIdenticallyToAnUninterruptedRun) {
+    LoopWorld world;
+    world.odo_scale = 1.05;
+    world.vrot_bias = 0.03;
+    std::vector<std::uint8_t> snapshot;
+    const std::vector<std::uint8_t> uninterrupted = run_and_encode(world, 130, 70, &snapshot);
+
+    const Params p = LoopWorld::params();
+    auto resumed = std::make_unique<Engine>(p, 1, world.width, world.height);
+    std::string error;
+    ASSERT_TRUE(decode_map(snapshot.data(), snapshot.size(), resumed->robot(), world.width, world.height, error))
+        << error;
+    // The snapshot re-encodes to the same bytes (nothing lost in decoding).
+    EXPECT_EQ(encode_map(resumed->robot(), world.width, world.height), snapshot);
+    for (int i = 70; i < 130; ++i) {
+        const Image img = world.frame(i);
+        const Odometry odo = world.odometry();
+        resumed->process(img.view(), i * world.dt, &odo);
+    }
+    EXPECT_EQ(encode_map(resumed->robot(), world.width, world.height), uninterrupted);
+}
+
+TEST(MapFile, RefusesTruncatedCorruptedAndMismatchedFiles) {
+    LoopWorld world;
+    const std::vector<std::uint8_t> good = run_and_encode(world, 60, -1, nullptr);
+    const Params p = LoopWorld::params();
+    auto target = std::make_unique<Engine>(p, 1, world.width, world.height);
+    const std::vector<std::uint8_t> before = encode_map(target->robot(), world.width, world.height);
+    std::string error;
+
+    for (std::size_t cut : {std::size_t{0}, std::size_t{5}, std::size_t{30}, good.size() / 2, good.size() - 1}) {
+        EXPECT_FALSE(decode_map(good.data(), cut, target->robot(), world.width, world.height, error)) << cut;
+        EXPECT_FALSE(error.empty());
+    }
+    EXPECT_NE(error.find("truncated"), std::string::npos) << error;
+
+    std::vector<std::uint8_t> flipped = good;
+    flipped[flipped.size() / 3] ^= 0x10;
+    EXPECT_FALSE(decode_map(flipped.data(), flipped.size(), target->robot(), world.width, world.height, error));
+    EXPECT_NE(error.find("checksum"), std::string::npos) << error;
+
+    std::vector<std::uint8_t> junk = good;
+    junk[0] = 'X';
+    EXPECT_FALSE(decode_map(junk.data(), junk.size(), target->robot(), world.width, world.height, error));
+    EXPECT_NE(error.find("magic"), std::string::npos) << error;
+
+    Params other = p;
+    other.pc.pc_dim_xy = 21;
+    auto mismatched = std::make_unique<Engine>(other, 1, world.width, world.height);
+    EXPECT_FALSE(decode_map(good.data(), good.size(), mismatched->robot(), world.width, world.height, error));
+    EXPECT_NE(error.find("pc_dim_xy"), std::string::npos) << error;
+
+    // Nothing was changed by any failed load.
+    EXPECT_EQ(encode_map(target->robot(), world.width, world.height), before);
+
+    MapInfo info;
+    ASSERT_TRUE(read_map_info(good.data(), good.size(), info, error)) << error;
+    EXPECT_EQ(info.robot, 1);
+    EXPECT_EQ(info.frames, 60u);
+    EXPECT_EQ(info.templates, 50u);
+}
+
+TEST(Engine, TemplateArenaFullAssignsTheBestMatch) {
+    Params p = LoopWorld::params();
+    p.lv.vt_max_templates = 3;
+    Engine engine(p, 0, 32, 8);
+    const Odometry still{0, 0};
+    for (int i = 0; i < 6; ++i) {
+        const FrameResult r = engine.process(random_image(32, 8, 10 + static_cast<std::uint64_t>(i)).view(), 0.1 * i, &still);
+        if (i >= 3) {
+            EXPECT_FALSE(r.new_template);
+            EXPECT_LT(r.view.index, 3u);
+        }
+    }
+    EXPECT_EQ(engine.map().templates().size(), 3u);
+    EXPECT_EQ(engine.robot().counters().templates_refused, 3u);
+}
+
+}  // namespace
+}  // namespace ratslam

@@ -1,0 +1,200 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "ratslam/local_view.hpp"
+#include "test_helpers.hpp"
+
+namespace ratslam {
+namespace {
+
+using testing::Image;
+using testing::random_image;
+using testing::shift_columns;
+
+constexpr double kPi = 3.14159265358979323846;
+
+LocalViewParams forward_params(int tx, int ty) {
+    LocalViewParams p;
+    p.template_x_size = tx;
+    p.template_y_size = ty;
+    p.vt_shift_match = 4;
+    p.vt_step_match = 1;
+    p.vt_match_threshold = 0.03;
+    p.vt_max_templates = 100;
+    return p;
+}
+
+void store_current(TemplateStore& store, const LocalView& lv, std::uint32_t seq) {
+    TemplateStore::Info info;
+    info.mean = lv.current_mean();
+    store.add(GlobalId{0, seq}, lv.current(), info);
+}
+
+TEST(LocalView, BlockAveragesTheCropAndDropsLeftovers) {
+    LocalViewParams p = forward_params(2, 1);
+    p.vt_shift_match = 0;
+    p.image_crop_x_min = 1;
+    p.image_crop_x_max = 6;  // 5 pixels wide -> blocks of 2, one pixel dropped
+    p.image_crop_y_min = 1;
+    p.image_crop_y_max = -1;
+    Image img{7, 3, std::vector<std::uint8_t>(21, 0)};
+    // Row 0 (cropped away) is bright; rows 1-2 hold the blocks.
+    for (int x = 0; x < 7; ++x) img.at(x, 0) = 255;
+    img.at(1, 1) = 100; img.at(2, 1) = 200; img.at(1, 2) = 0;   img.at(2, 2) = 100;  // block 0 mean 100
+    img.at(3, 1) = 255; img.at(4, 1) = 255; img.at(3, 2) = 255; img.at(4, 2) = 255;  // block 1 mean 255
+    img.at(5, 1) = 0;   img.at(5, 2) = 0;                                            // dropped column
+    LocalView lv(p, 7, 3);
+    lv.make_template(img.view());
+    EXPECT_EQ(lv.current()[0], 100);
+    EXPECT_EQ(lv.current()[1], 255);
+    EXPECT_NEAR(lv.current_mean(), (100 + 255) / 2.0 / 255.0, 1e-6);
+}
+
+TEST(LocalView, GlobalNormalisationScalesToTheTargetMean) {
+    LocalViewParams p = forward_params(4, 1);
+    p.vt_shift_match = 0;
+    p.vt_normalisation = 0.4;
+    Image img{4, 1, {25, 50, 75, 100}};  // mean 62.5/255
+    LocalView lv(p, 4, 1);
+    lv.make_template(img.view());
+    EXPECT_NEAR(lv.current_mean(), 0.4, 2.0 / 255.0);
+    // Proportions kept: 25:50:75:100.
+    EXPECT_NEAR(lv.current()[3] / static_cast<double>(lv.current()[0]), 4.0, 0.05);
+}
+
+TEST(LocalView, PatchNormalisationStandardisesNeighbourhoods) {
+    LocalViewParams p = forward_params(5, 5);
+    p.vt_shift_match = 0;
+    p.vt_patch_normalise = 1;
+    // A flat image has zero std everywhere: every cell becomes 0.5.
+    Image flat{5, 5, std::vector<std::uint8_t>(25, 90)};
+    LocalView lv(p, 5, 5);
+    lv.make_template(flat.view());
+    for (int i = 0; i < 25; ++i) EXPECT_EQ(lv.current()[i], 128) << i;  // round(0.5*255)
+    // A bright centre on a dark field: centre well above 0.5, its neighbours below.
+    Image dot{5, 5, std::vector<std::uint8_t>(25, 10)};
+    dot.at(2, 2) = 250;
+    lv.make_template(dot.view());
+    EXPECT_GT(lv.current()[12], 200);
+    EXPECT_LT(lv.current()[11], 128);
+    // Same result for the same image after a brightness gain: normalised.
+    Image dot2 = dot;
+    for (auto& v : dot2.pixels) v = static_cast<std::uint8_t>(v / 2);
+    std::vector<std::uint8_t> first(lv.current(), lv.current() + 25);
+    lv.make_template(dot2.view());
+    for (int i = 0; i < 25; ++i) EXPECT_NEAR(lv.current()[i], first[static_cast<std::size_t>(i)], 2) << i;
+}
+
+TEST(LocalView, ForwardShiftedTemplateIsMatchedAtTheRightShift) {
+    const LocalViewParams p = forward_params(40, 6);
+    const Image base = random_image(40, 6, 7);
+    LocalView lv(p, 40, 6);
+    TemplateStore store(10, 40, 6);
+    store.add(GlobalId{0, 0}, random_image(40, 6, 99).pixels.data(), TemplateStore::Info{});  // a distractor
+    lv.make_template(base.view());
+    store_current(store, lv, 1);
+    for (int k = -4; k <= 4; ++k) {
+        lv.make_template(shift_columns(base, k).view());
+        const ViewMatch m = lv.match(store);
+        EXPECT_EQ(m.index, 1u) << k;
+        EXPECT_EQ(m.shift, k);
+        EXPECT_NEAR(m.error, 0.0, 1e-6) << k;
+    }
+}
+
+TEST(LocalView, PanoramicMatchReturnsTheRelativeHeading) {
+    LocalViewParams p = forward_params(60, 4);
+    p.vt_panoramic = 1;
+    const Image base = random_image(60, 4, 11);
+    LocalView lv(p, 60, 4);
+    TemplateStore store(10, 60, 4);
+    lv.make_template(base.view());
+    store_current(store, lv, 0);
+    // Turning left by a moves the scene right by a*X/2pi columns.
+    for (int k : {0, 1, 5, 15, 29, 30, -7, -25}) {
+        lv.make_template(shift_columns(base, k).view());
+        const ViewMatch m = lv.match(store);
+        ASSERT_EQ(m.index, 0u);
+        EXPECT_NEAR(m.error, 0.0, 1e-6);
+        double expected = 2.0 * kPi * k / 60.0;
+        while (expected > kPi) expected -= 2 * kPi;
+        while (expected <= -kPi) expected += 2 * kPi;
+        EXPECT_NEAR(m.relative_heading, expected, 1e-5) << k;
+    }
+}
+
+TEST(LocalView, ErrorIsTheMeanAbsoluteDifference) {
+    LocalViewParams p = forward_params(10, 1);
+    p.vt_shift_match = 0;
+    LocalView lv(p, 10, 1);
+    TemplateStore store(4, 10, 1);
+    Image a{10, 1, std::vector<std::uint8_t>(10, 100)};
+    lv.make_template(a.view());
+    store_current(store, lv, 0);
+    Image b = a;
+    b.at(3, 0) = 151;  // one cell off by 51 of 10 -> MAD = 51/255/10 = 0.02
+    lv.make_template(b.view());
+    const ViewMatch m = lv.match(store);
+    EXPECT_NEAR(m.error, 0.02, 1e-6);
+}
+
+TEST(LocalView, MeanFilterSkipsTemplatesOfAnotherBrightness) {
+    LocalViewParams p = forward_params(10, 1);
+    p.vt_shift_match = 0;
+    p.vt_match_threshold = 0.03;
+    LocalView lv(p, 10, 1);
+    TemplateStore store(4, 10, 1);
+    Image dark{10, 1, std::vector<std::uint8_t>(10, 50)};
+    lv.make_template(dark.view());
+    store_current(store, lv, 0);
+    Image bright{10, 1, std::vector<std::uint8_t>(10, 200)};
+    lv.make_template(bright.view());
+    EXPECT_EQ(lv.match(store).index, kNone);
+}
+
+TEST(LocalView, EarlyExitFindsTheSameBestAsAnExhaustiveSearch) {
+    for (int panoramic = 0; panoramic <= 1; ++panoramic) {
+        LocalViewParams p = forward_params(24, 5);
+        p.vt_panoramic = panoramic;
+        p.vt_match_threshold = 1.0;  // mean filter off in effect
+        LocalView lv(p, 24, 5);
+        TemplateStore store(200, 24, 5);
+        for (std::uint32_t i = 0; i < 200; ++i) {
+            lv.make_template(random_image(24, 5, 1000 + i, 60, 200).view());
+            store_current(store, lv, i);
+        }
+        for (int q = 0; q < 20; ++q) {
+            lv.make_template(random_image(24, 5, 5000 + static_cast<std::uint64_t>(q), 60, 200).view());
+            const ViewMatch m = lv.match(store);
+            float best = 2.0f;
+            std::uint32_t best_index = kNone;
+            const int offsets = panoramic ? 24 : 9;
+            for (std::uint32_t t = 0; t < store.size(); ++t)
+                for (int o = 0; o < offsets; ++o) {
+                    const float d = lv.difference(lv.current(), store.pixels(t), o);
+                    if (d < best) {
+                        best = d;
+                        best_index = t;
+                    }
+                }
+            EXPECT_EQ(m.index, best_index);
+            EXPECT_FLOAT_EQ(m.error, best);
+        }
+    }
+}
+
+TEST(TemplateStore, RefusesTemplatesWhenFull) {
+    TemplateStore store(2, 3, 1);
+    const std::uint8_t px[3] = {1, 2, 3};
+    EXPECT_EQ(store.add(GlobalId{1, 0}, px, {}), 0u);
+    EXPECT_EQ(store.add(GlobalId{1, 1}, px, {}), 1u);
+    EXPECT_TRUE(store.full());
+    EXPECT_EQ(store.add(GlobalId{1, 2}, px, {}), kNone);
+    EXPECT_EQ(store.size(), 2u);
+    EXPECT_EQ(store.find(GlobalId{1, 1}), 1u);
+    EXPECT_EQ(store.pixels(1)[2], 3);
+}
+
+}  // namespace
+}  // namespace ratslam
