@@ -1,0 +1,46 @@
+// ratslam_frame_cost [warm_up_frames] [measured_frames]
+//
+// Drives an Engine at the St Lucia configuration through the same panorama
+// as BM_Engine_Process: warm_up_frames (default 700) to build a map, then
+// measured_frames (default 200) more. Under callgrind with
+// --instr-atstart=no only the measured frames are instrumented, so
+// total Ir / measured_frames is the instruction count of one frame:
+//
+//   valgrind --tool=callgrind --instr-atstart=no ratslam_frame_cost 700 200
+#include <valgrind/callgrind.h>
+
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+
+#include "bench_world.hpp"
+#include "ratslam/engine.hpp"
+
+int main(int argc, char** argv) {
+    using namespace ratslam;
+    using namespace ratslam::bench;
+    const std::uint64_t warm_up = argc > 1 ? std::strtoull(argv[1], nullptr, 10) : 700;
+    const std::uint64_t measured = argc > 2 ? std::strtoull(argv[2], nullptr, 10) : 200;
+
+    const Params p = st_lucia_params();
+    const Panorama world(p.vo, 2007);
+    auto engine = std::make_unique<Engine>(p, 0, kWidth, kHeight);
+    std::uint64_t frame = 0;
+    for (; frame < warm_up; ++frame) engine->process(world.frame(frame), kDt * static_cast<double>(frame), nullptr);
+
+    const RobotCounters before = engine->robot().counters();
+    CALLGRIND_START_INSTRUMENTATION;
+    for (std::uint64_t i = 0; i < measured; ++i, ++frame)
+        engine->process(world.frame(frame), kDt * static_cast<double>(frame), nullptr);
+    CALLGRIND_STOP_INSTRUMENTATION;
+    const RobotCounters& after = engine->robot().counters();
+
+    std::printf("warm_up_frames %llu\nmeasured_frames %llu\n", static_cast<unsigned long long>(warm_up),
+                static_cast<unsigned long long>(measured));
+    std::printf("templates %u\nexperiences %u\nlinks %u\n", engine->map().templates().size(),
+                engine->map().experiences().size(), engine->map().experiences().link_count());
+    std::printf("new_templates_measured %u\nloop_closures_measured %u\n",
+                after.templates_created - before.templates_created, after.loop_closures - before.loop_closures);
+    return 0;
+}

@@ -1,0 +1,68 @@
+// ratslam_eval: the whole evaluation of a replay output directory against a dataset
+// (what `ratslam eval` prints). See metrics.hpp for the definitions and
+// docs/evaluation.md for the rules.
+#pragma once
+
+#include <cstddef>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "ratslam_eval/metrics.hpp"
+#include "ratslam_eval/types.hpp"
+
+namespace ratslam::eval {
+
+struct EvalOptions {
+  ClosureParams closures;                        ///< tolerance etc.
+  std::vector<double> rpe_lengths = default_rpe_lengths();
+  double time_tolerance = 1e-3;                  ///< s, trajectory <-> truth matching
+};
+
+/// ATE / RPE of one trajectory (the map's or the odometry's).
+struct TrajectoryEval {
+  std::size_t poses = 0;     ///< poses of the trajectory
+  std::size_t matched = 0;   ///< poses matched to a truth row
+  double max_abs_dt = 0.0;   ///< largest |t_est - t_truth| among the matches
+  AteResult ate_se2;
+  AteResult ate_sim2;
+  RpeResult rpe;             ///< metric (scale 1)
+  RpeResult rpe_sim2;        ///< with the Sim(2) scale applied to the estimate
+};
+
+struct EvalReport {
+  std::string result_dir;
+  std::string dataset_dir;
+  std::size_t truth_rows = 0;
+
+  std::optional<long long> templates;  ///< from summary.json, when it says
+  std::size_t templates_referenced = 0;  ///< distinct template_id in experiences.csv
+  std::size_t experiences = 0;
+  std::size_t links = 0;
+  std::size_t robots = 0;                ///< distinct robot ids
+
+  TrajectoryEval map;
+  std::optional<TrajectoryEval> odometry;  ///< when DATASET/odometry.csv exists
+
+  ClosureResult closures;
+  ClosureParams closure_params;            ///< with the defaults resolved
+  std::vector<std::string> warnings;       ///< e.g. count mismatches with summary.json
+};
+
+/// Evaluates the trajectory of a matched set. `est` and `truth` pair by index.
+TrajectoryEval evaluate_trajectory(const std::vector<Pose2>& est, const std::vector<Pose2>& truth,
+                                   const EvalOptions& options);
+
+/// Reads RESULT/{trajectory.tum, experiences.csv, links.csv, loop_closures.csv,
+/// summary.json (optional)} and DATASET/{groundtruth.csv, odometry.csv (optional)} and
+/// computes everything. Throws InputError on bad input (also when no pose matches).
+EvalReport evaluate(const std::filesystem::path& result_dir,
+                    const std::filesystem::path& dataset_dir, const EvalOptions& options = {});
+
+/// Readable multi-line table.
+std::string format_report(const EvalReport& report);
+/// JSON text (pretty printed, undefined values as null).
+std::string report_to_json(const EvalReport& report);
+
+}  // namespace ratslam::eval

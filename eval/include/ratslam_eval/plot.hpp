@@ -1,0 +1,79 @@
+// ratslam_eval: drawing an experience map the way the thesis's figures do.
+//
+// Experiences are small dots, links are lines between them, a filled circle marks the
+// start (the first experience, id 0 / earliest) and an open circle the end (the last
+// trajectory pose, i.e. where the experience current at the last frame put the robot;
+// the last created experience when there is no trajectory). Equal axis scale with a
+// margin, ticks and labels in metres. Optionally the ground truth, either overlaid on
+// the map after SE(2) alignment (truth -> map frame, least squares over the poses matched
+// by time) in another colour, or in a second panel beside the map. With several robots
+// the experience dots are coloured per robot.
+//
+// Both outputs share one layout (PlotLayout), so a test can locate any map point in the
+// picture. PNG via OpenCV; SVG written as plain text, where the map's links are the only
+// <line> elements (one per drawable link; everything else uses path/circle/polyline/rect/text).
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "ratslam_eval/io.hpp"  // InputError
+#include "ratslam_eval/types.hpp"
+
+namespace ratslam::eval {
+
+enum class TruthLayout { Overlay, SideBySide };
+
+struct PlotOptions {
+  int width = 800;    ///< whole picture, pixels (both panels when side by side)
+  int height = 800;
+  std::string title;
+  TruthLayout truth_layout = TruthLayout::Overlay;
+  double margin_fraction = 0.05;  ///< extra range around the data on each side
+};
+
+/// World (metres) -> pixel mapping of one panel.
+struct PanelLayout {
+  int left = 0, top = 0, width = 0, height = 0;  ///< the plotting area in pixels
+  double x_min = 0, x_max = 1, y_min = 0, y_max = 1;  ///< world range shown
+  double pixels_per_metre = 1.0;
+  [[nodiscard]] double px(double x) const;  ///< column (may be fractional)
+  [[nodiscard]] double py(double y) const;  ///< row (y grows upwards in the world)
+};
+
+struct PlotLayout {
+  int width = 0, height = 0;
+  PanelLayout map;
+  std::optional<PanelLayout> truth_panel;  ///< side-by-side mode only
+};
+
+/// The content of a plot: the map and, optionally, the truth already placed.
+struct PlotScene {
+  MapData map;
+  std::vector<Pose2> truth;  ///< in the map frame (overlay) or its own frame (side)
+  bool has_truth = false;
+};
+
+/// Builds the scene: with `truth`, matches it to the trajectory by time (1 ms) and, in
+/// overlay mode, transforms it into the map frame by the SE(2) alignment. Throws
+/// InputError when truth is given but no trajectory pose matches it.
+PlotScene make_scene(const MapData& map, const std::optional<std::vector<Pose2>>& truth,
+                     const PlotOptions& options);
+
+PlotLayout compute_layout(const PlotScene& scene, const PlotOptions& options);
+
+/// Encoded images (bytes of a PNG file / text of an SVG file).
+std::string render_png(const PlotScene& scene, const PlotOptions& options);
+std::string render_svg(const PlotScene& scene, const PlotOptions& options);
+
+/// Renders by the extension of `out` (.png or .svg, case-insensitive) and writes the
+/// file atomically. Throws std::invalid_argument on another extension.
+void plot_to_file(const PlotScene& scene, const PlotOptions& options,
+                  const std::filesystem::path& out);
+
+/// A "nice" tick step (1, 2 or 5 times a power of ten) giving about `target` ticks.
+double nice_tick_step(double range, int target = 6);
+
+}  // namespace ratslam::eval

@@ -1,0 +1,81 @@
+// Built-in scenarios modelled on the thesis experiments (sections 3.2, 3.3.2.4).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "ratslam_sim/camera.hpp"
+#include "ratslam_sim/dataset.hpp"
+#include "ratslam_sim/robot.hpp"
+#include "ratslam_sim/world.hpp"
+
+namespace ratslam::sim {
+
+// RatSLAM parameters written to each dataset's config.ini ([ratslam] section).
+// One row per scenario in the table at the top of src/scenarios.cpp.
+struct RatslamTuning {
+    const char* scenario;
+    int image_crop_x_min, image_crop_x_max, image_crop_y_min, image_crop_y_max;
+    int template_x_size, template_y_size;
+    int vt_shift_match, vt_step_match;
+    double vt_match_threshold;
+    int vt_panoramic;
+    double vt_normalisation;
+    int vt_patch_normalise;
+    int pc_dim_xy;
+    double pc_cell_x_size;
+    double exp_delta_pc_threshold;
+    double pc_vt_inject_energy;
+    int exp_loops;
+};
+
+// The tuning row of a scenario (nullptr if unknown).
+const RatslamTuning* tuning_for(const std::string& scenario);
+// config.ini text for a tuning row and the robot's initial heading (rad).
+std::string config_ini_text(const RatslamTuning& tuning, double initial_heading_rad);
+
+struct ScenarioInfo {
+    std::string name;
+    std::string description;
+};
+std::vector<ScenarioInfo> list_scenarios();
+
+// One robot's run in a scenario.
+struct RobotRun {
+    std::string name;  // "A", "B", ..., "single"
+    Route route;
+    OdometryNoise odometry;
+    CompassNoise compass;
+    RobotParams robot;
+    std::uint64_t seed = 0;   // odometry/compass/pixel noise stream
+    Lighting lighting;        // lighting of this run
+    std::string description;  // for SOURCE.md
+};
+
+// A fully built scenario: one world and camera, several runs.
+struct Scenario {
+    std::string name;
+    std::string description;
+    std::uint64_t seed = 0;
+    World world;
+    CameraModel camera;
+    std::vector<RobotRun> runs;  // robots in order, then "single" if any
+};
+
+// Builds a scenario (false if the name is unknown).
+bool build_scenario(const std::string& name, std::uint64_t seed, Scenario& out);
+
+// Simulates one run: drives, renders every frame, fills config and SOURCE.md.
+Dataset simulate_run(const Scenario& scenario, const RobotRun& run);
+
+// Generates scenario `scenario` into `out_dir`: OUT/<robot>/ datasets,
+// OUT/single (multi-robot scenarios) and OUT/scenario.txt. Atomic: all is
+// written into a temporary sibling that is renamed into place. An existing
+// out_dir is replaced only if it is empty or holds a previous scenario.txt.
+// On failure returns false and sets *error (naming the file on I/O errors);
+// *unknown_scenario (if given) tells a bad name from an I/O error.
+bool generate(const std::string& scenario, const std::string& out_dir, std::uint64_t seed,
+              std::string* error, bool* unknown_scenario = nullptr);
+
+}  // namespace ratslam::sim

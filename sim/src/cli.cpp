@@ -1,0 +1,105 @@
+#include "ratslam_sim/cli.hpp"
+
+#include <cerrno>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <string>
+
+#include "ratslam_sim/scenarios.hpp"
+
+namespace ratslam::sim {
+
+namespace {
+
+void usage(std::ostream& os) {
+    os << "usage: ratslam sim SCENARIO --out DIR [--seed N]\n"
+          "       ratslam sim --list\n"
+          "Generates simulated datasets (frames, odometry, ground truth) into DIR/<robot>/.\n"
+          "  --out DIR   output directory (replaced atomically)\n"
+          "  --seed N    random seed, a non-negative integer (default 1)\n"
+          "  --list      list the scenarios\n";
+}
+
+int bad(const std::string& msg) {
+    std::cerr << "ratslam sim: error: " << msg << "\n";
+    usage(std::cerr);
+    return 2;
+}
+
+bool parse_u64(const std::string& s, std::uint64_t& out) {
+    if (s.empty() || s.size() > 20) return false;
+    for (char c : s)
+        if (c < '0' || c > '9') return false;
+    errno = 0;
+    char* end = nullptr;
+    const unsigned long long v = std::strtoull(s.c_str(), &end, 10);
+    if (errno != 0 || end == nullptr || *end != '\0') return false;
+    out = static_cast<std::uint64_t>(v);
+    return true;
+}
+
+}  // namespace
+
+int cli_main(int argc, char** argv) {
+    std::string scenario;
+    std::string out;
+    bool have_out = false;
+    std::uint64_t seed = 1;
+    bool list = false;
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i] != nullptr ? argv[i] : "";
+        auto value = [&](const std::string& opt, std::string& v) {
+            if (a.size() > opt.size() && a.compare(0, opt.size() + 1, opt + "=") == 0) {
+                v = a.substr(opt.size() + 1);
+                return true;
+            }
+            if (i + 1 >= argc) return false;
+            v = argv[++i];
+            return true;
+        };
+        if (a == "--help" || a == "-h") {
+            usage(std::cout);
+            return 0;
+        } else if (a == "--list") {
+            list = true;
+        } else if (a == "--out" || a.rfind("--out=", 0) == 0) {
+            if (!value("--out", out)) return bad("--out needs a directory");
+            if (out.empty()) return bad("--out needs a non-empty directory");
+            have_out = true;
+        } else if (a == "--seed" || a.rfind("--seed=", 0) == 0) {
+            std::string v;
+            if (!value("--seed", v)) return bad("--seed needs a value");
+            if (!parse_u64(v, seed)) return bad("--seed: '" + v + "' is not a non-negative integer");
+        } else if (!a.empty() && a[0] == '-') {
+            return bad("unknown option '" + a + "'");
+        } else if (scenario.empty()) {
+            scenario = a;
+        } else {
+            return bad("unexpected argument '" + a + "'");
+        }
+    }
+    if (list) {
+        for (const ScenarioInfo& s : list_scenarios()) std::cout << s.name << "\t" << s.description << "\n";
+        return 0;
+    }
+    if (scenario.empty()) return bad("missing SCENARIO (see --list)");
+    if (!have_out) return bad("missing --out DIR");
+    Scenario probe;
+    if (!build_scenario(scenario, seed, probe)) {
+        std::string known;
+        for (const ScenarioInfo& s : list_scenarios()) known += " " + s.name;
+        return bad("unknown scenario '" + scenario + "' (known:" + known + ")");
+    }
+    std::string error;
+    bool unknown = false;
+    if (!generate(scenario, out, seed, &error, &unknown)) {
+        std::cerr << "ratslam sim: error: " << error << "\n";
+        return unknown ? 2 : 1;
+    }
+    std::cout << "ratslam sim: wrote scenario '" << scenario << "' (seed " << seed << ") to " << out << "\n";
+    return 0;
+}
+
+}  // namespace ratslam::sim

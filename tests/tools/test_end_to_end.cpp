@@ -1,0 +1,152 @@
+// End-to-end runs of the `ratslam` executable: sim -> replay -> eval on the loop
+// scenario, determinism of replay, and the real KITTI excerpt.
+#include <cmath>
+#include <sstream>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "tool_test_util.hpp"
+
+namespace ratslam::tools_test {
+namespace {
+
+using ::testing::HasSubstr;
+
+// The replay outputs docs/formats.md promises.
+const char* const kReplayFiles[] = {"experiences.csv", "links.csv", "trajectory.tum", "loop_closures.csv",
+                                    "summary.txt",     "summary.json", "map.rsm"};
+
+TEST(ToolsEndToEnd, LoopScenarioClosesTheLoopAndBeatsOdometry) {
+    TempDir t;
+    const fs::path logs = t / "logs";
+    const fs::path dataset = simulate_loop(t / "sim", 1);
+    ASSERT_FALSE(dataset.empty());
+    const std::size_t frames = dataset_frames(dataset);
+    ASSERT_GT(frames, 500u);
+    ASSERT_TRUE(fs::is_regular_file(dataset / "groundtruth.csv"));
+    ASSERT_TRUE(fs::is_regular_file(dataset / "config.ini"));
+
+    const fs::path map = t / "map";
+    RunResult r = run_ratslam({"replay", dataset.string(), "--out", map.string(), "--no-progress"}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    for (const char* name : kReplayFiles) EXPECT_TRUE(fs::is_regular_file(map / name)) << name;
+    // Without --config the dataset's config.ini is used, and the tool says so.
+    EXPECT_THAT(r.err, HasSubstr("config.ini"));
+
+    const nlohmann::json summary = read_json(map / "summary.json");
+    ASSERT_TRUE(summary.is_object()) << read_text(map / "summary.json");
+    EXPECT_EQ(summary.at("frames").get<std::size_t>(), frames);
+    const auto closures = summary.at("loop_closures").get<unsigned>();
+    EXPECT_GT(closures, 0u) << "the replay never closed the loop";
+    EXPECT_GT(summary.at("experiences").get<unsigned>(), 10u);
+    // loop_closures.csv holds one row per closure; trajectory.tum one line per frame.
+    EXPECT_EQ(read_lines(map / "loop_closures.csv").size(), closures + 1);
+    EXPECT_EQ(read_lines(map / "trajectory.tum").size(), frames);
+    EXPECT_EQ(read_lines(map / "experiences.csv").size(), summary.at("experiences").get<std::size_t>() + 1);
+    EXPECT_EQ(read_lines(map / "links.csv").size(), summary.at("links").get<std::size_t>() + 1);
+
+    const fs::path eval_json = t / "eval.json";
+    r = run_ratslam({"eval", map.string(), "--truth", dataset.string(), "--json", eval_json.string()}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const nlohmann::json e = read_json(eval_json);
+    ASSERT_TRUE(e.is_object()) << read_text(eval_json);
+    EXPECT_EQ(e.at("map").at("matched").get<std::size_t>(), frames);
+    EXPECT_EQ(e.at("counts").at("loop_closures").get<unsigned>(), closures);
+    const double map_ate = e.at("map").at("ate_se2").at("rmse").get<double>();
+    const double odo_ate = e.at("odometry").at("ate_se2").at("rmse").get<double>();
+    RecordProperty("map_ate_se2_rmse", std::to_string(map_ate));
+    RecordProperty("odometry_ate_se2_rmse", std::to_string(odo_ate));
+    EXPECT_GT(odo_ate, 0.5) << "the scenario's odometry should drift noticeably";
+    EXPECT_LT(map_ate, 0.25 * odo_ate) << "map ATE " << map_ate << " m vs odometry-only " << odo_ate << " m";
+    // Every closure the replay claims is a true revisit.
+    EXPECT_EQ(e.at("loop_closures").at("correct").get<unsigned>(), closures);
+}
+
+TEST(ToolsEndToEnd, ReplayIsDeterministic) {
+    TempDir t;
+    const fs::path logs = t / "logs";
+    const fs::path dataset = simulate_loop(t / "sim", 1);
+    ASSERT_FALSE(dataset.empty());
+    for (const char* out : {"run1", "run2"}) {
+        const RunResult r =
+            run_ratslam({"replay", dataset.string(), "--out", (t / out).string(), "--no-progress", "--quiet"}, logs);
+        ASSERT_EQ(r.code, 0) << r.err;
+    }
+    for (const char* name : {"experiences.csv", "links.csv", "trajectory.tum", "loop_closures.csv", "map.rsm"}) {
+        const std::string a = read_text(t / "run1" / name), b = read_text(t / "run2" / name);
+        EXPECT_FALSE(a.empty()) << name;
+        EXPECT_TRUE(a == b) << name << " differs between two replays of the same dataset";
+    }
+}
+
+// Heading of a TUM line's quaternion (a rotation about z).
+double tum_heading(const std::string& line, double* x, double* y) {
+    std::istringstream in(line);
+    double t = 0, z = 0, qx = 0, qy = 0, qz = 0, qw = 1;
+    in >> t >> *x >> *y >> z >> qx >> qy >> qz >> qw;
+    return 2.0 * std::atan2(qz, qw);
+}
+
+TEST(ToolsEndToEnd, Kitti07FollowsTheGroundTruth) {
+    const fs::path dataset = fs::path(RATSLAM_SHARED_DIR) / "datasets" / "kitti07-160";
+    if (!fs::is_regular_file(dataset / "odometry.csv") || !fs::is_directory(dataset / "frames"))
+        GTEST_SKIP() << "KITTI excerpt not found at " << dataset;
+    const fs::path config = fs::path(RATSLAM_SOURCE_DIR) / "config" / "kitti.toml";
+    ASSERT_TRUE(fs::is_regular_file(config)) << config;
+
+    TempDir t;
+    const fs::path logs = t / "logs";
+    const fs::path out = t / "k";
+    RunResult r = run_ratslam(
+        {"replay", dataset.string(), "--config", config.string(), "--out", out.string(), "--no-progress"}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const nlohmann::json summary = read_json(out / "summary.json");
+    ASSERT_TRUE(summary.is_object());
+    EXPECT_EQ(summary.at("frames").get<std::size_t>(), 160u);
+    EXPECT_EQ(summary.at("loop_closures").get<unsigned>(), 0u) << "no place is revisited in these frames";
+    const std::vector<std::string> traj = read_lines(out / "trajectory.tum");
+    ASSERT_EQ(traj.size(), 160u);
+
+    const fs::path eval_json = t / "eval.json";
+    r = run_ratslam({"eval", out.string(), "--truth", dataset.string(), "--json", eval_json.string()}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const nlohmann::json e = read_json(eval_json);
+    ASSERT_TRUE(e.is_object());
+    EXPECT_EQ(e.at("map").at("matched").get<std::size_t>(), 160u);
+    const double ate = e.at("map").at("ate_se2").at("rmse").get<double>();
+    RecordProperty("kitti_ate_se2_rmse", std::to_string(ate));
+    EXPECT_LT(ate, 2.0) << "the trajectory does not follow the ground truth";
+
+    // The shape: the same length (90.6 m) and the same turns (the heading swings
+    // by the same amount) as the ground truth.
+    const std::vector<std::string> gt = read_lines(dataset / "groundtruth.csv");
+    ASSERT_EQ(gt.size(), 161u);
+    double gt_len = 0, gt_swing = 0, px = 0, py = 0, th0 = 0;
+    for (std::size_t i = 1; i < gt.size(); ++i) {
+        double tt = 0, x = 0, y = 0, th = 0;
+        ASSERT_EQ(std::sscanf(gt[i].c_str(), "%lf,%lf,%lf,%lf", &tt, &x, &y, &th), 4) << gt[i];
+        if (i == 1) th0 = th;
+        if (i > 1) gt_len += std::hypot(x - px, y - py);
+        gt_swing = std::max(gt_swing, std::fabs(std::remainder(th - th0, 2 * M_PI)));
+        px = x;
+        py = y;
+    }
+    double len = 0, swing = 0;
+    for (std::size_t i = 0; i < traj.size(); ++i) {
+        double x = 0, y = 0;
+        const double th = tum_heading(traj[i], &x, &y);
+        if (i == 0) th0 = th;
+        if (i > 0) len += std::hypot(x - px, y - py);
+        swing = std::max(swing, std::fabs(std::remainder(th - th0, 2 * M_PI)));
+        px = x;
+        py = y;
+    }
+    EXPECT_GT(gt_len, 80.0);
+    EXPECT_GT(gt_swing, 0.5 * M_PI * 0.8) << "the ground truth should contain a ~90 degree turn";
+    EXPECT_NEAR(len, gt_len, 0.05 * gt_len);
+    EXPECT_NEAR(swing, gt_swing, 10.0 * M_PI / 180.0);
+}
+
+}  // namespace
+}  // namespace ratslam::tools_test

@@ -1,0 +1,49 @@
+// The `ratslam` host tool: one executable, one sub-command per job.
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "demo.hpp"
+#include "ratslam_eval/cli.hpp"
+#include "ratslam_sim/cli.hpp"
+#include "plot_map.hpp"
+#include "replay.hpp"
+
+namespace {
+
+struct Command {
+    const char* name;
+    int (*run)(int, char**);
+    const char* help;
+};
+
+const Command kCommands[] = {
+    {"demo", ratslam::tools::demo_main, "simulate a scenario, map it, evaluate and plot (the README's main job)"},
+    {"replay", ratslam::tools::replay_main, "run a recorded dataset through the engine"},
+    {"sim", ratslam::sim::cli_main, "simulate a scenario into datasets"},
+    {"eval", ratslam::eval::eval_main, "measure a replay's map against the ground truth"},
+    {"plot", ratslam::tools::plot_main, "draw an experience map (replay directory or map file; PNG or SVG)"},
+};
+
+void usage(std::FILE* f) {
+    std::fputs("usage: ratslam COMMAND [ARGS...]   (ratslam COMMAND --help for its options)\n\ncommands:\n", f);
+    for (const Command& c : kCommands) std::fprintf(f, "  %-8s %s\n", c.name, c.help);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    if (argc < 2) {
+        usage(stderr);
+        return 2;
+    }
+    if (std::strcmp(argv[1], "-h") == 0 || std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "help") == 0) {
+        usage(stdout);
+        return 0;
+    }
+    for (const Command& c : kCommands)
+        if (std::strcmp(argv[1], c.name) == 0) return c.run(argc - 1, argv + 1);
+    std::fprintf(stderr, "ratslam: unknown command '%s'\n", argv[1]);
+    usage(stderr);
+    return 2;
+}

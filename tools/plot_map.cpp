@@ -1,0 +1,111 @@
+#include "plot_map.hpp"
+
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <stdexcept>
+
+#include "ratslam/map_file.hpp"
+#include "ratslam_eval/cli.hpp"
+#include "ratslam_eval/plot.hpp"
+#include "ratslam_io/files.hpp"
+
+namespace ratslam::tools {
+
+bool params_for_map_file(const std::string& bytes, Params& params, int& width, int& height, std::string& error) {
+    MapInfo info;
+    if (!read_map_info(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), info, error)) return false;
+    params = Params{};
+    params.lv.template_x_size = info.template_x_size;
+    params.lv.template_y_size = info.template_y_size;
+    params.lv.vt_panoramic = info.vt_panoramic;
+    params.pc.pc_dim_xy = info.pc_dim_xy;
+    params.pc.pc_dim_th = info.pc_dim_th;
+    params.lv.vt_max_templates = std::max<std::uint32_t>(1, info.templates);
+    params.em.exp_max_experiences = std::max<std::uint32_t>(1, info.experiences);
+    params.em.exp_max_links = std::max<std::uint32_t>(1, info.links);
+    width = info.image_width;
+    height = info.image_height;
+    if (width <= 0 || height <= 0 || info.template_x_size <= 0 || info.template_y_size <= 0 || info.pc_dim_xy < 3 ||
+        info.pc_dim_th < 3) {
+        error = "corrupted map file: impossible sizes in the header";
+        return false;
+    }
+    return true;
+}
+
+bool load_map_file_for_plot(const std::string& path, eval::MapData& out, std::string& error) {
+    std::string bytes;
+    if (!io::read_file(path, bytes, error)) return false;
+    Params params;
+    int width = 0, height = 0;
+    if (!params_for_map_file(bytes, params, width, height, error)) {
+        error = path + ": " + error;
+        return false;
+    }
+    auto engine = std::make_unique<Engine>(params, 0, width, height);
+    if (!decode_map(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), engine->robot(), width, height,
+                    error)) {
+        error = path + ": " + error;
+        return false;
+    }
+    const ExperienceMap& em = engine->map().experiences();
+    out = eval::MapData{};
+    for (std::uint32_t i = 0; i < em.size(); ++i) {
+        const Experience& e = em.experience(i);
+        out.experiences.push_back(eval::Experience{i, e.id.robot, e.id.seq, e.t_created, e.x, e.y, e.th, e.template_index});
+    }
+    for (std::uint32_t i = 0; i < em.link_count(); ++i) {
+        const Link& l = em.link(i);
+        out.links.push_back(eval::Link{l.from, l.to, l.d, l.heading, l.facing, l.dt});
+    }
+    const RelativePose r = engine->robot().relative_pose();
+    if (r.experience != kNone) {
+        const MapPose m = compose(em.experience(r.experience), r);
+        out.trajectory.push_back(eval::Pose2{engine->robot().state().t_prev, m.x, m.y, m.th});
+    }
+    return true;
+}
+
+int plot_main(int argc, char** argv) {
+    // A map file as input: our business; a replay directory: ratslam_eval's.
+    std::string input, output, title;
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        if ((a == "-o" || a == "--out") && i + 1 < argc) {
+            output = argv[++i];
+        } else if (a == "--title" && i + 1 < argc) {
+            title = argv[++i];
+        } else if (!a.empty() && a[0] != '-' && input.empty()) {
+            input = a;
+        } else {
+            input.clear();  // anything else: leave it to the directory plotter
+            break;
+        }
+    }
+    std::error_code ec;
+    if (input.empty() || !std::filesystem::is_regular_file(input, ec)) return eval::plot_main(argc, argv);
+    if (output.empty()) {
+        std::fprintf(stderr, "ratslam plot: -o FILE.png|FILE.svg is required\n");
+        return 2;
+    }
+    eval::MapData map;
+    std::string error;
+    if (!load_map_file_for_plot(input, map, error)) {
+        std::fprintf(stderr, "ratslam plot: %s\n", error.c_str());
+        return 1;
+    }
+    try {
+        eval::PlotOptions options;
+        options.title = title.empty() ? "RatSLAM experience map: " + input : title;
+        const eval::PlotScene scene = eval::make_scene(map, std::nullopt, options);
+        eval::plot_to_file(scene, options, output);
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "ratslam plot: %s\n", e.what());
+        return 1;
+    }
+    std::printf("wrote %s (%zu experiences, %zu links)\n", output.c_str(), map.experiences.size(), map.links.size());
+    return 0;
+}
+
+}  // namespace ratslam::tools

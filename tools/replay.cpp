@@ -1,0 +1,391 @@
+#include "replay.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cstdarg>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <memory>
+#include <sstream>
+
+#include "ratslam/map_file.hpp"
+#include "ratslam_io/config.hpp"
+#include "ratslam_io/dataset.hpp"
+#include "ratslam_io/files.hpp"
+#include <nlohmann/json.hpp>
+
+namespace ratslam::tools {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+constexpr const char* kStageNames[] = {"visual_odometry", "local_view", "pose_cells", "experience_map"};
+
+// Records how long each stage of every frame took, into arrays sized up front.
+class StageTimer final : public StageObserver {
+public:
+    explicit StageTimer(std::size_t frames) {
+        for (auto& v : samples_) v.reserve(frames);
+        frame_.reserve(frames);
+    }
+    void begin_frame() { start_ = last_ = Clock::now(); }
+    void stage_done(Stage stage) override {
+        const Clock::time_point now = Clock::now();
+        samples_[static_cast<std::size_t>(stage)].push_back(ms(now - last_));
+        last_ = now;
+    }
+    void end_frame() { frame_.push_back(ms(Clock::now() - start_)); }
+
+    std::vector<StageTiming> summary() {
+        std::vector<StageTiming> out;
+        for (std::size_t s = 0; s < samples_.size(); ++s)
+            if (!samples_[s].empty()) out.push_back(summarise(kStageNames[s], samples_[s]));
+        out.push_back(summarise("frame", frame_));
+        return out;
+    }
+
+private:
+    static double ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
+    static StageTiming summarise(const char* name, std::vector<double>& v) {
+        StageTiming t;
+        t.name = name;
+        t.samples = v.size();
+        if (v.empty()) return t;
+        std::sort(v.begin(), v.end());
+        t.median_ms = v[v.size() / 2];
+        t.p95_ms = v[std::min(v.size() - 1, static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(v.size()))) - 1)];
+        return t;
+    }
+    std::array<std::vector<double>, static_cast<std::size_t>(Stage::kCount)> samples_;
+    std::vector<double> frame_;
+    Clock::time_point start_, last_;
+};
+
+class ProgressBar {
+public:
+    ProgressBar(std::size_t total, bool enabled) : total_(total), enabled_(enabled && isatty(STDERR_FILENO) == 1) {}
+    void update(std::size_t done) {
+        if (!enabled_ || total_ == 0) return;
+        const int percent = static_cast<int>(100 * done / total_);
+        if (percent == last_) return;
+        last_ = percent;
+        const int width = 40, filled = percent * width / 100;
+        std::fprintf(stderr, "\r[%.*s%*s] %3d%% %zu/%zu frames", filled, "########################################",
+                     width - filled, "", percent, done, total_);
+        if (done == total_) std::fputc('\n', stderr);
+        std::fflush(stderr);
+    }
+
+private:
+    std::size_t total_;
+    bool enabled_;
+    int last_ = -1;
+};
+
+struct ClosureRecord {
+    double t;
+    std::size_t frame;
+    std::uint32_t from, to;
+};
+
+std::string fmt(const char* format, ...) __attribute__((format(printf, 1, 2)));
+std::string fmt(const char* format, ...) {
+    char buf[512];
+    va_list ap;
+    va_start(ap, format);
+    std::vsnprintf(buf, sizeof buf, format, ap);
+    va_end(ap);
+    return buf;
+}
+
+std::string experiences_csv(const SharedMap& map) {
+    std::string out = "id,robot,seq,t,x,y,th,template_id\n";
+    const ExperienceMap& em = map.experiences();
+    for (std::uint32_t i = 0; i < em.size(); ++i) {
+        const Experience& e = em.experience(i);
+        out += fmt("%u,%u,%u,%.17g,%.17g,%.17g,%.17g,%u\n", i, e.id.robot, e.id.seq, e.t_created, e.x, e.y, e.th,
+                   e.template_index);
+    }
+    return out;
+}
+
+std::string links_csv(const SharedMap& map) {
+    std::string out = "from,to,d,heading,facing,dt\n";
+    const ExperienceMap& em = map.experiences();
+    for (std::uint32_t i = 0; i < em.link_count(); ++i) {
+        const Link& l = em.link(i);
+        out += fmt("%u,%u,%.17g,%.17g,%.17g,%.17g\n", l.from, l.to, l.d, l.heading, l.facing, l.dt);
+    }
+    return out;
+}
+
+std::string trajectory_tum(const SharedMap& map, const std::vector<double>& times,
+                           const std::vector<RelativePose>& poses) {
+    std::string out;
+    for (std::size_t i = 0; i < poses.size(); ++i) {
+        if (poses[i].experience == kNone) continue;
+        const MapPose m = compose(map.experiences().experience(poses[i].experience), poses[i]);
+        out += fmt("%.9f %.9g %.9g 0 0 0 %.9g %.9g\n", times[i], m.x, m.y, std::sin(m.th / 2), std::cos(m.th / 2));
+    }
+    return out;
+}
+
+std::string closures_csv(const SharedMap& map, const std::vector<ClosureRecord>& closures) {
+    std::string out = "t,frame,from,to,to_t\n";
+    for (const ClosureRecord& c : closures)
+        out += fmt("%.9f,%zu,%u,%u,%.9f\n", c.t, c.frame, c.from, c.to, map.experiences().experience(c.to).t_created);
+    return out;
+}
+
+std::string summary_text(const ReplaySummary& s) {
+    std::string out;
+    out += fmt("dataset            %s\n", s.dataset.c_str());
+    out += fmt("frames             %zu\n", s.frames);
+    out += fmt("templates          %u\n", s.templates);
+    out += fmt("experiences        %u\n", s.experiences);
+    out += fmt("links              %u\n", s.links);
+    out += fmt("loop closures      %u\n", s.loop_closures);
+    if (s.templates_refused + s.experiences_refused + s.links_refused > 0)
+        out += fmt("refused (full)     templates %u, experiences %u, links %u\n", s.templates_refused,
+                   s.experiences_refused, s.links_refused);
+    out += fmt("time per frame     %-16s %10s %10s\n", "stage", "median ms", "p95 ms");
+    for (const StageTiming& t : s.stages)
+        out += fmt("                   %-16s %10.4f %10.4f\n", t.name, t.median_ms, t.p95_ms);
+    out += fmt("wall time          %.3f s (%.1f frames/s)\n", s.wall_s,
+               s.wall_s > 0 ? static_cast<double>(s.frames) / s.wall_s : 0.0);
+    return out;
+}
+
+std::string summary_json(const ReplaySummary& s) {
+    nlohmann::ordered_json j;
+    j["dataset"] = s.dataset;
+    j["frames"] = s.frames;
+    j["templates"] = s.templates;
+    j["experiences"] = s.experiences;
+    j["links"] = s.links;
+    j["loop_closures"] = s.loop_closures;
+    j["refused"] = {{"templates", s.templates_refused}, {"experiences", s.experiences_refused},
+                    {"links", s.links_refused}};
+    nlohmann::ordered_json stages = nlohmann::ordered_json::object();
+    for (const StageTiming& t : s.stages) stages[t.name] = {{"median", t.median_ms}, {"p95", t.p95_ms}};
+    j["time_per_frame_ms"] = stages;
+    j["wall_s"] = s.wall_s;
+    return j.dump(2) + "\n";
+}
+
+bool load_resume(const std::string& path, Robot& robot, int w, int h) {
+    std::string bytes, error;
+    if (!io::read_file(path, bytes, error)) {
+        std::fprintf(stderr, "ratslam replay: %s\n", error.c_str());
+        return false;
+    }
+    if (!decode_map(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), robot, w, h, error)) {
+        std::fprintf(stderr, "ratslam replay: %s: %s\n", path.c_str(), error.c_str());
+        return false;
+    }
+    return true;
+}
+
+void usage(std::FILE* f) {
+    std::fputs(
+        "usage: ratslam replay DATASET [--config FILE] [--out DIR] [--resume MAP]\n"
+        "                      [--robot-id N] [--odometry wheel|visual] [--no-progress] [--quiet]\n"
+        "  DATASET   a dataset directory (frames/, odometry.csv) or a video file\n"
+        "  --config  TOML (.toml) or OpenRatSLAM INI config; default DATASET/config.ini if present\n"
+        "  --out     write experiences.csv, links.csv, trajectory.tum, loop_closures.csv,\n"
+        "            summary.txt, summary.json and map.rsm there\n"
+        "  --resume  continue from a saved map file\n"
+        "  --odometry visual  ignore the odometry columns and use visual odometry\n",
+        f);
+}
+
+}  // namespace
+
+bool resolve_config(const std::string& explicit_path, const std::string& dataset, Params& params,
+                    std::string& used_path) {
+    used_path = explicit_path;
+    if (used_path.empty()) {
+        std::error_code ec;
+        const std::filesystem::path candidate =
+            std::filesystem::is_directory(dataset, ec) ? std::filesystem::path(dataset) / "config.ini"
+                                                        : std::filesystem::path(dataset).parent_path() / "config.ini";
+        if (std::filesystem::is_regular_file(candidate, ec)) used_path = candidate.string();
+    }
+    params = Params{};
+    if (used_path.empty()) return true;
+    std::string error;
+    if (!io::load_config(used_path, params, error)) {
+        std::fprintf(stderr, "ratslam: %s\n", error.c_str());
+        return false;
+    }
+    return true;
+}
+
+int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
+    Params params;
+    std::string config_path;
+    if (!resolve_config(o.config, o.dataset, params, config_path)) return 1;
+
+    io::DatasetReader reader;
+    std::string error;
+    if (!reader.open(o.dataset, error)) {
+        std::fprintf(stderr, "ratslam replay: %s\n", error.c_str());
+        return 1;
+    }
+    if (const ParamError pe = validate(params, reader.width(), reader.height())) {
+        std::fprintf(stderr, "ratslam replay: %s: key '%s' %s (images are %dx%d)\n",
+                     config_path.empty() ? "default configuration" : config_path.c_str(), pe.key, pe.message,
+                     reader.width(), reader.height());
+        return 1;
+    }
+    if (!o.quiet && !config_path.empty()) std::fprintf(stderr, "ratslam replay: configuration %s\n", config_path.c_str());
+
+    auto engine = std::make_unique<Engine>(params, o.robot_id, reader.width(), reader.height());
+    if (!o.resume_map.empty() && !load_resume(o.resume_map, engine->robot(), reader.width(), reader.height())) return 1;
+
+    const std::size_t n = reader.size();
+    std::vector<double> times;
+    std::vector<RelativePose> poses;
+    std::vector<ClosureRecord> closures;
+    times.reserve(n);
+    poses.reserve(n);
+    StageTimer timer(n);
+    ProgressBar progress(n, o.progress);
+    io::Frame frame;
+    const Clock::time_point t0 = Clock::now();
+    while (reader.next(frame, error)) {
+        const ImageView view{frame.pixels.data(), frame.width, frame.height, frame.width};
+        const Odometry wheel{frame.vtrans, frame.vrot};
+        timer.begin_frame();
+        const FrameResult r = engine->process(view, frame.t, o.visual_odometry ? nullptr : &wheel, &timer);
+        timer.end_frame();
+        times.push_back(frame.t);
+        poses.push_back(engine->robot().relative_pose());
+        if (r.loop_closure) closures.push_back(ClosureRecord{frame.t, frame.index, r.closure_from, r.experience});
+        progress.update(frame.index + 1);
+    }
+    if (!error.empty()) {
+        std::fprintf(stderr, "ratslam replay: %s\n", error.c_str());
+        return 1;
+    }
+    const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
+
+    const SharedMap& map = engine->map();
+    const RobotCounters& c = engine->robot().counters();
+    ReplaySummary s;
+    s.dataset = o.dataset;
+    s.frames = times.size();
+    s.templates = map.templates().size();
+    s.experiences = map.experiences().size();
+    s.links = map.experiences().link_count();
+    s.loop_closures = static_cast<std::uint32_t>(closures.size());
+    s.templates_refused = c.templates_refused;
+    s.experiences_refused = c.experiences_refused;
+    s.links_refused = c.links_refused;
+    s.stages = timer.summary();
+    s.wall_s = wall;
+
+    if (!o.out_dir.empty()) {
+        if (!io::make_directories(o.out_dir, error)) {
+            std::fprintf(stderr, "ratslam replay: %s\n", error.c_str());
+            return 1;
+        }
+        const std::vector<std::uint8_t> map_bytes = encode_map(engine->robot(), reader.width(), reader.height());
+        std::ostringstream effective;
+        io::save_config_toml(params, effective);
+        const std::pair<const char*, std::string> files[] = {
+            {"experiences.csv", experiences_csv(map)},
+            {"links.csv", links_csv(map)},
+            {"trajectory.tum", trajectory_tum(map, times, poses)},
+            {"loop_closures.csv", closures_csv(map, closures)},
+            {"summary.txt", summary_text(s)},
+            {"summary.json", summary_json(s)},
+            {"config.toml", effective.str()},
+            {"map.rsm", std::string(map_bytes.begin(), map_bytes.end())},
+        };
+        for (const auto& [name, contents] : files) {
+            if (!io::write_file_atomic((std::filesystem::path(o.out_dir) / name).string(), contents, error)) {
+                std::fprintf(stderr, "ratslam replay: %s\n", error.c_str());
+                return 1;
+            }
+        }
+    }
+    if (!o.quiet) std::fputs(summary_text(s).c_str(), stdout);
+    if (summary_out != nullptr) *summary_out = s;
+    return 0;
+}
+
+int replay_main(int argc, char** argv) {
+    ReplayOptions o;
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        auto value = [&](const char* name) -> const char* {
+            if (i + 1 >= argc) {
+                std::fprintf(stderr, "ratslam replay: %s needs a value\n", name);
+                return nullptr;
+            }
+            return argv[++i];
+        };
+        if (a == "-h" || a == "--help") {
+            usage(stdout);
+            return 0;
+        } else if (a == "--config") {
+            const char* v = value("--config");
+            if (v == nullptr) return 2;
+            o.config = v;
+        } else if (a == "--out") {
+            const char* v = value("--out");
+            if (v == nullptr) return 2;
+            o.out_dir = v;
+        } else if (a == "--resume") {
+            const char* v = value("--resume");
+            if (v == nullptr) return 2;
+            o.resume_map = v;
+        } else if (a == "--robot-id") {
+            const char* v = value("--robot-id");
+            if (v == nullptr) return 2;
+            char* end = nullptr;
+            const long id = std::strtol(v, &end, 10);
+            if (end == v || *end != '\0' || id < 0 || id > 65535) {
+                std::fprintf(stderr, "ratslam replay: --robot-id expects 0..65535, got '%s'\n", v);
+                return 2;
+            }
+            o.robot_id = static_cast<std::uint16_t>(id);
+        } else if (a == "--odometry") {
+            const char* v = value("--odometry");
+            if (v == nullptr) return 2;
+            if (std::strcmp(v, "visual") == 0) {
+                o.visual_odometry = true;
+            } else if (std::strcmp(v, "wheel") != 0) {
+                std::fprintf(stderr, "ratslam replay: --odometry expects 'wheel' or 'visual', got '%s'\n", v);
+                return 2;
+            }
+        } else if (a == "--no-progress") {
+            o.progress = false;
+        } else if (a == "--quiet") {
+            o.quiet = true;
+        } else if (!a.empty() && a[0] == '-') {
+            std::fprintf(stderr, "ratslam replay: unknown option '%s'\n", a.c_str());
+            usage(stderr);
+            return 2;
+        } else if (o.dataset.empty()) {
+            o.dataset = a;
+        } else {
+            std::fprintf(stderr, "ratslam replay: more than one dataset given ('%s')\n", a.c_str());
+            return 2;
+        }
+    }
+    if (o.dataset.empty()) {
+        usage(stderr);
+        return 2;
+    }
+    return run_replay(o);
+}
+
+}  // namespace ratslam::tools

@@ -1,0 +1,52 @@
+// `ratslam replay`: runs recorded datasets through the engine frame by frame.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "ratslam/engine.hpp"
+#include "ratslam/params.hpp"
+
+namespace ratslam::tools {
+
+struct ReplayOptions {
+    std::string dataset;
+    std::string config;       // empty: DATASET/config.ini if present, else defaults
+    std::string out_dir;      // empty: write nothing but the summary on stdout
+    std::string resume_map;   // continue from this map file
+    std::uint16_t robot_id = 0;
+    bool visual_odometry = false;
+    bool progress = true;     // a progress bar when stderr is a terminal
+    bool quiet = false;       // no summary on stdout
+};
+
+// Per-stage timing summary, milliseconds per frame.
+struct StageTiming {
+    const char* name = "";
+    double median_ms = 0.0, p95_ms = 0.0;
+    std::size_t samples = 0;
+};
+
+struct ReplaySummary {
+    std::string dataset;
+    std::size_t frames = 0;
+    std::uint32_t templates = 0, experiences = 0, links = 0, loop_closures = 0;
+    std::uint32_t templates_refused = 0, experiences_refused = 0, links_refused = 0;
+    std::vector<StageTiming> stages;  // visual odometry (if used), local view, pose cells, experience map, frame
+    double wall_s = 0.0;
+};
+
+// Runs a replay; returns the process exit code (0 ok, 1 bad input, 2 bad use)
+// after printing any error to stderr.
+int run_replay(const ReplayOptions& options, ReplaySummary* summary_out = nullptr);
+
+// The command line front end (argv[0] = "replay").
+int replay_main(int argc, char** argv);
+
+// Resolves the configuration the way replay does (explicit file, else the
+// dataset's config.ini, else the defaults). Prints errors; false on failure.
+bool resolve_config(const std::string& explicit_path, const std::string& dataset, Params& params,
+                    std::string& used_path);
+
+}  // namespace ratslam::tools
