@@ -58,7 +58,7 @@ void BM_Match_Store(benchmark::State& state) {
     state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * count);
     state.counters["templates"] = count;
     state.counters["compared"] =
-        passing_mean_filter(store, lv.current_mean(), st_lucia_params().lv.vt_match_threshold);
+        passing_mean_filter(store, lv);
     state.counters["best_error"] = m.error;
 }
 BENCHMARK(BM_Match_Store)

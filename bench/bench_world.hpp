@@ -193,11 +193,10 @@ inline void fill_store(TemplateStore& store, std::uint32_t count, bool close_mea
 // How many stored templates pass the mean pre-filter of LocalView::match
 // (|mean - query mean| <= vt_match_threshold + 0.005, the margin being
 // kMeanFilterMargin in core/src/local_view.cpp). For the counters only.
-inline std::uint32_t passing_mean_filter(const TemplateStore& store, float query_mean, double threshold) {
-    const float gate = static_cast<float>(threshold) + 0.005f;
+inline std::uint32_t passing_mean_filter(const TemplateStore& store, const LocalView& query) {
     std::uint32_t n = 0;
     for (std::uint32_t t = 0; t < store.size(); ++t)
-        if (!(std::fabs(store.info(t).mean - query_mean) > gate)) ++n;
+        if (query.passes_mean_filter(store.info(t).mean)) ++n;
     return n;
 }
 

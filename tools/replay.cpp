@@ -332,21 +332,19 @@ int replay_main(int argc, char** argv) {
             }
             return argv[++i];
         };
+        // Options that take a path: where each one goes.
+        const std::pair<const char*, std::string*> path_options[] = {
+            {"--config", &o.config}, {"--out", &o.out_dir}, {"--resume", &o.resume_map}};
+        std::string* path_target = nullptr;
+        for (const auto& [name, target] : path_options)
+            if (a == name) path_target = target;
         if (a == "-h" || a == "--help") {
             usage(stdout);
             return 0;
-        } else if (a == "--config") {
-            const char* v = value("--config");
+        } else if (path_target != nullptr) {
+            const char* v = value(a.c_str());
             if (v == nullptr) return 2;
-            o.config = v;
-        } else if (a == "--out") {
-            const char* v = value("--out");
-            if (v == nullptr) return 2;
-            o.out_dir = v;
-        } else if (a == "--resume") {
-            const char* v = value("--resume");
-            if (v == nullptr) return 2;
-            o.resume_map = v;
+            *path_target = v;
         } else if (a == "--robot-id") {
             const char* v = value("--robot-id");
             if (v == nullptr) return 2;

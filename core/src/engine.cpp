@@ -139,54 +139,45 @@ std::uint32_t Robot::create_experience(std::uint32_t templ, double t) {
     }
     ++next_experience_seq_;
     ++counters_.experiences_created;
-    if (pose_.experience != kNone) {
-        const std::uint32_t l = em.add_link(GlobalId{id_, next_link_seq_},
-                                            pose_.experience, index,
-                                            LinkGeometry{std::hypot(pose_.dx, pose_.dy), std::atan2(pose_.dy, pose_.dx),
-                                                         pose_.dth},
-                                            time_since_experience_);
-        if (l == kNone) {
-            ++counters_.links_refused;
-        } else {
-            ++next_link_seq_;
-            ++counters_.links_created;
-        }
-    }
+    if (pose_.experience != kNone) link_from_current(index);
     pose_ = RelativePose{index, 0.0, 0.0, 0.0};
     time_since_experience_ = 0.0;
     return index;
 }
 
+bool Robot::link_from_current(std::uint32_t target) {
+    // The link records the motion dead-reckoned since the current experience
+    // (in its own frame) and the time it took.
+    const LinkGeometry g{std::hypot(pose_.dx, pose_.dy), std::atan2(pose_.dy, pose_.dx), pose_.dth};
+    if (map_.experiences().add_link(GlobalId{id_, next_link_seq_}, pose_.experience, target, g,
+                                    time_since_experience_) == kNone) {
+        ++counters_.links_refused;
+        return false;
+    }
+    ++next_link_seq_;
+    ++counters_.links_created;
+    return true;
+}
+
 void Robot::link_to(std::uint32_t target, FrameResult& result) {
-    ExperienceMap& em = map_.experiences();
     const std::uint32_t from = pose_.experience;
-    if (!em.linked(from, target)) {
-        // The link records the motion dead-reckoned since `from` (its own
-        // frame); relaxation then pulls the two ends into agreement.
-        const std::uint32_t l = em.add_link(GlobalId{id_, next_link_seq_}, from, target,
-                                            LinkGeometry{std::hypot(pose_.dx, pose_.dy), std::atan2(pose_.dy, pose_.dx),
-                                                         pose_.dth},
-                                            time_since_experience_);
-        if (l == kNone) {
-            ++counters_.links_refused;
-        } else {
-            ++next_link_seq_;
-            ++counters_.links_created;
-            ++counters_.loop_closures;
-            result.loop_closure = true;
-            result.closure_from = from;
-        }
+    // A new link between two existing experiences closes a loop; relaxation
+    // then pulls its two ends into agreement.
+    if (!map_.experiences().linked(from, target) && link_from_current(target)) {
+        ++counters_.loop_closures;
+        result.loop_closure = true;
+        result.closure_from = from;
     }
     pose_ = RelativePose{target, 0.0, 0.0, 0.0};
     time_since_experience_ = 0.0;
 }
 
-Action Robot::choose_action(std::uint32_t templ, FrameResult& result) {
+Action Robot::choose_action(std::uint32_t templ, double t, FrameResult& result) {
     if (templ == kNone) return Action::None;
     const ExperienceMap& em = map_.experiences();
     const std::uint32_t first = map_.templates().info(templ).first_experience;
     if (pose_.experience == kNone || first == kNone) {
-        return create_experience(templ, t_prev_) != kNone ? Action::CreateExperience : Action::None;
+        return create_experience(templ, t) != kNone ? Action::CreateExperience : Action::None;
     }
     const float threshold = static_cast<float>(p_.pc.exp_delta_pc_threshold);
     const float delta = pose_cells_.distance(best_, em.experience(pose_.experience).pc);
@@ -207,7 +198,7 @@ Action Robot::choose_action(std::uint32_t templ, FrameResult& result) {
         link_to(nearest, result);
         return result.loop_closure ? Action::LinkExperience : Action::SetExperience;
     }
-    return create_experience(templ, t_prev_) != kNone ? Action::CreateExperience : Action::None;
+    return create_experience(templ, t) != kNone ? Action::CreateExperience : Action::None;
 }
 
 FrameResult Robot::process(const ImageView& image, double t, const Odometry* wheel, StageObserver* observer) {
@@ -242,7 +233,7 @@ FrameResult Robot::process(const ImageView& image, double t, const Odometry* whe
     notify(observer, Stage::PoseCells);
 
     dead_reckon(result.odometry, result.dt);
-    result.action = choose_action(templ, result);
+    result.action = choose_action(templ, t, result);
     map_.experiences().relax(p_.em.exp_loops);
     result.experience = pose_.experience;
     prev_template_ = templ;

@@ -165,16 +165,20 @@ float LocalView::difference(const std::uint8_t* current, const std::uint8_t* sto
     return static_cast<float>(sad) / (255.0f * static_cast<float>(width * ty_));
 }
 
+bool LocalView::passes_mean_filter(float stored_mean) const {
+    const float gate = static_cast<float>(p_.vt_match_threshold) + kMeanFilterMargin;
+    return !(std::fabs(stored_mean - current_mean_) > gate);
+}
+
 ViewMatch LocalView::match(const TemplateStore& store) const {
     ViewMatch best;
     const int width = panoramic_ ? tx_ : tx_ - 2 * p_.vt_shift_match;
     const float norm = 255.0f * static_cast<float>(width * ty_);
-    const float mean_gate = static_cast<float>(p_.vt_match_threshold) + kMeanFilterMargin;
     std::uint32_t best_sad = 0xFFFFFFFFu;
     int best_offset = 0;
     const int offsets = offset_count();
     for (std::uint32_t t = 0; t < store.size(); ++t) {
-        if (std::fabs(store.info(t).mean - current_mean_) > mean_gate) continue;
+        if (!passes_mean_filter(store.info(t).mean)) continue;
         const std::uint8_t* stored = store.pixels(t);
         for (int k = 0; k < offsets; ++k) {
             const int offset = offset_value(k);

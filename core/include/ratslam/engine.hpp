@@ -128,9 +128,10 @@ private:
     std::uint32_t select_template(const ViewMatch& match, bool& created);
     void inject_view(std::uint32_t index, float relative_heading);
     void dead_reckon(const Odometry& odo, double dt);
-    Action choose_action(std::uint32_t templ, FrameResult& result);
+    Action choose_action(std::uint32_t templ, double t, FrameResult& result);
     std::uint32_t create_experience(std::uint32_t templ, double t);
     void link_to(std::uint32_t target, FrameResult& result);
+    bool link_from_current(std::uint32_t target);
     bool is_own_newest(std::uint32_t templ) const;
 
     Params p_;

@@ -77,6 +77,9 @@ public:
     const std::uint8_t* current() const { return current_.data(); }
     float current_mean() const { return current_mean_; }
 
+    // OpenRatSLAM's pre-filter: a stored template is compared only when its
+    // mean is within vt_match_threshold + 0.005 of the current template's.
+    bool passes_mean_filter(float stored_mean) const;
     // Best match of the current template among the stored ones.
     ViewMatch match(const TemplateStore& store) const;
     // Mean absolute difference of two templates at a given column offset
