@@ -13,4 +13,4 @@ target_include_directories(ratslam_eval PUBLIC include)
 target_include_directories(ratslam_eval SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(ratslam_eval
   PUBLIC ${OpenCV_LIBS}
-  PRIVATE ratslam_flags nlohmann_json::nlohmann_json)
+  PRIVATE ratslam_core ratslam_io ratslam_flags nlohmann_json::nlohmann_json)

@@ -1,8 +1,9 @@
 // ratslam_eval: readers for replay output and dataset files; atomic writer.
 #include "ratslam_eval/io.hpp"
 
-#include <fcntl.h>
-#include <unistd.h>
+#include "ratslam/experience_map.hpp"  // wrap_angle
+#include "ratslam_io/files.hpp"
+
 
 #include <algorithm>
 #include <cctype>
@@ -223,13 +224,7 @@ std::optional<long long> find_count(const nlohmann::json& j, std::string_view wh
 
 }  // namespace
 
-double wrap_angle(double a) {
-  constexpr double two_pi = 2.0 * std::numbers::pi;
-  a = std::fmod(a, two_pi);
-  if (a <= -std::numbers::pi) a += two_pi;
-  if (a > std::numbers::pi) a -= two_pi;
-  return a;
-}
+double wrap_angle(double a) { return ratslam::wrap_angle(a); }
 
 std::vector<Pose2> read_groundtruth(const fs::path& file) { return read_pose_csv(file); }
 
@@ -379,45 +374,10 @@ MapData load_map_data(const fs::path& result_dir) {
 }
 
 void write_file_atomic(const fs::path& file, std::string_view data) {
-  const fs::path dir = file.has_parent_path() ? file.parent_path() : fs::path(".");
-  // Built with append(): GCC 12 gives a bogus -Wrestrict for "." + std::string.
-  std::string tmp_name(".");
-  tmp_name.append(file.filename().string()).append(".tmp.").append(std::to_string(::getpid()));
-  const fs::path tmp = dir / tmp_name;
-  auto fail = [&](const std::string& what) {
-    const int err = errno;
-    std::error_code ec;
-    fs::remove(tmp, ec);
-    throw std::runtime_error(file.string() + ": " + what + ": " + std::strerror(err));
-  };
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) {
-    const int err = errno;
-    throw std::runtime_error(file.string() + ": cannot create temporary file " + tmp.string() +
-                             ": " + std::strerror(err));
-  }
-  std::size_t done = 0;
-  while (done < data.size()) {
-    const ssize_t w = ::write(fd, data.data() + done, data.size() - done);
-    if (w < 0) {
-      if (errno == EINTR) continue;
-      ::close(fd);
-      fail("write failed");
-    }
-    done += static_cast<std::size_t>(w);
-  }
-  if (::fsync(fd) != 0) {
-    ::close(fd);
-    fail("fsync failed");
-  }
-  if (::close(fd) != 0) fail("close failed");
-  if (::rename(tmp.c_str(), file.c_str()) != 0) fail("rename failed");
-  // Make the rename durable; failure here is not fatal (some file systems refuse it).
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dfd >= 0) {
-    ::fsync(dfd);
-    ::close(dfd);
-  }
+  // One implementation for the project (ratslam_io); this wrapper only turns
+  // its error into the exception the evaluation code reports.
+  std::string error;
+  if (!io::write_file_atomic(file.string(), data, error)) throw std::runtime_error(error);
 }
 
 }  // namespace ratslam::eval
