@@ -1,4 +1,11 @@
-find_package(GTest REQUIRED)
+if(CMAKE_CROSSCOMPILING)
+  # Debian's googletest sources, built with the cross compiler.
+  set(INSTALL_GTEST OFF CACHE BOOL "" FORCE)
+  # (its CMake defines the GTest:: targets itself)
+  add_subdirectory(/usr/src/googletest ${CMAKE_BINARY_DIR}/googletest EXCLUDE_FROM_ALL)
+else()
+  find_package(GTest REQUIRED)
+endif()
 include(GoogleTest)
 
 # Helper: one GoogleTest executable per area, registered with ctest.
