@@ -4,6 +4,7 @@ add_library(ratslam_core STATIC
   src/experience_map.cpp
   src/local_view.cpp
   src/map_file.cpp
+  src/merge.cpp
   src/params.cpp
   src/pose_cells.cpp
   src/visual_odometry.cpp)

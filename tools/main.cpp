@@ -8,6 +8,7 @@
 #include "ratslam_sim/cli.hpp"
 #include "plot_map.hpp"
 #include "replay.hpp"
+#include "sequence.hpp"
 
 namespace {
 
@@ -20,6 +21,7 @@ struct Command {
 const Command kCommands[] = {
     {"demo", ratslam::tools::demo_main, "simulate a scenario, map it, evaluate and plot (the README's main job)"},
     {"replay", ratslam::tools::replay_main, "run a recorded dataset through the engine"},
+    {"sequence", ratslam::tools::sequence_main, "play several recordings as one dataset (video sharing, virtual turns)"},
     {"sim", ratslam::sim::cli_main, "simulate a scenario into datasets"},
     {"eval", ratslam::eval::eval_main, "measure a replay's map against the ground truth"},
     {"plot", ratslam::tools::plot_main, "draw an experience map (replay directory or map file; PNG or SVG)"},

@@ -9,7 +9,8 @@ ratslam_add_test(tools_tests
   test_resume.cpp
   test_bad_input.cpp
   test_outputs.cpp
-  test_scenarios.cpp)
+  test_scenarios.cpp
+  test_sequence.cpp)
 target_include_directories(tools_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(tools_tests PRIVATE nlohmann_json::nlohmann_json
   opencv_core opencv_imgcodecs opencv_videoio)

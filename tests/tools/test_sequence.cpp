@@ -1,0 +1,124 @@
+// `ratslam sequence`: video sharing (thesis section 3.3.1) — several recordings
+// played one after another as one dataset, and virtual turns.
+#include <string>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "tool_test_util.hpp"
+
+namespace ratslam::tools_test {
+namespace {
+
+using ::testing::HasSubstr;
+
+std::vector<std::vector<double>> numbers(const fs::path& csv) {
+    std::vector<std::vector<double>> rows;
+    const std::vector<std::string> lines = read_lines(csv);
+    for (std::size_t i = 1; i < lines.size(); ++i) {
+        std::vector<double> row;
+        std::size_t start = 0;
+        while (start <= lines[i].size()) {
+            const std::size_t comma = lines[i].find(',', start);
+            row.push_back(std::stod(lines[i].substr(start, comma - start)));
+            if (comma == std::string::npos) break;
+            start = comma + 1;
+        }
+        rows.push_back(row);
+    }
+    return rows;
+}
+
+TEST(ToolsSequence, SegmentsPlayOnOneContinuousTimeline) {
+    TempDir t;
+    const fs::path logs = t / "logs";
+    const fs::path a = simulate_loop(t / "sim", 1);
+    ASSERT_FALSE(a.empty());
+    const fs::path seq = t / "seq";
+    RunResult r = run_ratslam({"sequence", a.string() + "@0:300", a.string() + "@500:800", "--out", seq.string()}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_EQ(dataset_frames(seq), 600u);
+    const auto odo = numbers(seq / "odometry.csv");
+    const auto src = numbers(a / "odometry.csv");
+    const auto truth = numbers(seq / "groundtruth.csv");
+    const auto src_truth = numbers(a / "groundtruth.csv");
+    ASSERT_EQ(odo.size(), 600u);
+    ASSERT_EQ(truth.size(), 600u);
+    for (std::size_t i = 1; i < odo.size(); ++i) ASSERT_GT(odo[i][0], odo[i - 1][0]) << "time not increasing at " << i;
+    // The second segment starts one frame interval after the first ended, with
+    // no motion into it; within a segment motion and truth are the source's.
+    EXPECT_NEAR(odo[300][0] - odo[299][0], src[299][0] - src[298][0], 1e-9);
+    EXPECT_EQ(odo[300][1], 0.0);
+    EXPECT_EQ(odo[300][2], 0.0);
+    EXPECT_EQ(odo[301][1], src[501][1]);
+    EXPECT_EQ(odo[301][2], src[501][2]);
+    EXPECT_EQ(truth[301][1], src_truth[501][1]);
+    EXPECT_NEAR(odo[301][0] - odo[300][0], src[501][0] - src[500][0], 1e-9);
+    // Frames are the source's frames, in order.
+    EXPECT_EQ(read_text(seq / "frames" / "000300.pgm"), read_text(a / "frames" / "000500.pgm"));
+    EXPECT_EQ(read_text(seq / "frames" / "000000.pgm"), read_text(a / "frames" / "000000.pgm"));
+    EXPECT_TRUE(fs::is_regular_file(seq / "config.ini"));
+    const std::vector<std::string> table = read_lines(seq / "sequence.csv");
+    ASSERT_EQ(table.size(), 3u);
+    EXPECT_THAT(table[2], HasSubstr(",500,800,300,300,"));
+    EXPECT_THAT(table[2], ::testing::EndsWith(",0"));  // not a virtual turn
+    // And the result replays.
+    r = run_ratslam({"replay", seq.string(), "--out", (t / "map").string(), "--quiet", "--no-progress"}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+}
+
+TEST(ToolsSequence, VirtualTurnCostsNoRecordingTimeAndClosesMoreLoops) {
+    TempDir t;
+    const fs::path logs = t / "logs";
+    RunResult r = run_ratslam({"sim", "lab", "--out", (t / "sim").string(), "--seed", "1"}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const fs::path a = t / "sim" / "A";  // robot A: two small turns
+    const fs::path seq = t / "seq";
+    r = run_ratslam({"sequence", a.string(), a.string(), "--out", seq.string()}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_THAT(r.out, HasSubstr("(virtual turn)"));
+    const std::vector<std::string> rows = read_lines(seq / "sequence.csv");
+    ASSERT_EQ(rows.size(), 3u);
+    EXPECT_THAT(rows[2], ::testing::EndsWith(",0,1"));  // recording 0 s, virtual
+
+    auto closures = [&](const fs::path& dataset, const std::string& name) {
+        const RunResult rr =
+            run_ratslam({"replay", dataset.string(), "--out", (t / name).string(), "--quiet", "--no-progress"}, logs);
+        EXPECT_EQ(rr.code, 0) << rr.err;
+        return read_json(t / name / "summary.json").at("loop_closures").get<unsigned>();
+    };
+    const unsigned once = closures(a, "map-once");
+    const unsigned twice = closures(seq, "map-twice");
+    RecordProperty("closures_one_turn", std::to_string(once));
+    RecordProperty("closures_with_virtual_turn", std::to_string(twice));
+    EXPECT_GT(twice, once) << "replaying the turn should let RatSLAM recognise its places again";
+}
+
+TEST(ToolsSequence, BadSegmentsFailWithoutOutput) {
+    TempDir t;
+    const fs::path logs = t / "logs";
+    const fs::path a = simulate_loop(t / "sim", 1);
+    ASSERT_FALSE(a.empty());
+    RunResult r = run_ratslam({"sim", "circle", "--out", (t / "pano").string()}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const fs::path seq = t / "seq";
+    r = run_ratslam({"sequence", a.string(), (t / "pano" / "A").string(), "--out", seq.string()}, logs);
+    EXPECT_EQ(r.code, 1);
+    EXPECT_THAT(r.err, HasSubstr("120x24"));  // the panoramic frames are another size
+    EXPECT_FALSE(fs::exists(seq));
+    r = run_ratslam({"sequence", a.string() + "@5000:6000", "--out", seq.string()}, logs);
+    EXPECT_EQ(r.code, 1);
+    EXPECT_THAT(r.err, HasSubstr("no frames"));
+    r = run_ratslam({"sequence", a.string() + "@x", "--out", seq.string()}, logs);
+    EXPECT_EQ(r.code, 2);
+    r = run_ratslam({"sequence", (t / "nowhere").string(), "--out", seq.string()}, logs);
+    EXPECT_EQ(r.code, 1);
+    EXPECT_THAT(r.err, HasSubstr("nowhere"));
+    EXPECT_FALSE(fs::exists(seq));
+    // Nothing half-written beside the target either.
+    for (const std::string& p : list_tree(t.path()))
+        EXPECT_THAT(p, ::testing::Not(HasSubstr(".seq.tmp"))) << p;
+}
+
+}  // namespace
+}  // namespace ratslam::tools_test
