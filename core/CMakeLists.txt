@@ -5,6 +5,7 @@ add_library(ratslam_core STATIC
   src/local_view.cpp
   src/map_file.cpp
   src/merge.cpp
+  src/merge_evidence.cpp
   src/params.cpp
   src/pose_cells.cpp
   src/visual_odometry.cpp)

@@ -17,6 +17,7 @@
 #include "ratslam_io/config.hpp"
 #include "ratslam_io/dataset.hpp"
 #include "ratslam_io/files.hpp"
+#include "shared_session.hpp"
 #include <nlohmann/json.hpp>
 
 namespace ratslam::tools {
@@ -154,6 +155,13 @@ std::string summary_text(const ReplaySummary& s) {
     if (s.templates_refused + s.experiences_refused + s.links_refused > 0)
         out += fmt("refused (full)     templates %u, experiences %u, links %u\n", s.templates_refused,
                    s.experiences_refused, s.links_refused);
+    if (s.shared && s.merged)
+        out += fmt("merge              frame %llu (t %.2f s) onto robot %u's template %u:%u, %u matches, %u rejected\n",
+                   static_cast<unsigned long long>(s.merge.frame), s.merge.t, s.merge.peer_template.robot,
+                   s.merge.peer_template.robot, s.merge.peer_template.seq, s.merge.evidence, s.merge_rejected);
+    else if (s.shared)
+        out += fmt("merge              none: no consistent run of matches (%u rejected); the map is this robot's alone\n",
+                   s.merge_rejected);
     out += fmt("time per frame     %-16s %10s %10s\n", "stage", "median ms", "p95 ms");
     for (const StageTiming& t : s.stages)
         out += fmt("                   %-16s %10.4f %10.4f\n", t.name, t.median_ms, t.p95_ms);
@@ -175,6 +183,22 @@ std::string summary_json(const ReplaySummary& s) {
     nlohmann::ordered_json stages = nlohmann::ordered_json::object();
     for (const StageTiming& t : s.stages) stages[t.name] = {{"median", t.median_ms}, {"p95", t.p95_ms}};
     j["time_per_frame_ms"] = stages;
+    if (s.shared) {
+        nlohmann::ordered_json m = {{"merged", s.merged}, {"rejected_matches", s.merge_rejected}};
+        if (s.merged) {
+            m["frame"] = s.merge.frame;
+            m["t"] = s.merge.t;
+            m["peer_robot"] = s.merge.peer_template.robot;
+            m["peer_template"] = {s.merge.peer_template.robot, s.merge.peer_template.seq};
+            m["own_template"] = {s.merge.own_template.robot, s.merge.own_template.seq};
+            m["evidence"] = s.merge.evidence;
+            m["x"] = s.merge.own_x;
+            m["y"] = s.merge.own_y;
+            m["g"] = {{"tx", s.merge.transform.tx}, {"ty", s.merge.transform.ty}, {"rot", s.merge.transform.rot}};
+            m["f"] = {s.merge.transform.dx, s.merge.transform.dy, s.merge.transform.dth};
+        }
+        j["merge"] = m;
+    }
     j["wall_s"] = s.wall_s;
     return j.dump(2) + "\n";
 }
@@ -194,13 +218,16 @@ bool load_resume(const std::string& path, Robot& robot, int w, int h) {
 
 void usage(std::FILE* f) {
     std::fputs(
-        "usage: ratslam replay DATASET [--config FILE] [--out DIR] [--resume MAP]\n"
-        "                      [--robot-id N] [--odometry wheel|visual] [--no-progress] [--quiet]\n"
+        "usage: ratslam replay DATASET [--config FILE] [--out DIR] [--resume MAP | --shared MAP]\n"
+        "                      [--merge-matches N] [--robot-id N] [--odometry wheel|visual] [--no-progress] [--quiet]\n"
         "  DATASET   a dataset directory (frames/, odometry.csv) or a video file\n"
         "  --config  TOML (.toml) or OpenRatSLAM INI config; default DATASET/config.ini if present\n"
         "  --out     write experiences.csv, links.csv, trajectory.tum, loop_closures.csv,\n"
         "            summary.txt, summary.json and map.rsm there\n"
         "  --resume  continue from a saved map file\n"
+        "  --shared  start from another robot's map (sequential sessions): map in this robot's\n"
+        "            own frame until its views match that map's templates in a consistent run\n"
+        "            (--merge-matches N distinct views, default 5), then merge and map on in it\n"
         "  --odometry visual  ignore the odometry columns and use visual odometry\n",
         f);
 }
@@ -248,6 +275,15 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
 
     auto engine = std::make_unique<Engine>(params, o.robot_id, reader.width(), reader.height());
     if (!o.resume_map.empty() && !load_resume(o.resume_map, engine->robot(), reader.width(), reader.height())) return 1;
+    SharedSession session;
+    if (!o.shared_map.empty() &&
+        !session.open(o.shared_map, params, o.robot_id, reader.width(), reader.height(), o.merge, error)) {
+        std::fprintf(stderr, "ratslam replay: %s\n", error.c_str());
+        return 1;
+    }
+    // The robot mapping, and the map it works on: its own, or the shared one
+    // after a merge.
+    Robot* robot = &engine->robot();
 
     const std::size_t n = reader.size();
     std::vector<double> times;
@@ -263,11 +299,35 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
         const ImageView view{frame.pixels.data(), frame.width, frame.height, frame.width};
         const Odometry wheel{frame.vtrans, frame.vrot};
         timer.begin_frame();
-        const FrameResult r = engine->process(view, frame.t, o.visual_odometry ? nullptr : &wheel, &timer);
+        const FrameResult r = robot->process(view, frame.t, o.visual_odometry ? nullptr : &wheel, &timer);
         timer.end_frame();
         times.push_back(frame.t);
-        poses.push_back(engine->robot().relative_pose());
+        poses.push_back(robot->relative_pose());
         if (r.loop_closure) closures.push_back(ClosureRecord{frame.t, frame.index, r.closure_from, r.experience});
+        if (!o.shared_map.empty() && !session.merged()) {
+            if (session.after_frame(*robot, r, frame.t, error)) {
+                // Everything recorded so far refers to the own map: move it
+                // into the shared one.
+                const std::vector<std::uint32_t>& to = session.remap().experience_map;
+                for (RelativePose& p : poses)
+                    if (p.experience != kNone) p.experience = to[p.experience];
+                for (ClosureRecord& c : closures) c.from = to[c.from], c.to = to[c.to];
+                robot = &session.merged_robot();
+                const MergeEvent& e = session.event();
+                if (!o.quiet)
+                    std::fprintf(stderr,
+                                 "ratslam replay: merged into robot %u's map at frame %llu (t %.2f s, at %.2f,%.2f in "
+                                 "its frame): view matches its template %u:%u, %u consistent matches, %u rejected; "
+                                 "g = (%.3f m, %.3f m, %.1f deg), f = (%d, %d, %d) cells\n",
+                                 session.peer_robot(), static_cast<unsigned long long>(e.frame), e.t, e.own_x, e.own_y,
+                                 e.peer_template.robot, e.peer_template.seq, e.evidence, e.inconsistent,
+                                 e.transform.tx, e.transform.ty, e.transform.rot * 180.0 / 3.14159265358979323846,
+                                 e.transform.dx, e.transform.dy, e.transform.dth);
+            } else if (!error.empty()) {
+                std::fprintf(stderr, "ratslam replay: merge failed: %s\n", error.c_str());
+                return 1;
+            }
+        }
         progress.update(frame.index + 1);
     }
     if (!error.empty()) {
@@ -276,8 +336,8 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     }
     const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
 
-    const SharedMap& map = engine->map();
-    const RobotCounters& c = engine->robot().counters();
+    const SharedMap& map = robot->map();
+    const RobotCounters& c = robot->counters();
     ReplaySummary s;
     s.dataset = o.dataset;
     s.frames = times.size();
@@ -290,13 +350,17 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     s.links_refused = c.links_refused;
     s.stages = timer.summary();
     s.wall_s = wall;
+    s.shared = !o.shared_map.empty();
+    s.merged = session.merged();
+    if (s.merged) s.merge = session.event();
+    s.merge_rejected = session.rejected();
 
     if (!o.out_dir.empty()) {
         if (!io::make_directories(o.out_dir, error)) {
             std::fprintf(stderr, "ratslam replay: %s\n", error.c_str());
             return 1;
         }
-        const std::vector<std::uint8_t> map_bytes = encode_map(engine->robot(), reader.width(), reader.height());
+        const std::vector<std::uint8_t> map_bytes = encode_map(*robot, reader.width(), reader.height());
         std::ostringstream effective;
         io::save_config_toml(params, effective);
         const std::pair<const char*, std::string> files[] = {
@@ -334,7 +398,7 @@ int replay_main(int argc, char** argv) {
         };
         // Options that take a path: where each one goes.
         const std::pair<const char*, std::string*> path_options[] = {
-            {"--config", &o.config}, {"--out", &o.out_dir}, {"--resume", &o.resume_map}};
+            {"--config", &o.config}, {"--out", &o.out_dir}, {"--resume", &o.resume_map}, {"--shared", &o.shared_map}};
         std::string* path_target = nullptr;
         for (const auto& [name, target] : path_options)
             if (a == name) path_target = target;
@@ -345,6 +409,16 @@ int replay_main(int argc, char** argv) {
             const char* v = value(a.c_str());
             if (v == nullptr) return 2;
             *path_target = v;
+        } else if (a == "--merge-matches") {
+            const char* v = value("--merge-matches");
+            if (v == nullptr) return 2;
+            char* end = nullptr;
+            const long k = std::strtol(v, &end, 10);
+            if (end == v || *end != '\0' || k < 1 || k > 1000) {
+                std::fprintf(stderr, "ratslam replay: --merge-matches expects 1..1000, got '%s'\n", v);
+                return 2;
+            }
+            o.merge.min_matches = static_cast<int>(k);
         } else if (a == "--robot-id") {
             const char* v = value("--robot-id");
             if (v == nullptr) return 2;
@@ -381,6 +455,10 @@ int replay_main(int argc, char** argv) {
     }
     if (o.dataset.empty()) {
         usage(stderr);
+        return 2;
+    }
+    if (!o.shared_map.empty() && !o.resume_map.empty()) {
+        std::fprintf(stderr, "ratslam replay: --shared and --resume cannot be combined\n");
         return 2;
     }
     return run_replay(o);

@@ -6,6 +6,8 @@
 #include <vector>
 
 #include "ratslam/engine.hpp"
+#include "ratslam/merge_evidence.hpp"
+#include "shared_session.hpp"
 #include "ratslam/params.hpp"
 
 namespace ratslam::tools {
@@ -15,6 +17,8 @@ struct ReplayOptions {
     std::string config;       // empty: DATASET/config.ini if present, else defaults
     std::string out_dir;      // empty: write nothing but the summary on stdout
     std::string resume_map;   // continue from this map file
+    std::string shared_map;   // start from another robot's shared structure (sequential sessions)
+    MergeEvidenceParams merge;
     std::uint16_t robot_id = 0;
     bool visual_odometry = false;
     bool progress = true;     // a progress bar when stderr is a terminal
@@ -35,6 +39,9 @@ struct ReplaySummary {
     std::uint32_t templates_refused = 0, experiences_refused = 0, links_refused = 0;
     std::vector<StageTiming> stages;  // visual odometry (if used), local view, pose cells, experience map, frame
     double wall_s = 0.0;
+    bool shared = false, merged = false;
+    MergeEvent merge;
+    std::uint32_t merge_rejected = 0;
 };
 
 // Runs a replay; returns the process exit code (0 ok, 1 bad input, 2 bad use)

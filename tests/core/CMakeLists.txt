@@ -4,6 +4,7 @@ ratslam_add_test(core_tests
   test_experience_map.cpp
   test_engine.cpp
   test_merge.cpp
+  test_merge_evidence.cpp
   test_visual_odometry.cpp)
 target_link_libraries(core_tests PRIVATE ratslam_core)
 

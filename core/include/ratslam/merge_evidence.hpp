@@ -1,0 +1,61 @@
+// When to merge two robots' maps: never on one match. A merge needs a run of
+// matches of distinct views whose map transforms g agree (a geometric
+// consistency check); until then the peer stays in its own frame.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "ratslam/merge.hpp"
+
+namespace ratslam {
+
+struct MergeEvidenceParams {
+    int min_matches = 5;             // distinct matched views needed
+    int max_gap_frames = 10;         // frames without a match that still continue a run
+    double max_translation = 1.0;    // m: g of every match within this of the run's first
+    double max_rotation = 0.26;      // rad (15 degrees)
+};
+
+// One frame's match of this robot's view against a peer's template.
+struct MergeCandidate {
+    std::uint64_t frame = 0;
+    std::uint32_t peer_template = kNone;  // in the peer's map
+    std::uint32_t own_template = kNone;   // in this robot's map
+    std::uint32_t own_experience = kNone; // this robot's experience of own_template
+    float error = 0.0f;
+    float relative_heading = 0.0f;
+    MergeTransform transform;
+};
+
+// Collects the evidence; fixed memory (min_matches slots), no allocation after
+// construction.
+class MergeEvidence {
+public:
+    explicit MergeEvidence(const MergeEvidenceParams& params);
+
+    // A frame with a match. Returns true when the run is now long enough.
+    bool add(const MergeCandidate& c);
+    // A frame without a match.
+    void miss(std::uint64_t frame);
+    void reset() { count_ = 0; }
+
+    bool ready() const { return count_ >= static_cast<std::size_t>(p_.min_matches); }
+    std::size_t count() const { return count_; }
+    // The run so far, oldest first (count() entries).
+    const MergeCandidate& at(std::size_t i) const { return run_[i]; }
+    const MergeCandidate& latest() const { return run_[count_ - 1]; }
+    // Matches that broke a run because their g disagreed (rejected evidence).
+    std::uint32_t inconsistent() const { return inconsistent_; }
+
+    // Do two map transforms agree within the tolerances?
+    bool agree(const MergeTransform& a, const MergeTransform& b) const;
+
+private:
+    MergeEvidenceParams p_;
+    std::vector<MergeCandidate> run_;
+    std::size_t count_ = 0;
+    std::uint32_t inconsistent_ = 0;
+};
+
+}  // namespace ratslam

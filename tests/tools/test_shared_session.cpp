@@ -1,0 +1,153 @@
+// Sequential sessions (thesis section 3.3.2.4): robot B starts from robot A's
+// saved map, merges when its views match A's in a consistent run, and maps on in
+// the shared map. The merge must happen where the two paths really share a place,
+// and an aliased world must not merge falsely.
+#include <cmath>
+#include <string>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "tool_test_util.hpp"
+
+namespace ratslam::tools_test {
+namespace {
+
+using ::testing::HasSubstr;
+
+struct Row {
+    std::vector<std::string> cells;
+    double num(std::size_t i) const { return std::stod(cells[i]); }
+};
+
+std::vector<Row> csv_rows(const fs::path& file) {
+    std::vector<Row> rows;
+    const std::vector<std::string> lines = read_lines(file);
+    for (std::size_t i = 1; i < lines.size(); ++i) {
+        Row r;
+        std::size_t start = 0;
+        for (;;) {
+            const std::size_t comma = lines[i].find(',', start);
+            r.cells.push_back(lines[i].substr(start, comma - start));
+            if (comma == std::string::npos) break;
+            start = comma + 1;
+        }
+        rows.push_back(r);
+    }
+    return rows;
+}
+
+// Ground-truth position nearest in time.
+std::pair<double, double> truth_at(const std::vector<Row>& truth, double t) {
+    const Row* best = &truth.front();
+    for (const Row& r : truth)
+        if (std::fabs(r.num(0) - t) < std::fabs(best->num(0) - t)) best = &r;
+    return {best->num(1), best->num(2)};
+}
+
+struct Session {
+    int code = -1;
+    std::string err;
+    nlohmann::json summary;
+    double merge_error_m = -1.0;  // true distance between the matched places (if merged)
+};
+
+// Maps robot A, then robot B from A's map; measures where the merge happened.
+Session run_sequential(const TempDir& t, const std::string& scenario) {
+    Session s;
+    const fs::path logs = t / "logs";
+    RunResult r = run_ratslam({"sim", scenario, "--out", (t / "sim").string(), "--seed", "1"}, logs);
+    EXPECT_EQ(r.code, 0) << r.err;
+    const fs::path a = t / "sim" / "A", b = t / "sim" / "B";
+    r = run_ratslam({"replay", a.string(), "--out", (t / "mapA").string(), "--quiet", "--no-progress"}, logs);
+    EXPECT_EQ(r.code, 0) << r.err;
+    r = run_ratslam({"replay", b.string(), "--shared", (t / "mapA" / "map.rsm").string(), "--robot-id", "1", "--out",
+                     (t / "mapAB").string(), "--no-progress"},
+                    logs);
+    s.code = r.code;
+    s.err = r.err;
+    if (r.code != 0) return s;
+    s.summary = read_json(t / "mapAB" / "summary.json");
+    const nlohmann::json& m = s.summary.at("merge");
+    if (!m.at("merged").get<bool>()) return s;
+    // A's template seq -> its first experience's creation time -> A's true
+    // position then; B's true position at the merge frame.
+    const unsigned seq = m.at("peer_template").at(1).get<unsigned>();
+    double t_a = -1.0;
+    for (const Row& e : csv_rows(t / "mapA" / "experiences.csv"))
+        if (std::stoul(e.cells[7]) == seq) {
+            t_a = e.num(3);
+            break;
+        }
+    EXPECT_GE(t_a, 0.0);
+    const auto pa = truth_at(csv_rows(a / "groundtruth.csv"), t_a);
+    const auto pb = truth_at(csv_rows(b / "groundtruth.csv"), m.at("t").get<double>());
+    s.merge_error_m = std::hypot(pa.first - pb.first, pa.second - pb.second);
+    return s;
+}
+
+TEST(ToolsSharedSession, LabRobotBMergesIntoRobotAsMapWhereThePathsMeet) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
+#endif
+    TempDir t;
+    const Session s = run_sequential(t, "lab");
+    ASSERT_EQ(s.code, 0) << s.err;
+    EXPECT_THAT(s.err, HasSubstr("merged into robot 0's map"));
+    ASSERT_TRUE(s.summary.at("merge").at("merged").get<bool>());
+    RecordProperty("merge_place_error_m", std::to_string(s.merge_error_m));
+    EXPECT_LT(s.merge_error_m, 0.5) << "merged on views of different places";
+    EXPECT_GE(s.summary.at("merge").at("evidence").get<int>(), 5);
+    // The output map holds both robots' experiences, A's all kept.
+    const auto a_rows = csv_rows(t / "mapA" / "experiences.csv");
+    std::size_t from_a = 0, from_b = 0;
+    for (const Row& e : csv_rows(t / "mapAB" / "experiences.csv")) (e.cells[1] == "0" ? from_a : from_b)++;
+    EXPECT_EQ(from_a, a_rows.size());
+    EXPECT_GT(from_b, 10u);
+    // B's trajectory in the shared map is far better than its odometry.
+    const fs::path json = t / "eval.json";
+    const RunResult r = run_ratslam({"eval", (t / "mapAB").string(), "--truth", (t / "sim" / "B").string(), "--json",
+                                     json.string()},
+                                    t / "logs");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const nlohmann::json e = read_json(json);
+    EXPECT_LT(e.at("map").at("ate_se2").at("rmse").get<double>(),
+              0.5 * e.at("odometry").at("ate_se2").at("rmse").get<double>());
+}
+
+TEST(ToolsSharedSession, AliasedWorldDoesNotMergeFalsely) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
+#endif
+    TempDir t;
+    const Session s = run_sequential(t, "aliased");
+    ASSERT_EQ(s.code, 0) << s.err;
+    const nlohmann::json& m = s.summary.at("merge");
+    RecordProperty("merged", m.at("merged").get<bool>() ? "yes" : "no");
+    RecordProperty("rejected_matches", std::to_string(m.at("rejected_matches").get<unsigned>()));
+    if (m.at("merged").get<bool>()) {
+        RecordProperty("merge_place_error_m", std::to_string(s.merge_error_m));
+        EXPECT_LT(s.merge_error_m, 1.0) << "a false merge";
+    }
+}
+
+TEST(ToolsSharedSession, RefusesTheSameRobotIdAndCombiningWithResume) {
+    TempDir t;
+    const fs::path logs = t / "logs";
+    const fs::path a = simulate_loop(t / "sim", 1);
+    ASSERT_FALSE(a.empty());
+    RunResult r = run_ratslam({"replay", a.string(), "--out", (t / "m").string(), "--quiet", "--no-progress"}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const std::string map = (t / "m" / "map.rsm").string();
+    r = run_ratslam({"replay", a.string(), "--shared", map, "--out", (t / "o").string()}, logs);
+    EXPECT_EQ(r.code, 1);
+    EXPECT_THAT(r.err, HasSubstr("--robot-id"));
+    EXPECT_FALSE(fs::exists(t / "o"));
+    r = run_ratslam({"replay", a.string(), "--shared", map, "--resume", map, "--robot-id", "1"}, logs);
+    EXPECT_EQ(r.code, 2);
+    r = run_ratslam({"replay", a.string(), "--shared", map, "--robot-id", "1", "--merge-matches", "0"}, logs);
+    EXPECT_EQ(r.code, 2);
+}
+
+}  // namespace
+}  // namespace ratslam::tools_test

@@ -1,0 +1,90 @@
+#include "shared_session.hpp"
+
+#include <cmath>
+#include <cstdio>
+
+#include "ratslam/map_file.hpp"
+#include "ratslam_io/files.hpp"
+
+namespace ratslam::tools {
+
+bool SharedSession::open(const std::string& path, const Params& params, std::uint16_t own_id, int width,
+                         int height, const MergeEvidenceParams& evidence, std::string& error) {
+    params_ = params;
+    width_ = width;
+    height_ = height;
+    std::string bytes;
+    if (!io::read_file(path, bytes, error)) return false;
+    const auto* data = reinterpret_cast<const std::uint8_t*>(bytes.data());
+    MapInfo info;
+    if (!read_map_info(data, bytes.size(), info, error)) {
+        error = path + ": " + error;
+        return false;
+    }
+    if (info.robot == own_id) {
+        error = path + ": the shared map was made by robot " + std::to_string(info.robot) +
+                "; give this robot another --robot-id";
+        return false;
+    }
+    peer_robot_ = info.robot;
+    // The shared map holds the peer's structure and, after the merge, ours:
+    // the configured capacities must hold both (merge_into says if not).
+    peer_ = std::make_unique<Engine>(params, info.robot, width, height);
+    if (!decode_map(data, bytes.size(), peer_->robot(), width, height, error)) {
+        error = path + ": " + error;
+        return false;
+    }
+    evidence_ = std::make_unique<MergeEvidence>(evidence);
+    return true;
+}
+
+bool SharedSession::after_frame(const Robot& own, const FrameResult& r, double t, std::string& error) {
+    if (merged()) return false;
+    const std::uint64_t frame = own.counters().frames - 1;
+    // Does this view match one of the peer's templates? The own robot's local
+    // view still holds this frame's template.
+    const ViewMatch m = own.local_view().match(peer_->map().templates());
+    const std::uint32_t own_template = r.view.index;
+    const bool usable = m.index != kNone && m.error <= static_cast<float>(params_.lv.vt_match_threshold) &&
+                        r.experience != kNone &&
+                        own.map().experiences().experience(r.experience).template_index == own_template &&
+                        peer_->map().templates().info(m.index).first_experience != kNone;
+    if (!usable) {
+        evidence_->miss(frame);
+        return false;
+    }
+    MergeCandidate c;
+    c.frame = frame;
+    c.peer_template = m.index;
+    c.own_template = own_template;
+    c.own_experience = r.experience;
+    c.error = m.error;
+    c.relative_heading = m.relative_heading;
+    c.transform = compute_transform(peer_->map(), m.index, own.map(), own_template, r.experience, params_.pc.pc_dim_xy,
+                                    params_.pc.pc_dim_th, m.relative_heading);
+    if (!evidence_->add(c)) return false;
+
+    const MergeCandidate& e = evidence_->latest();
+    const std::uint32_t peer_experience = peer_->map().templates().info(e.peer_template).first_experience;
+    if (!merge_into(peer_->map(), own.map(), e.peer_template, e.own_template, e.own_experience, peer_experience,
+                    e.transform, remap_, error))
+        return false;
+    merged_ = std::make_unique<Robot>(params_, own.id(), peer_->map(), width_, height_);
+    if (!move_robot(own, *merged_, e.transform, remap_, error)) {
+        merged_.reset();
+        return false;
+    }
+    event_.frame = frame;
+    event_.t = t;
+    event_.peer_template = peer_->map().templates().info(e.peer_template).id;
+    event_.own_template = own.map().templates().info(e.own_template).id;
+    event_.evidence = static_cast<std::uint32_t>(evidence_->count());
+    event_.inconsistent = evidence_->inconsistent();
+    event_.transform = e.transform;
+    const Experience& where = peer_->map().experiences().experience(remap_.experience_map[e.own_experience]);
+    event_.own_x = where.x;
+    event_.own_y = where.y;
+    return true;
+}
+
+}  // namespace ratslam::tools
