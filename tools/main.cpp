@@ -4,6 +4,7 @@
 #include <string>
 
 #include "demo.hpp"
+#include "merge_maps.hpp"
 #include "ratslam_eval/cli.hpp"
 #include "ratslam_sim/cli.hpp"
 #include "plot_map.hpp"
@@ -21,6 +22,7 @@ struct Command {
 const Command kCommands[] = {
     {"demo", ratslam::tools::demo_main, "simulate a scenario, map it, evaluate and plot (the README's main job)"},
     {"replay", ratslam::tools::replay_main, "run a recorded dataset through the engine"},
+    {"merge", ratslam::tools::merge_main, "merge two robots' map files where they share a place (brain-to-brain)"},
     {"sequence", ratslam::tools::sequence_main, "play several recordings as one dataset (video sharing, virtual turns)"},
     {"sim", ratslam::sim::cli_main, "simulate a scenario into datasets"},
     {"eval", ratslam::eval::eval_main, "measure a replay's map against the ground truth"},

@@ -105,27 +105,6 @@ std::string fmt(const char* format, ...) {
     return buf;
 }
 
-std::string experiences_csv(const SharedMap& map) {
-    std::string out = "id,robot,seq,t,x,y,th,template_id\n";
-    const ExperienceMap& em = map.experiences();
-    for (std::uint32_t i = 0; i < em.size(); ++i) {
-        const Experience& e = em.experience(i);
-        out += fmt("%u,%u,%u,%.17g,%.17g,%.17g,%.17g,%u\n", i, e.id.robot, e.id.seq, e.t_created, e.x, e.y, e.th,
-                   e.template_index);
-    }
-    return out;
-}
-
-std::string links_csv(const SharedMap& map) {
-    std::string out = "from,to,d,heading,facing,dt\n";
-    const ExperienceMap& em = map.experiences();
-    for (std::uint32_t i = 0; i < em.link_count(); ++i) {
-        const Link& l = em.link(i);
-        out += fmt("%u,%u,%.17g,%.17g,%.17g,%.17g\n", l.from, l.to, l.d, l.heading, l.facing, l.dt);
-    }
-    return out;
-}
-
 std::string trajectory_tum(const SharedMap& map, const std::vector<double>& times,
                            const std::vector<RelativePose>& poses) {
     std::string out;
@@ -152,6 +131,7 @@ std::string summary_text(const ReplaySummary& s) {
     out += fmt("experiences        %u\n", s.experiences);
     out += fmt("links              %u\n", s.links);
     out += fmt("loop closures      %u\n", s.loop_closures);
+    if (s.closures_gated > 0) out += fmt("closures gated     %u (refused: beyond odometry's drift)\n", s.closures_gated);
     if (s.templates_refused + s.experiences_refused + s.links_refused > 0)
         out += fmt("refused (full)     templates %u, experiences %u, links %u\n", s.templates_refused,
                    s.experiences_refused, s.links_refused);
@@ -173,11 +153,13 @@ std::string summary_text(const ReplaySummary& s) {
 std::string summary_json(const ReplaySummary& s) {
     nlohmann::ordered_json j;
     j["dataset"] = s.dataset;
+    j["robot_id"] = s.robot_id;
     j["frames"] = s.frames;
     j["templates"] = s.templates;
     j["experiences"] = s.experiences;
     j["links"] = s.links;
     j["loop_closures"] = s.loop_closures;
+    j["closures_gated"] = s.closures_gated;
     j["refused"] = {{"templates", s.templates_refused}, {"experiences", s.experiences_refused},
                     {"links", s.links_refused}};
     nlohmann::ordered_json stages = nlohmann::ordered_json::object();
@@ -233,6 +215,27 @@ void usage(std::FILE* f) {
 }
 
 }  // namespace
+
+std::string experiences_csv(const SharedMap& map) {
+    std::string out = "id,robot,seq,t,x,y,th,template_id\n";
+    const ExperienceMap& em = map.experiences();
+    for (std::uint32_t i = 0; i < em.size(); ++i) {
+        const Experience& e = em.experience(i);
+        out += fmt("%u,%u,%u,%.17g,%.17g,%.17g,%.17g,%u\n", i, e.id.robot, e.id.seq, e.t_created, e.x, e.y, e.th,
+                   e.template_index);
+    }
+    return out;
+}
+
+std::string links_csv(const SharedMap& map) {
+    std::string out = "from,to,d,heading,facing,dt\n";
+    const ExperienceMap& em = map.experiences();
+    for (std::uint32_t i = 0; i < em.link_count(); ++i) {
+        const Link& l = em.link(i);
+        out += fmt("%u,%u,%.17g,%.17g,%.17g,%.17g\n", l.from, l.to, l.d, l.heading, l.facing, l.dt);
+    }
+    return out;
+}
 
 bool resolve_config(const std::string& explicit_path, const std::string& dataset, Params& params,
                     std::string& used_path) {
@@ -340,6 +343,7 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     const RobotCounters& c = robot->counters();
     ReplaySummary s;
     s.dataset = o.dataset;
+    s.robot_id = o.robot_id;
     s.frames = times.size();
     s.templates = map.templates().size();
     s.experiences = map.experiences().size();
@@ -348,6 +352,7 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     s.templates_refused = c.templates_refused;
     s.experiences_refused = c.experiences_refused;
     s.links_refused = c.links_refused;
+    s.closures_gated = c.closures_gated;
     s.stages = timer.summary();
     s.wall_s = wall;
     s.shared = !o.shared_map.empty();

@@ -25,6 +25,10 @@ struct ReplayOptions {
     bool quiet = false;       // no summary on stdout
 };
 
+// The experience map as experiences.csv and links.csv (docs/formats.md).
+std::string experiences_csv(const SharedMap& map);
+std::string links_csv(const SharedMap& map);
+
 // Per-stage timing summary, milliseconds per frame.
 struct StageTiming {
     const char* name = "";
@@ -34,9 +38,11 @@ struct StageTiming {
 
 struct ReplaySummary {
     std::string dataset;
+    std::uint16_t robot_id = 0;
     std::size_t frames = 0;
     std::uint32_t templates = 0, experiences = 0, links = 0, loop_closures = 0;
     std::uint32_t templates_refused = 0, experiences_refused = 0, links_refused = 0;
+    std::uint32_t closures_gated = 0;  // closures refused by the loop-closure gate
     std::vector<StageTiming> stages;  // visual odometry (if used), local view, pose cells, experience map, frame
     double wall_s = 0.0;
     bool shared = false, merged = false;

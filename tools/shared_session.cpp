@@ -35,6 +35,7 @@ bool SharedSession::open(const std::string& path, const Params& params, std::uin
         return false;
     }
     evidence_ = std::make_unique<MergeEvidence>(evidence);
+    evidence_params_ = evidence;
     return true;
 }
 
@@ -48,7 +49,10 @@ bool SharedSession::after_frame(const Robot& own, const FrameResult& r, double t
     const bool usable = m.index != kNone && m.error <= static_cast<float>(params_.lv.vt_match_threshold) &&
                         r.experience != kNone &&
                         own.map().experiences().experience(r.experience).template_index == own_template &&
-                        peer_->map().templates().info(m.index).first_experience != kNone;
+                        peer_->map().templates().info(m.index).first_experience != kNone &&
+                        // A view either robot saw in more than one place is no evidence of where.
+                        !template_is_ambiguous(peer_->map(), m.index, evidence_params_.ambiguous_spread) &&
+                        !template_is_ambiguous(own.map(), own_template, evidence_params_.ambiguous_spread);
     if (!usable) {
         evidence_->miss(frame);
         return false;

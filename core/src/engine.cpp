@@ -113,6 +113,7 @@ void Robot::dead_reckon(const Odometry& odo, double dt) {
     pose_.dx += odo.vtrans * dt * std::cos(pose_.dth);
     pose_.dy += odo.vtrans * dt * std::sin(pose_.dth);
     time_since_experience_ += dt;
+    travel_since_known_ += std::fabs(odo.vtrans * dt);
 }
 
 std::uint32_t Robot::create_experience(std::uint32_t templ, double t) {
@@ -170,6 +171,17 @@ void Robot::link_to(std::uint32_t target, FrameResult& result) {
     }
     pose_ = RelativePose{target, 0.0, 0.0, 0.0};
     time_since_experience_ = 0.0;
+    travel_since_known_ = 0.0;
+}
+
+bool Robot::closure_passes_gate(std::uint32_t target) const {
+    if (p_.em.exp_closure_gate_m <= 0.0) return true;
+    const ExperienceMap& em = map_.experiences();
+    if (em.linked(pose_.experience, target)) return true;  // a step along known ground
+    const MapPose here = compose(em.experience(pose_.experience), pose_);
+    const Experience& there = em.experience(target);
+    const double correction = std::hypot(there.x - here.x, there.y - here.y);
+    return correction <= p_.em.exp_closure_gate_m + p_.em.exp_closure_gate_per_m * travel_since_known_;
 }
 
 Action Robot::choose_action(std::uint32_t templ, double t, FrameResult& result) {
@@ -195,8 +207,12 @@ Action Robot::choose_action(std::uint32_t templ, double t, FrameResult& result) 
     }
     if (nearest_delta < threshold) {
         if (nearest == pose_.experience) return Action::None;
-        link_to(nearest, result);
-        return result.loop_closure ? Action::LinkExperience : Action::SetExperience;
+        if (closure_passes_gate(nearest)) {
+            link_to(nearest, result);
+            return result.loop_closure ? Action::LinkExperience : Action::SetExperience;
+        }
+        ++counters_.closures_gated;
+        result.closure_gated = true;
     }
     return create_experience(templ, t) != kNone ? Action::CreateExperience : Action::None;
 }
@@ -250,6 +266,7 @@ Robot::State Robot::state() const {
     s.best = best_;
     s.prev_template = prev_template_;
     s.time_since_experience = time_since_experience_;
+    s.travel_since_known = travel_since_known_;
     s.t_prev = t_prev_;
     s.has_t_prev = has_t_prev_;
     s.frame = frame_;
@@ -265,6 +282,7 @@ void Robot::restore(const State& s) {
     best_ = s.best;
     prev_template_ = s.prev_template;
     time_since_experience_ = s.time_since_experience;
+    travel_since_known_ = s.travel_since_known;
     t_prev_ = s.t_prev;
     has_t_prev_ = s.has_t_prev;
     frame_ = s.frame;

@@ -165,12 +165,12 @@ float LocalView::difference(const std::uint8_t* current, const std::uint8_t* sto
     return static_cast<float>(sad) / (255.0f * static_cast<float>(width * ty_));
 }
 
-bool LocalView::passes_mean_filter(float stored_mean) const {
+bool LocalView::passes_mean_filter(float view_mean, float stored_mean) const {
     const float gate = static_cast<float>(p_.vt_match_threshold) + kMeanFilterMargin;
-    return !(std::fabs(stored_mean - current_mean_) > gate);
+    return !(std::fabs(stored_mean - view_mean) > gate);
 }
 
-ViewMatch LocalView::match(const TemplateStore& store) const {
+ViewMatch LocalView::match(const std::uint8_t* view, float view_mean, const TemplateStore& store) const {
     ViewMatch best;
     const int width = panoramic_ ? tx_ : tx_ - 2 * p_.vt_shift_match;
     const float norm = 255.0f * static_cast<float>(width * ty_);
@@ -178,13 +178,13 @@ ViewMatch LocalView::match(const TemplateStore& store) const {
     int best_offset = 0;
     const int offsets = offset_count();
     for (std::uint32_t t = 0; t < store.size(); ++t) {
-        if (!passes_mean_filter(store.info(t).mean)) continue;
+        if (!passes_mean_filter(view_mean, store.info(t).mean)) continue;
         const std::uint8_t* stored = store.pixels(t);
         for (int k = 0; k < offsets; ++k) {
             const int offset = offset_value(k);
             // Strictly better only: the first minimum wins, so early exit at
             // ">= best" gives the same answer as the exhaustive search.
-            const std::uint32_t sad = sad_at(current_.data(), stored, offset, best_sad == 0 ? 0 : best_sad - 1);
+            const std::uint32_t sad = sad_at(view, stored, offset, best_sad == 0 ? 0 : best_sad - 1);
             if (sad < best_sad) {
                 best_sad = sad;
                 best.index = t;

@@ -131,6 +131,7 @@ void write_counters(Writer& w, const RobotCounters& c) {
     w.u32(c.templates_refused);
     w.u32(c.experiences_refused);
     w.u32(c.links_refused);
+    w.u32(c.closures_gated);
 }
 RobotCounters read_counters(Reader& r) {
     RobotCounters c;
@@ -142,6 +143,7 @@ RobotCounters read_counters(Reader& r) {
     c.templates_refused = r.u32();
     c.experiences_refused = r.u32();
     c.links_refused = r.u32();
+    c.closures_gated = r.u32();
     return c;
 }
 
@@ -299,6 +301,7 @@ std::vector<std::uint8_t> encode_map(const Robot& robot, int image_width, int im
     write_cell(w, s.best);
     w.u32(s.prev_template);
     w.f64(s.time_since_experience);
+    w.f64(s.travel_since_known);
     w.f64(s.t_prev);
     w.u8(s.has_t_prev ? 1 : 0);
     write_counters(w, s.counters);
@@ -442,6 +445,7 @@ bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int im
     s.best = read_cell(r);
     s.prev_template = r.u32();
     s.time_since_experience = r.f64();
+    s.travel_since_known = r.f64();
     s.t_prev = r.f64();
     s.has_t_prev = r.u8() != 0;
     s.counters = read_counters(r);

@@ -174,8 +174,13 @@ bool check_remap(const Robot::State& s, std::size_t decay_size, const PoseCells&
 void apply_shift(Robot& robot, Robot::State s, const std::vector<float>& decay,
                  const std::vector<std::uint64_t>& decay_frame, const MergeTransform& t, const MergeResult& remap) {
     PoseCells& pc = robot.pose_cells();
-    pc.roll(t.dx, t.dy, t.dth);
-    s.best = apply_f(t, s.best);
+    // The activity packet sits at the robot's best estimate: roll it by the
+    // whole cells that take the estimate where f takes it (f turns offsets
+    // from its pivot, so that is not (dx, dy) unless the robot is at the pivot).
+    const CellPose moved = apply_f(t, s.best);
+    pc.roll(round_cells(static_cast<double>(moved.x) - s.best.x, t.dim_xy),
+            round_cells(static_cast<double>(moved.y) - s.best.y, t.dim_xy), t.dth);
+    s.best = moved;
     if (s.pose.experience != kNone) s.pose.experience = remap.experience_map[s.pose.experience];
     if (s.prev_template != kNone) s.prev_template = remap.template_map[s.prev_template];
     robot.restore(s);
@@ -209,8 +214,18 @@ void apply_h(const MergeTransform& t, double& x, double& y) {
 }
 
 CellPose apply_f(const MergeTransform& t, CellPose c) {
-    return CellPose{wrap_float(static_cast<double>(c.x) + t.dx, t.dim_xy),
-                    wrap_float(static_cast<double>(c.y) + t.dy, t.dim_xy),
+    // The offset from the pivot the short way round the torus.
+    const double half = 0.5 * t.dim_xy;
+    double ox = wrap_float(static_cast<double>(c.x) - t.pivot_x + half, t.dim_xy) - half;
+    double oy = wrap_float(static_cast<double>(c.y) - t.pivot_y + half, t.dim_xy) - half;
+    if (t.dth != 0) {
+        const double a = 2.0 * kPi * t.dth / t.dim_th, ca = std::cos(a), sa = std::sin(a);
+        const double rx = ca * ox - sa * oy, ry = sa * ox + ca * oy;
+        ox = rx;
+        oy = ry;
+    }
+    return CellPose{wrap_float(static_cast<double>(t.pivot_x) + t.dx + ox, t.dim_xy),
+                    wrap_float(static_cast<double>(t.pivot_y) + t.dy + oy, t.dim_xy),
                     wrap_float(static_cast<double>(c.th) + t.dth, t.dim_th)};
 }
 
@@ -241,6 +256,8 @@ MergeTransform compute_transform(const SharedMap& a, std::uint32_t a_template, c
     t.dx = round_cells(static_cast<double>(ia.pc_x) - ib.pc_x, dim_xy);
     t.dy = round_cells(static_cast<double>(ia.pc_y) - ib.pc_y, dim_xy);
     t.dth = round_cells(static_cast<double>(ia.pc_th) + rel_cells - ib.pc_th, dim_th);
+    t.pivot_x = ib.pc_x;
+    t.pivot_y = ib.pc_y;
     // g (eq. 3.18-3.19): e_q onto e_r, the first experience of A's template.
     const std::uint32_t r = ia.first_experience;
     if (b_experience >= b.experiences().size() || r == kNone || r >= a.experiences().size()) return t;

@@ -5,6 +5,19 @@
 
 namespace ratslam {
 
+bool template_is_ambiguous(const SharedMap& map, std::uint32_t index, double spread) {
+    if (spread <= 0.0 || index >= map.templates().size()) return false;
+    const ExperienceMap& em = map.experiences();
+    const std::uint32_t first = map.templates().info(index).first_experience;
+    if (first == kNone) return false;
+    const Experience& f = em.experience(first);
+    for (std::uint32_t e = em.experience(first).next_same_template; e != kNone; e = em.experience(e).next_same_template) {
+        const Experience& x = em.experience(e);
+        if (std::hypot(x.x - f.x, x.y - f.y) > spread) return true;
+    }
+    return false;
+}
+
 MergeEvidence::MergeEvidence(const MergeEvidenceParams& params)
     : p_(params), run_(static_cast<std::size_t>(std::max(1, params.min_matches))) {}
 

@@ -26,10 +26,14 @@ namespace fs = std::filesystem;
 constexpr const char* kEvalUsage =
     "usage: ratslam eval RESULT --truth DATASET [--json FILE] [--closure-tolerance M]\n"
     "                    [--revisit-min-travel M] [--revisit-min-time S] [--recall-window M]\n"
-    "                    [--rpe-lengths L1,L2,...]\n"
+    "                    [--rpe-lengths L1,L2,...] [--truth-of ROBOT=DATASET ...]\n"
     "  RESULT   replay output directory (trajectory.tum, experiences.csv, links.csv,\n"
-    "           loop_closures.csv, summary.json)\n"
+    "           loop_closures.csv, summary.json); without trajectory.tum (a merged map\n"
+    "           from `ratslam merge --out-dir`) only its experiences are evaluated\n"
     "  DATASET  dataset directory (groundtruth.csv; odometry.csv for the odometry baseline)\n"
+    "           of the map's own robot\n"
+    "  --truth-of ROBOT=DATASET the ground truth of another robot whose experiences are\n"
+    "                           in the map (a merged map); may be given for each robot\n"
     "  --json FILE              also write the report as JSON (atomically)\n"
     "  --closure-tolerance M    a closure is correct within M metres (default 1.0)\n"
     "  --revisit-min-travel M   travel before a place counts as revisited (default 5 x tolerance)\n"
@@ -166,6 +170,17 @@ int eval_main(int argc, char** argv) {
         opt.closures.recall_window = parse_number(s, a.value(s), 0.0, true);
       } else if (s == "--rpe-lengths") {
         opt.rpe_lengths = parse_lengths(s, a.value(s));
+      } else if (s == "--truth-of") {
+        const std::string v = a.value(s);
+        const auto eq = v.find('=');
+        if (eq == std::string::npos || eq == 0 || eq + 1 == v.size()) {
+          throw UsageError{"--truth-of expects ROBOT=DATASET, got '" + v + "'"};
+        }
+        const int id = parse_int_arg(s, v.substr(0, eq));
+        if (id < 0 || id > 65535) throw UsageError{"--truth-of: robot id must be 0..65535, got " + v.substr(0, eq)};
+        if (!opt.robot_truths.emplace(id, v.substr(eq + 1)).second) {
+          throw UsageError{"--truth-of: robot " + std::to_string(id) + " given twice"};
+        }
       } else if (!s.empty() && s[0] == '-') {
         throw UsageError{"unknown option '" + s + "'"};
       } else if (result) {

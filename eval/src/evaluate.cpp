@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <numbers>
 #include <set>
 #include <sstream>
@@ -80,6 +81,41 @@ void ate_row(std::ostringstream& o, const char* name, const AteResult& a, bool s
   o << buf;
 }
 
+void experience_section(std::ostringstream& o, const ExperienceEval& e) {
+  char buf[256];
+  o << "\nMap over its experiences (each against its robot's ground truth when it was made;"
+       " one SE(2) alignment)\n";
+  std::snprintf(buf, sizeof buf, "  %-16s %11s %9s %9s %12s\n", "robot", "experiences", "matched", "rmse",
+                "rmse alone");
+  o << buf;
+  for (const auto& r : e.robots) {
+    if (r.has_truth) {
+      std::snprintf(buf, sizeof buf, "  %-16lld %11zu %9zu %9.4f %12.4f\n", static_cast<long long>(r.robot),
+                    r.experiences, r.matched, r.rmse, r.rmse_own);
+    } else {
+      std::snprintf(buf, sizeof buf, "  %-16lld %11zu %9s %9s  (no truth: --truth-of %lld=DATASET)\n",
+                    static_cast<long long>(r.robot), r.experiences, "-", "-", static_cast<long long>(r.robot));
+    }
+    o << buf;
+  }
+  std::snprintf(buf, sizeof buf, "  %-16s %11zu %9zu %9.4f\n", "all", e.experiences, e.matched,
+                e.ate_se2.position.rmse);
+  o << buf;
+}
+
+json experience_json(const ExperienceEval& e) {
+  json robots = json::array();
+  for (const auto& r : e.robots) {
+    robots.push_back(json{{"robot", r.robot},
+                          {"experiences", r.experiences},
+                          {"matched", r.matched},
+                          {"rmse", r.has_truth && r.matched > 0 ? json(r.rmse) : json(nullptr)},
+                          {"rmse_own_alignment", r.has_truth && r.matched > 0 ? json(r.rmse_own) : json(nullptr)}});
+  }
+  return json{{"experiences", e.experiences}, {"matched", e.matched}, {"ate_se2", stats_json(e.ate_se2)},
+              {"robots", robots}};
+}
+
 }  // namespace
 
 TrajectoryEval evaluate_trajectory(const std::vector<Pose2>& est, const std::vector<Pose2>& truth,
@@ -103,6 +139,67 @@ TrajectoryEval evaluate_trajectory(const std::vector<Pose2>& est, const std::vec
   return t;
 }
 
+ExperienceEval evaluate_experiences(const std::vector<Experience>& experiences,
+                                    const std::map<std::int64_t, std::vector<Pose2>>& truths,
+                                    double time_tolerance) {
+  ExperienceEval r;
+  r.experiences = experiences.size();
+  std::map<std::int64_t, ExperienceEval::Robot> per_robot;
+  std::vector<Pose2> est, truth;
+  std::vector<std::int64_t> robot_of;
+  for (const Experience& e : experiences) {
+    ExperienceEval::Robot& pr = per_robot[e.robot];
+    pr.robot = e.robot;
+    ++pr.experiences;
+    const auto it = truths.find(e.robot);
+    pr.has_truth = it != truths.end();
+    if (!pr.has_truth) continue;
+    const auto k = nearest_in_time(it->second, e.t, time_tolerance);
+    if (!k) continue;
+    est.push_back(Pose2{e.t, e.x, e.y, e.th});
+    truth.push_back(it->second[*k]);
+    robot_of.push_back(e.robot);
+    ++pr.matched;
+  }
+  r.matched = est.size();
+  if (r.matched > 0) r.ate_se2 = ate(est, truth, Alignment::SE2);
+  // Each robot's share of the error under the one alignment of the whole map.
+  std::map<std::int64_t, double> sum_sq;
+  for (std::size_t i = 0; i < est.size(); ++i) {
+    const Point2 p = r.ate_se2.transform.apply(Point2{est[i].x, est[i].y});
+    sum_sq[robot_of[i]] += (p.x - truth[i].x) * (p.x - truth[i].x) + (p.y - truth[i].y) * (p.y - truth[i].y);
+  }
+  for (auto& [id, pr] : per_robot) {
+    if (pr.matched > 0) {
+      pr.rmse = std::sqrt(sum_sq[id] / static_cast<double>(pr.matched));
+      std::vector<Pose2> own_est, own_truth;
+      for (std::size_t i = 0; i < est.size(); ++i) {
+        if (robot_of[i] != id) continue;
+        own_est.push_back(est[i]);
+        own_truth.push_back(truth[i]);
+      }
+      pr.rmse_own = ate(own_est, own_truth, Alignment::SE2).position.rmse;
+    }
+    r.robots.push_back(pr);
+  }
+  return r;
+}
+
+namespace {
+
+// summary.json's robot_id, when it says.
+std::optional<std::int64_t> summary_robot_id(const fs::path& file) {
+  std::error_code ec;
+  if (!fs::exists(file, ec)) return std::nullopt;
+  std::ifstream in(file);
+  const json j = json::parse(in, nullptr, false);
+  if (j.is_object() && j.contains("robot_id") && j["robot_id"].is_number_integer())
+    return j["robot_id"].get<std::int64_t>();
+  return std::nullopt;
+}
+
+}  // namespace
+
 EvalReport evaluate(const fs::path& result_dir, const fs::path& dataset_dir,
                     const EvalOptions& options) {
   std::error_code ec;
@@ -121,10 +218,9 @@ EvalReport evaluate(const fs::path& result_dir, const fs::path& dataset_dir,
     throw InputError((dataset_dir / "groundtruth.csv").string() + ": no rows");
   }
   r.truth_rows = truth.size();
-  const auto traj = read_tum(result_dir / "trajectory.tum");
+  r.has_trajectory = fs::exists(result_dir / "trajectory.tum", ec);
   const auto exps = read_experiences(result_dir / "experiences.csv");
   const auto links = read_links(result_dir / "links.csv");
-  const auto closures = read_loop_closures(result_dir / "loop_closures.csv");
 
   r.experiences = exps.size();
   r.links = links.size();
@@ -150,6 +246,27 @@ EvalReport evaluate(const fs::path& result_dir, const fs::path& dataset_dir,
     r.warnings.push_back("no summary.json: template count unknown");
   }
 
+  // The map's experiences, each robot's against its own truth.
+  r.own_robot = summary_robot_id(result_dir / "summary.json");
+  const std::int64_t own = r.own_robot ? *r.own_robot : (robots.size() == 1 ? *robots.begin() : 0);
+  std::map<std::int64_t, std::vector<Pose2>> truths{{own, truth}};
+  for (const auto& [id, dir] : options.robot_truths) {
+    if (id == own) {
+      throw InputError(dir.string() + ": robot " + std::to_string(id) +
+                       " is the map's own robot, whose truth is --truth " + dataset_dir.string());
+    }
+    truths[id] = read_groundtruth(dir / "groundtruth.csv");
+  }
+  r.experience_map = evaluate_experiences(exps, truths, options.time_tolerance);
+  if (!r.has_trajectory) {
+    if (r.experience_map.matched == 0) {
+      throw InputError(result_dir.string() + ": no trajectory.tum, and no experience matches a ground truth by time");
+    }
+    return r;
+  }
+
+  const auto traj = read_tum(result_dir / "trajectory.tum");
+  const auto closures = read_loop_closures(result_dir / "loop_closures.csv");
   r.map = evaluate_trajectory(traj, truth, options);
   if (r.map.matched == 0) {
     throw InputError((result_dir / "trajectory.tum").string() + ": none of its " +
@@ -198,6 +315,11 @@ std::string format_report(const EvalReport& r) {
   o << "  experiences    " << r.experiences << "\n";
   o << "  links          " << r.links << "\n";
   o << "  robots         " << r.robots << "\n";
+  if (!r.has_trajectory) {
+    o << "  trajectory     none (no trajectory.tum: the experiences only)\n";
+    experience_section(o, r.experience_map);
+    return o.str();
+  }
   o << "  loop closures  " << r.closures.claimed << "\n";
 
   o << "\nAbsolute trajectory error (m; heading in deg)\n";
@@ -212,6 +334,7 @@ std::string format_report(const EvalReport& r) {
   } else {
     o << "  odometry         n/a (no odometry.csv in the dataset)\n";
   }
+  experience_section(o, r.experience_map);
 
   o << "\nRelative error per metre travelled (translation %, rotation deg/m; segments of"
        " ground-truth length)\n";
@@ -285,7 +408,8 @@ std::string report_to_json(const EvalReport& r) {
                      {"links", r.links},
                      {"robots", r.robots},
                      {"loop_closures", c.claimed}};
-  j["map"] = trajectory_json(r.map);
+  j["experience_map"] = experience_json(r.experience_map);
+  j["map"] = r.has_trajectory ? trajectory_json(r.map) : json(nullptr);
   j["odometry"] = r.odometry ? trajectory_json(*r.odometry) : json(nullptr);
   j["loop_closures"] = json{{"tolerance", r.closure_params.tolerance},
                             {"revisit_min_travel", c.min_travel_used},

@@ -161,6 +161,13 @@ const ConfigKey kKeys[] = {
             "capacity of the experience arena (see \"When an arena is full\")", kOurs),
     u32_key("exp_max_links", kRatslam, &em_field<&EM::exp_max_links>, 1,
             "capacity of the link arena (see \"When an arena is full\")", kOurs),
+    real_key("exp_closure_gate_m", kRatslam, &em_field<&EM::exp_closure_gate_m>, 0, kInf,
+             "loop-closure gate: largest map correction (m) a closure may imply right after "
+             "known ground (0 = no gate)",
+             kOurs),
+    real_key("exp_closure_gate_per_m", kRatslam, &em_field<&EM::exp_closure_gate_per_m>, 0, kInf,
+             "loop-closure gate: metres of correction allowed per metre travelled since known ground",
+             kOurs),
 
     // Visual odometry.
     int_key("vtrans_image_x_min", kVo, &vo_field<&VO::vtrans_image_x_min>, 0, kIntMax,

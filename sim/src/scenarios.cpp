@@ -20,12 +20,14 @@ namespace ratslam::sim {
 // ---------------------------------------------------------------------------
 namespace {
 constexpr RatslamTuning kTuning[] = {
-    // scenario   crop x_min,x_max,y_min,y_max  tmpl x,y  shift step  thresh  pano  norm  patch  dim  cell  dpc  inject  loops
-    {"loop",      0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,    0.4,  0,     30,  0.5,  2.0, 0.15,   20},
-    {"circle",    0, 120, 0, 24,                60, 12,   4, 1,       0.06,   1,    0.4,  0,     30,  0.5,  2.0, 0.15,   20},
-    {"lab",       0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,    0.4,  0,     30,  0.5,  2.0, 0.15,   20},
-    {"roads",     0, 64, 0, 48,                 32, 12,   4, 1,       0.03,   0,    0.4,  0,     30,  0.6,  2.0, 0.15,   20},
-    {"aliased",   0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,    0.4,  0,     30,  0.8,  2.0, 0.15,   20},
+    // scenario   crop x_min,x_max,y_min,y_max  tmpl x,y  shift step  thresh  pano  norm  patch  dim  cell  dpc  inject  loops  gate m, per m
+    {"loop",      0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0},
+    {"circle",    0, 120, 0, 24,                60, 12,   4, 1,       0.06,   1,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0},
+    {"lab",       0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0},
+    {"roads",     0, 64, 0, 48,                 32, 12,   4, 1,       0.03,   0,    0.4,  0,     30,  0.6,  2.0, 0.15,   20,    0.0, 0.0},
+    // The corridors repeat every 3 m: without the gate, views 3 m (or a half
+    // ring) away close loops that odometry cannot have drifted into.
+    {"aliased",   0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,    0.4,  0,     30,  0.8,  2.0, 0.15,   20,    0.5, 0.15},
 };
 
 constexpr double kPi = 3.141592653589793;
@@ -333,17 +335,19 @@ void build_aliased(Scenario& sc) {
     w.textures[static_cast<std::size_t>(w.floor_texture)].kind = Texture::Kind::Uniform;
     w.textures[static_cast<std::size_t>(w.floor_texture)].contrast = 0.05;
     const auto palette = random_palette(w, rng, 3);
-    const int landmark = poster(w, rng, 0, 1.0);
+    // One distinct poster on each outer wall, as a building has a few distinct
+    // places (a notice board, a fire door) among its identical corridors.
+    int landmark[4];
+    for (int& l : landmark) l = poster(w, rng, 0, 1.0);
     // Walls traversed counter-clockwise with the same periodic panel sequence, so
-    // the world is (but for one landmark) symmetric under a half turn and
-    // repeats every 3 m along the corridors.
+    // that between the posters the corridors repeat every 3 m.
     auto ring = [&](double x0, double y0, double x1, double y1, bool with_landmark) {
         const Vec2 c[4] = {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}};
         for (int i = 0; i < 4; ++i) {
             const int n = panel_count(c[i], c[(i + 1) % 4], 1.0);
             std::vector<int> tex;
             for (int k = 0; k < n; ++k) tex.push_back(palette[static_cast<std::size_t>(k % 3)]);
-            if (with_landmark && i == 0) tex[8] = landmark;
+            if (with_landmark) tex[static_cast<std::size_t>(n / 2 + 2)] = landmark[i];
             w.add_wall(c[i], c[(i + 1) % 4], tex, 1.0, 0.0, 2.4);
         }
     };
@@ -459,6 +463,10 @@ std::string config_ini_text(const RatslamTuning& t, double initial_heading_rad) 
     d("exp_delta_pc_threshold", t.exp_delta_pc_threshold);
     d("pc_vt_inject_energy", t.pc_vt_inject_energy);
     i("exp_loops", t.exp_loops);
+    if (t.exp_closure_gate_m > 0.0) {
+        d("exp_closure_gate_m", t.exp_closure_gate_m);
+        d("exp_closure_gate_per_m", t.exp_closure_gate_per_m);
+    }
     d("exp_initial_em_deg", std::round(wrap_angle(initial_heading_rad) / kDeg * 1e6) / 1e6);
     return o;
 }

@@ -167,6 +167,55 @@ TEST(Engine, ClosesANoisyLoopFarBelowTheOdometryError) {
     EXPECT_LT(map_err, 0.35 * odo_err) << "map " << map_err << " odometry " << odo_err;
 }
 
+// The loop-closure gate (exp_closure_gate_m, exp_closure_gate_per_m): a
+// closure whose map correction exceeds base + per_m * travel is refused.
+LoopWorld drifting_loop() {
+    LoopWorld world;
+    world.odo_scale = 1.08;
+    world.vrot_bias = 0.06;  // after a 25 m lap the robot dead-reckons itself metres away
+    return world;
+}
+
+TEST(ClosureGate, OffByDefaultAndAWideGateChangesNothing) {
+    const LoopWorld world = drifting_loop();
+    Params wide = LoopWorld::params();
+    EXPECT_EQ(wide.em.exp_closure_gate_m, 0.0);
+    const LoopRun ungated = drive(world, 3, wide);
+    wide.em.exp_closure_gate_m = 100.0;
+    const LoopRun gated = drive(world, 3, wide);
+    EXPECT_GE(ungated.counters.loop_closures, 1u);
+    EXPECT_EQ(gated.counters.loop_closures, ungated.counters.loop_closures);
+    EXPECT_EQ(gated.counters.closures_gated, 0u);
+    EXPECT_EQ(gated.map, ungated.map);
+}
+
+TEST(ClosureGate, RefusesACorrectionBeyondTheBoundAndMakesAnExperienceInstead) {
+    const LoopWorld world = drifting_loop();
+    Params tight = LoopWorld::params();
+    tight.em.exp_closure_gate_m = 0.05;
+    tight.em.exp_closure_gate_per_m = 0.0;
+    const LoopRun ungated = drive(world, 3, LoopWorld::params());
+    const LoopRun gated = drive(world, 3, tight);
+    EXPECT_EQ(gated.counters.loop_closures, 0u);
+    EXPECT_GE(gated.counters.closures_gated, 1u);
+    // Each refused closure became a new experience: the map keeps growing.
+    EXPECT_GT(gated.experiences, ungated.experiences);
+}
+
+TEST(ClosureGate, TheBoundGrowsWithTheDistanceTravelled) {
+    const LoopWorld world = drifting_loop();
+    // The same tight base, but 0.5 m allowed per metre travelled since known
+    // ground: after a 25 m lap the first closure is let through.
+    Params by_travel = LoopWorld::params();
+    by_travel.em.exp_closure_gate_m = 0.05;
+    by_travel.em.exp_closure_gate_per_m = 0.5;
+    const LoopRun run = drive(world, 3, by_travel);
+    EXPECT_GE(run.counters.loop_closures, 1u);
+    const double map_err = aligned_rmse(run.map, run.truth);
+    const double odo_err = aligned_rmse(run.odometry, run.truth);
+    EXPECT_LT(map_err, 0.5 * odo_err) << "map " << map_err << " odometry " << odo_err;
+}
+
 TEST(Engine, NewestOwnTemplatesDoNotInject) {
     // Views X, Y, X: the second X is a known template, but one of the robot's
     // own ten newest, so it must not inject: the pose cells end exactly as

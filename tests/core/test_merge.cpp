@@ -127,7 +127,8 @@ TEST(Merge, TwoRobotsSetUpAsExpected) {
 
 TEST(Merge, RecoversAKnownTransformExactly) {
     // B is A's map re-expressed in another frame: poses p_b = R(phi) p_a + t0,
-    // pose cells c_b = c_a - f0, GlobalIds of robot 1.
+    // pose cells shifted by -f0 and turned by -f0th cells of heading about
+    // the matched template's cell (what f undoes), GlobalIds of robot 1.
     LoopWorld world;
     const Params p = LoopWorld::params();
     Engine ea(p, 0, world.width, world.height);
@@ -135,8 +136,15 @@ TEST(Merge, RecoversAKnownTransformExactly) {
     const SharedMap& a = ea.map();
     const double phi = 0.7, t0x = 3.0, t0y = -2.0;
     const int f0x = 7, f0y = -4, f0th = 5;
+    const std::uint32_t k = 10;
+    const TemplateStore::Info& pivot = a.templates().info(k);
     auto to_b_cells = [&](CellPose c) {
-        return CellPose{wrapped(c.x - f0x, kDimXy), wrapped(c.y - f0y, kDimXy), wrapped(c.th - f0th, kDimTh)};
+        const double half = 0.5 * kDimXy, turn = -2.0 * kPi * f0th / kDimTh;
+        const double ox = wrapped(c.x - pivot.pc_x + half, kDimXy) - half;
+        const double oy = wrapped(c.y - pivot.pc_y + half, kDimXy) - half;
+        const double rx = std::cos(turn) * ox - std::sin(turn) * oy, ry = std::sin(turn) * ox + std::cos(turn) * oy;
+        return CellPose{wrapped(pivot.pc_x - f0x + rx, kDimXy), wrapped(pivot.pc_y - f0y + ry, kDimXy),
+                        wrapped(c.th - f0th, kDimTh)};
     };
     SharedMap b(p);
     for (std::uint32_t i = 0; i < a.templates().size(); ++i) {
@@ -163,7 +171,6 @@ TEST(Merge, RecoversAKnownTransformExactly) {
         b.experiences().add_link(GlobalId{1, l.id.seq}, l.from, l.to, LinkGeometry{l.d, l.heading, l.facing}, l.dt);
     }
 
-    const std::uint32_t k = 10;
     const std::uint32_t e_q = b.templates().info(k).first_experience, e_r = a.templates().info(k).first_experience;
     const MergeTransform t = compute_transform(a, k, b, k, e_q, kDimXy, kDimTh, 0.0f);
     EXPECT_EQ(t.dx, f0x);
@@ -263,10 +270,18 @@ TEST(Merge, ComputeTransformCorrectsTheHeadingByTheRelativeHeadingOfPanoramicVie
     t = compute_transform(a, 0, b, 0, kNone, kDimXy, kDimTh, static_cast<float>(3 * 2 * kPi / kDimTh));
     EXPECT_EQ(t.dth, 10);
     EXPECT_EQ(t.dx, 24);
-    const CellPose c = apply_f(t, CellPose{29.5f, 3.0f, 35.0f});
-    EXPECT_FLOAT_EQ(c.x, 23.5f);
-    EXPECT_FLOAT_EQ(c.y, 1.0f);
-    EXPECT_FLOAT_EQ(c.th, 9.0f);
+    // f takes B's link of the matched view onto A's (to the whole cells f is
+    // rounded to) ...
+    const CellPose pivot = apply_f(t, CellPose{ib.pc_x, ib.pc_y, ib.pc_th});
+    EXPECT_NEAR(pivot.x, 4.0, 1e-5);
+    EXPECT_NEAR(pivot.y, 29.4, 1e-5);
+    EXPECT_NEAR(pivot.th, 4.0, 1e-5);  // 30 + 10 = 40 = 4
+    // ... and turns an offset from it with the headings: 10 cells = 100 degrees.
+    const CellPose c = apply_f(t, CellPose{ib.pc_x + 2.0f, ib.pc_y, 35.0f});
+    const double turn = 100.0 * kPi / 180.0;
+    EXPECT_NEAR(c.x, 4.0 + 2.0 * std::cos(turn), 1e-4);
+    EXPECT_NEAR(c.y, 29.4 + 2.0 * std::sin(turn) - kDimXy, 1e-4);
+    EXPECT_NEAR(c.th, 9.0, 1e-5);
 }
 
 TEST(Merge, RealRobotsMergeOntoTheirTwinsAndBothWaysGiveTheSameMap) {
@@ -465,9 +480,11 @@ TEST(Merge, RobotBMovedByTheTransformContinuesOnTheMergedMap) {
     EXPECT_EQ(moved.relative_pose().dx, old_b.relative_pose().dx);
     EXPECT_EQ(moved.previous_template(), res.template_map[old_b.previous_template()]);
     EXPECT_LT(cell_distance(moved.best_cell(), apply_f(t, old_b.best_cell())), 1e-4);
-    // The activity moved by f exactly.
+    // The activity moved with the estimate by whole cells: its peak lands
+    // where f takes it, up to that rounding on each axis (and f's turn of the
+    // peak's offset from the estimate).
     const CellPose old_peak = argmax_cell(activity(old_b));
-    EXPECT_EQ(cell_distance(argmax_cell(activity(moved)), apply_f(t, old_peak)), 0.0);
+    EXPECT_LE(cell_distance(argmax_cell(activity(moved)), apply_f(t, old_peak)), 1.5);
     // View-cell activity follows the templates.
     const std::uint32_t last = old_b.previous_template();
     EXPECT_EQ(moved.template_decay()[res.template_map[last]], old_b.template_decay()[last]);

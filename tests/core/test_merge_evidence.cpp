@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <vector>
+
 #include "ratslam/merge_evidence.hpp"
 
 namespace ratslam {
@@ -13,6 +15,44 @@ MergeCandidate candidate(std::uint64_t frame, std::uint32_t peer_template, doubl
     c.transform.ty = -2.0;
     c.transform.rot = rot;
     return c;
+}
+
+// A map with template 0 seen at the given x positions (y = 0) and template 1 once.
+SharedMap map_with_template_seen_at(const std::vector<double>& xs) {
+    Params p;
+    p.lv.template_x_size = 4;
+    p.lv.template_y_size = 2;
+    p.lv.vt_max_templates = 4;
+    p.em.exp_max_experiences = 16;
+    p.em.exp_max_links = 16;
+    SharedMap m(p);
+    const std::vector<std::uint8_t> pixels(8, 100);
+    m.templates().add(GlobalId{0, 0}, pixels.data(), TemplateStore::Info{});
+    m.templates().add(GlobalId{0, 1}, pixels.data(), TemplateStore::Info{});
+    std::uint32_t seq = 0;
+    for (double x : xs) {
+        Experience e;
+        e.id = GlobalId{0, seq++};
+        e.x = x;
+        e.template_index = 0;
+        m.add_experience(e);
+    }
+    Experience once;
+    once.id = GlobalId{0, seq};
+    once.template_index = 1;
+    m.add_experience(once);
+    return m;
+}
+
+TEST(MergeEvidence, ATemplateSeenAtPlacesFarApartIsAmbiguous) {
+    const SharedMap near = map_with_template_seen_at({0.0, 0.5, 1.2});
+    const SharedMap far = map_with_template_seen_at({0.0, 0.5, 3.0});
+    EXPECT_FALSE(template_is_ambiguous(near, 0, 2.0));
+    EXPECT_TRUE(template_is_ambiguous(far, 0, 2.0));
+    EXPECT_FALSE(template_is_ambiguous(far, 0, 5.0));
+    EXPECT_FALSE(template_is_ambiguous(far, 0, 0.0));  // 0 turns the check off
+    EXPECT_FALSE(template_is_ambiguous(far, 1, 2.0));  // seen once
+    EXPECT_FALSE(template_is_ambiguous(far, 9, 2.0));  // no such template
 }
 
 TEST(MergeEvidence, OneMatchNeverMerges) {

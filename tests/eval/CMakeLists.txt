@@ -7,5 +7,6 @@ ratslam_add_test(eval_tests
   test_io.cpp
   test_cli.cpp
   test_plot.cpp
-  test_shared_data.cpp)
+  test_shared_data.cpp
+  test_experiences.cpp)
 target_link_libraries(eval_tests PRIVATE ratslam_eval nlohmann_json::nlohmann_json)

@@ -256,15 +256,15 @@ TEST(Scenarios, AliasedWorldRepeatsItsTextures) {
     Lighting flat;
     flat.directional = 0.0;
     auto diff = [&](double x1, double x2) {
-        const Image i1 = render(sc.world, cam, flat, x1, 5.5, kPi, 1);
-        const Image i2 = render(sc.world, cam, flat, x2, 5.5, kPi, 1);
+        const Image i1 = render(sc.world, cam, flat, x1, 5.5, 0.0, 1);
+        const Image i2 = render(sc.world, cam, flat, x2, 5.5, 0.0, 1);
         double d = 0;
         for (std::size_t k = 0; k < i1.pixels.size(); ++k) d += std::fabs(i1.pixels[k] - double(i2.pixels[k]));
         return d / static_cast<double>(i1.pixels.size());
     };
-    // Along the north corridor heading west, far from its ends.
-    const double same = diff(8.0, 5.0);
-    const double other = diff(8.0, 7.0);
+    // Along the north corridor heading east, its poster (x 3 to 4 m) behind.
+    const double same = diff(5.0, 8.0);
+    const double other = diff(5.0, 6.0);
     EXPECT_LT(same, 6.0);
     EXPECT_GT(other, 2.0 * same);
 }

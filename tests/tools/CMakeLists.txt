@@ -11,7 +11,8 @@ ratslam_add_test(tools_tests
   test_outputs.cpp
   test_scenarios.cpp
   test_sequence.cpp
-  test_shared_session.cpp)
+  test_shared_session.cpp
+  test_merge_maps.cpp)
 target_include_directories(tools_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(tools_tests PRIVATE nlohmann_json::nlohmann_json
   opencv_core opencv_imgcodecs opencv_videoio)

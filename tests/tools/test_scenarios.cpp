@@ -13,10 +13,12 @@ namespace {
 
 struct ScenarioBound {
     const char* name;
-    double max_ratio;  // map ATE / odometry ATE (SE(2)-aligned RMSE)
+    double max_ratio;      // map ATE / odometry ATE (SE(2)-aligned RMSE)
+    double min_precision;  // of the loop closures, against the ground truth
 };
 
-void PrintTo(const ScenarioBound& b, std::ostream* os) { *os << b.name << " (map/odometry < " << b.max_ratio << ")"; }
+void PrintTo(const ScenarioBound& b, std::ostream* os) { *os << b.name << " (map/odometry < " << b.max_ratio << ", precision >= " << b.min_precision << ")";
+}
 
 class ScenarioMap : public ::testing::TestWithParam<ScenarioBound> {};
 
@@ -46,15 +48,18 @@ TEST_P(ScenarioMap, SingleRobotMapIsWellBelowOdometry) {
     EXPECT_LT(map_ate, b.max_ratio * odo_ate) << b.name << ": map " << map_ate << " m, odometry " << odo_ate << " m";
     const unsigned claimed = e.at("counts").at("loop_closures").get<unsigned>();
     EXPECT_GE(claimed, 1u) << "no loop closure";
-    EXPECT_EQ(e.at("loop_closures").at("correct").get<unsigned>(), claimed) << "a wrong loop closure";
+    const unsigned correct = e.at("loop_closures").at("correct").get<unsigned>();
+    RecordProperty("closures_correct", std::to_string(correct) + " of " + std::to_string(claimed));
+    EXPECT_GE(correct, b.min_precision * claimed) << "wrong loop closures: " << correct << " of " << claimed << " correct";
 }
 
 // Seed 1 gives (map / odometry): circle 0.09 / 1.09 m, lab 0.21 / 1.28 m,
-// roads 0.99 / 1.88 m. `aliased` is not listed: a single robot is fooled there
-// (README), which the issue records as not done.
+// roads 0.99 / 1.88 m, all closures correct; aliased 0.97 / 3.43 m with 11 of 12
+// closures correct (its loop-closure gate refuses the aliased ones it can tell:
+// see the README for the spread over seeds).
 INSTANTIATE_TEST_SUITE_P(Thesis, ScenarioMap,
-                         ::testing::Values(ScenarioBound{"circle", 0.25}, ScenarioBound{"lab", 0.3},
-                                           ScenarioBound{"roads", 0.6}),
+                         ::testing::Values(ScenarioBound{"circle", 0.25, 1.0}, ScenarioBound{"lab", 0.3, 1.0},
+                                           ScenarioBound{"roads", 0.6, 1.0}, ScenarioBound{"aliased", 0.4, 0.8}),
                          [](const ::testing::TestParamInfo<ScenarioBound>& p) { return std::string(p.param.name); });
 
 }  // namespace

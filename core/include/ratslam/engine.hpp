@@ -57,6 +57,7 @@ struct FrameResult {
     Action action = Action::None;
     std::uint32_t experience = kNone;  // current experience after the frame
     bool loop_closure = false;         // a new link between two existing experiences
+    bool closure_gated = false;        // a closure refused by the loop-closure gate
     std::uint32_t closure_from = kNone;
 };
 
@@ -65,6 +66,7 @@ struct RobotCounters {
     std::uint32_t templates_created = 0, experiences_created = 0, links_created = 0;
     std::uint32_t loop_closures = 0;
     std::uint32_t templates_refused = 0, experiences_refused = 0, links_refused = 0;
+    std::uint32_t closures_gated = 0;  // closures refused by the loop-closure gate
 };
 
 // The robot's pose in the experience map: the current experience and the
@@ -107,6 +109,7 @@ public:
         CellPose best;
         std::uint32_t prev_template = kNone;
         double time_since_experience = 0.0;
+        double travel_since_known = 0.0;
         double t_prev = 0.0;
         bool has_t_prev = false;
         std::uint64_t frame = 0;
@@ -131,6 +134,7 @@ private:
     Action choose_action(std::uint32_t templ, double t, FrameResult& result);
     std::uint32_t create_experience(std::uint32_t templ, double t);
     void link_to(std::uint32_t target, FrameResult& result);
+    bool closure_passes_gate(std::uint32_t target) const;
     bool link_from_current(std::uint32_t target);
     bool is_own_newest(std::uint32_t templ) const;
 
@@ -146,6 +150,9 @@ private:
     CellPose best_;
     std::uint32_t prev_template_ = kNone;
     double time_since_experience_ = 0.0;
+    // Distance travelled since the robot was last on known ground, for the
+    // loop-closure gate (exp_closure_gate_m).
+    double travel_since_known_ = 0.0;
     double t_prev_ = 0.0;
     bool has_t_prev_ = false;
     std::uint64_t frame_ = 0;

@@ -79,9 +79,12 @@ public:
 
     // OpenRatSLAM's pre-filter: a stored template is compared only when its
     // mean is within vt_match_threshold + 0.005 of the current template's.
-    bool passes_mean_filter(float stored_mean) const;
+    bool passes_mean_filter(float stored_mean) const { return passes_mean_filter(current_mean_, stored_mean); }
     // Best match of the current template among the stored ones.
-    ViewMatch match(const TemplateStore& store) const;
+    ViewMatch match(const TemplateStore& store) const { return match(current_.data(), current_mean_, store); }
+    // Best match of any template of this geometry (for example one stored in
+    // another robot's map, when maps are merged offline) among the stored ones.
+    ViewMatch match(const std::uint8_t* view, float view_mean, const TemplateStore& store) const;
     // Mean absolute difference of two templates at a given column offset
     // (forward: stored columns [o, o+X-2S) against current [S, X-S);
     // panoramic: stored column (x+o) mod X against current column x).
@@ -92,6 +95,7 @@ public:
     bool panoramic() const { return panoramic_; }
 
 private:
+    bool passes_mean_filter(float view_mean, float stored_mean) const;
     std::uint32_t sad_at(const std::uint8_t* cur, const std::uint8_t* stored, int offset,
                          std::uint32_t give_up_above) const;
     int offset_count() const;

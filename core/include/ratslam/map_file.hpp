@@ -18,7 +18,7 @@
 
 namespace ratslam {
 
-inline constexpr std::uint32_t kMapFormatVersion = 1;
+inline constexpr std::uint32_t kMapFormatVersion = 2;
 
 // What a map file says about itself, readable without a Robot.
 struct MapInfo {

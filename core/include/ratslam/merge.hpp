@@ -43,13 +43,23 @@ struct MergeTransform {
     double rot = 0.0, tx = 0.0, ty = 0.0;
     // The pose-cell dimensions f wraps into (compute_transform sets them).
     int dim_xy = 0, dim_th = 0;
+    // Beyond the thesis: f also turns B's (x, y) cells about this pivot (B's
+    // link of the matched view) by the heading shift dth. Path integration
+    // moves a packet along its heading cell, so once B's headings are
+    // shifted by dth, B's later motion in the (x, y) cells is turned by
+    // dth * 360 / dim_th degrees; B's template links and experiences must
+    // turn with it or only those near the match would stay consistent. With
+    // dth = 0 this is the thesis' pure shift (eq. 3.8-3.10).
+    float pivot_x = 0.0f, pivot_y = 0.0f;
 };
 
 // g applied to a map pose (heading wrapped to (-pi, pi]).
 MapPose apply_g(const MergeTransform& t, const MapPose& p);
 // h: the rotation of g alone, applied to a vector.
 void apply_h(const MergeTransform& t, double& x, double& y);
-// f applied to a pose-cell position, wrapped into [0, dim_xy)^2 x [0, dim_th).
+// f applied to a pose-cell position, wrapped into [0, dim_xy)^2 x [0, dim_th):
+// the (x, y) offset from the pivot turned by dth cells of heading, then the
+// pivot shifted by (dx, dy); th shifted by dth.
 CellPose apply_f(const MergeTransform& t, CellPose c);
 
 // g from the two matched experiences: g(e_q) = e_r (sets rot, tx, ty only).

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "ratslam/engine.hpp"
 #include "ratslam/merge.hpp"
 
 namespace ratslam {
@@ -15,7 +16,15 @@ struct MergeEvidenceParams {
     int max_gap_frames = 10;         // frames without a match that still continue a run
     double max_translation = 1.0;    // m: g of every match within this of the run's first
     double max_rotation = 0.26;      // rad (15 degrees)
+    // A template whose experiences lie further apart than this (m, in its
+    // map) was seen at more than one place: a match on it says nothing about
+    // where the robots are, so it is no evidence (0 = every template counts).
+    double ambiguous_spread = 2.0;
 };
+
+// Was template `index` of `map` seen at places further apart than `spread`
+// metres? (Walks the template's experience list: off the per-frame path.)
+bool template_is_ambiguous(const SharedMap& map, std::uint32_t index, double spread);
 
 // One frame's match of this robot's view against a peer's template.
 struct MergeCandidate {

@@ -70,6 +70,16 @@ struct ExperienceMapParams {
     // --- ours ---
     std::uint32_t exp_max_experiences = 40000;
     std::uint32_t exp_max_links = 80000;
+    // Loop-closure gate: a closure is refused (a new experience is made
+    // instead) when the map correction it implies, the distance between where
+    // the robot dead-reckons itself in the map and the matched experience, is
+    // larger than exp_closure_gate_m + exp_closure_gate_per_m * the distance
+    // travelled since the robot was last on known ground (its last closure or
+    // a step onto an already linked experience). Odometry drift grows with the
+    // distance travelled, so a correction beyond that bound is an aliased
+    // match. 0 for exp_closure_gate_m turns the gate off (OpenRatSLAM).
+    double exp_closure_gate_m = 0.0;
+    double exp_closure_gate_per_m = 0.1;
 };
 
 // Visual odometry ([visual_odometry] section). Region bounds in input pixels,

@@ -4,7 +4,9 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -18,7 +20,31 @@ struct EvalOptions {
   ClosureParams closures;                        ///< tolerance etc.
   std::vector<double> rpe_lengths = default_rpe_lengths();
   double time_tolerance = 1e-3;                  ///< s, trajectory <-> truth matching
+  /// Ground truth (dataset directories) of other robots whose experiences are in the
+  /// map: `--truth-of ROBOT=DATASET`. The main truth also covers the map's own robot.
+  std::map<std::int64_t, std::filesystem::path> robot_truths;
 };
+
+/// The map itself: every experience against its robot's ground truth at the time it
+/// was created, with one SE(2) alignment for the whole map (a merged map is one frame).
+struct ExperienceEval {
+  struct Robot {
+    std::int64_t robot = 0;
+    std::size_t experiences = 0, matched = 0;
+    double rmse = 0.0;      ///< after the whole map's alignment
+    double rmse_own = 0.0;  ///< after an alignment of this robot's experiences alone (its part's shape)
+    bool has_truth = false;
+  };
+  std::size_t experiences = 0, matched = 0;
+  AteResult ate_se2;
+  std::vector<Robot> robots;  ///< by robot id
+};
+
+/// Pairs each experience with its robot's truth row nearest in time (within
+/// `time_tolerance`); robots without truth are counted but not evaluated.
+ExperienceEval evaluate_experiences(const std::vector<Experience>& experiences,
+                                    const std::map<std::int64_t, std::vector<Pose2>>& truths,
+                                    double time_tolerance);
 
 /// ATE / RPE of one trajectory (the map's or the odometry's).
 struct TrajectoryEval {
@@ -42,8 +68,11 @@ struct EvalReport {
   std::size_t links = 0;
   std::size_t robots = 0;                ///< distinct robot ids
 
+  bool has_trajectory = true;              ///< RESULT/trajectory.tum exists
   TrajectoryEval map;
   std::optional<TrajectoryEval> odometry;  ///< when DATASET/odometry.csv exists
+  std::optional<std::int64_t> own_robot;   ///< the replaying robot (summary.json robot_id)
+  ExperienceEval experience_map;
 
   ClosureResult closures;
   ClosureParams closure_params;            ///< with the defaults resolved
@@ -57,6 +86,9 @@ TrajectoryEval evaluate_trajectory(const std::vector<Pose2>& est, const std::vec
 /// Reads RESULT/{trajectory.tum, experiences.csv, links.csv, loop_closures.csv,
 /// summary.json (optional)} and DATASET/{groundtruth.csv, odometry.csv (optional)} and
 /// computes everything. Throws InputError on bad input (also when no pose matches).
+/// A RESULT without trajectory.tum (a merged map from `ratslam merge --out-dir`) is
+/// evaluated on its experiences only. DATASET is the truth of the map's own robot
+/// (summary.json's robot_id; else the only robot; else robot 0).
 EvalReport evaluate(const std::filesystem::path& result_dir,
                     const std::filesystem::path& dataset_dir, const EvalOptions& options = {});
 

@@ -28,6 +28,8 @@ struct RatslamTuning {
     double exp_delta_pc_threshold;
     double pc_vt_inject_energy;
     int exp_loops;
+    // Loop-closure gate (0 = off, and then not written to config.ini).
+    double exp_closure_gate_m, exp_closure_gate_per_m;
 };
 
 // The tuning row of a scenario (nullptr if unknown).

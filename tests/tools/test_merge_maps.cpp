@@ -1,0 +1,182 @@
+// `ratslam merge A.map B.map`: the offline brain-to-brain merge finds the place
+// two robots' maps share by itself, merges there and nowhere else.
+#include <cmath>
+#include <set>
+#include <string>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "tool_test_util.hpp"
+
+namespace ratslam::tools_test {
+namespace {
+
+using ::testing::HasSubstr;
+
+// Ground-truth position of a dataset nearest to time t.
+std::pair<double, double> truth_at(const fs::path& dataset, double t) {
+    double best_dt = 1e300, x = 0, y = 0;
+    const std::vector<std::string> lines = read_lines(dataset / "groundtruth.csv");
+    for (std::size_t i = 1; i < lines.size(); ++i) {
+        double rt = 0, rx = 0, ry = 0;
+        if (std::sscanf(lines[i].c_str(), "%lf,%lf,%lf", &rt, &rx, &ry) != 3) continue;
+        if (std::fabs(rt - t) < best_dt) best_dt = std::fabs(rt - t), x = rx, y = ry;
+    }
+    return {x, y};
+}
+
+struct TwoMaps {
+    fs::path sim, a, b;
+};
+
+// Simulates a scenario and maps its robots A (id 0) and B (id 1) apart.
+TwoMaps map_apart(const TempDir& t, const std::string& scenario) {
+    const fs::path logs = t / "logs";
+    TwoMaps m{t / "sim", t / "A", t / "B"};
+    RunResult r = run_ratslam({"sim", scenario, "--out", m.sim.string(), "--seed", "1"}, logs);
+    EXPECT_EQ(r.code, 0) << r.err;
+    r = run_ratslam({"replay", (m.sim / "A").string(), "--out", m.a.string(), "--quiet", "--no-progress"}, logs);
+    EXPECT_EQ(r.code, 0) << r.err;
+    r = run_ratslam({"replay", (m.sim / "B").string(), "--out", m.b.string(), "--robot-id", "1", "--quiet",
+                     "--no-progress"},
+                    logs);
+    EXPECT_EQ(r.code, 0) << r.err;
+    return m;
+}
+
+// True distance between the two matched places of a merge report.
+double merge_place_error(const TwoMaps& m, const nlohmann::json& j, const std::string& base, const std::string& other) {
+    const auto pa = truth_at(m.sim / base, j.at("base_t").get<double>());
+    const auto pb = truth_at(m.sim / other, j.at("other_t").get<double>());
+    return std::hypot(pa.first - pb.first, pa.second - pb.second);
+}
+
+TEST(ToolsMerge, LabMapsMergeWhereThePathsMeetAndTheMapBeatsTheSingleRobot) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
+#endif
+    TempDir t;
+    const fs::path logs = t / "logs";
+    const TwoMaps m = map_apart(t, "lab");
+    RunResult r = run_ratslam({"merge", (m.a / "map.rsm").string(), (m.b / "map.rsm").string(), "-o",
+                               (t / "AB.map").string(), "--out-dir", (t / "AB").string(), "--json",
+                               (t / "ab.json").string()},
+                              logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_THAT(r.out, HasSubstr("merged robot 1's map into robot 0's"));
+    const nlohmann::json j = read_json(t / "ab.json");
+    ASSERT_TRUE(j.at("merged").get<bool>());
+    EXPECT_GE(j.at("evidence").get<int>(), 5);
+    const double err = merge_place_error(m, j, "A", "B");
+    RecordProperty("merge_place_error_m", std::to_string(err));
+    EXPECT_LT(err, 1.0) << "the merge is not at a place both robots saw";
+    // The templates are united; only the matched one is not added again.
+    const nlohmann::json sa = read_json(m.a / "summary.json"), sb = read_json(m.b / "summary.json");
+    EXPECT_EQ(j.at("templates").get<unsigned>(),
+              sa.at("templates").get<unsigned>() + sb.at("templates").get<unsigned>() - 1);
+    EXPECT_EQ(j.at("experiences").get<unsigned>(),
+              sa.at("experiences").get<unsigned>() + sb.at("experiences").get<unsigned>());
+    EXPECT_EQ(read_text(t / "AB.map"), read_text(t / "AB" / "map.rsm"));
+
+    // The merged map, each robot's experiences against its own ground truth,
+    // is no worse than 10% above the single robot's map of the whole route.
+    r = run_ratslam({"replay", (m.sim / "single").string(), "--out", (t / "S").string(), "--quiet", "--no-progress"},
+                    logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    r = run_ratslam({"eval", (t / "S").string(), "--truth", (m.sim / "single").string(), "--json",
+                     (t / "s.json").string()},
+                    logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    r = run_ratslam({"eval", (t / "AB").string(), "--truth", (m.sim / "A").string(), "--truth-of",
+                     "1=" + (m.sim / "B").string(), "--json", (t / "e.json").string()},
+                    logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const nlohmann::json e = read_json(t / "e.json"), s = read_json(t / "s.json");
+    const double merged = e.at("experience_map").at("ate_se2").at("rmse").get<double>();
+    const double single = s.at("experience_map").at("ate_se2").at("rmse").get<double>();
+    RecordProperty("merged_map_rmse", std::to_string(merged));
+    RecordProperty("single_map_rmse", std::to_string(single));
+    EXPECT_EQ(e.at("experience_map").at("matched").get<unsigned>(), j.at("experiences").get<unsigned>());
+    EXPECT_LT(merged, 1.1 * single) << "merged " << merged << " m, single robot " << single << " m";
+}
+
+TEST(ToolsMerge, EitherOrderFindsTheSamePlace) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
+#endif
+    TempDir t;
+    const fs::path logs = t / "logs";
+    const TwoMaps m = map_apart(t, "lab");
+    RunResult r = run_ratslam({"merge", (m.a / "map.rsm").string(), (m.b / "map.rsm").string(), "-o",
+                               (t / "AB.map").string(), "--json", (t / "ab.json").string(), "--quiet"},
+                              logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    r = run_ratslam({"merge", (m.b / "map.rsm").string(), (m.a / "map.rsm").string(), "-o", (t / "BA.map").string(),
+                     "--config", (m.a / "config.toml").string(), "--json", (t / "ba.json").string(), "--quiet"},
+                    logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const nlohmann::json ab = read_json(t / "ab.json"), ba = read_json(t / "ba.json");
+    EXPECT_EQ(ab.at("templates"), ba.at("templates"));
+    EXPECT_EQ(ab.at("experiences"), ba.at("experiences"));
+    EXPECT_LT(merge_place_error(m, ba, "B", "A"), 1.0);
+    // The two map transforms are each other's inverse, to the mismatch of the
+    // matched pair: rotations opposite within a few degrees.
+    EXPECT_NEAR(ab.at("g").at("rot").get<double>(), -ba.at("g").at("rot").get<double>(), 0.1);
+}
+
+TEST(ToolsMerge, AliasedMapsDoNotMergeFalsely) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
+#endif
+    TempDir t;
+    const TwoMaps m = map_apart(t, "aliased");
+    const RunResult r = run_ratslam({"merge", (m.a / "map.rsm").string(), (m.b / "map.rsm").string(), "-o",
+                                     (t / "AB.map").string(), "--json", (t / "ab.json").string()},
+                                    t / "logs");
+    const nlohmann::json j = read_json(t / "ab.json");
+    RecordProperty("exit", std::to_string(r.code));
+    if (r.code == 3) {
+        EXPECT_FALSE(j.at("merged").get<bool>());
+        EXPECT_FALSE(fs::exists(t / "AB.map"));
+        EXPECT_THAT(r.err, HasSubstr("no shared place"));
+        return;
+    }
+    ASSERT_EQ(r.code, 0) << r.err;
+    const double err = merge_place_error(m, j, "A", "B");
+    RecordProperty("merge_place_error_m", std::to_string(err));
+    EXPECT_LT(err, 1.0) << "a false merge";
+}
+
+TEST(ToolsMerge, BadInputIsRefusedAndWritesNothing) {
+    TempDir t;
+    const fs::path logs = t / "logs";
+    const fs::path a = simulate_loop(t / "sim", 1);
+    ASSERT_FALSE(a.empty());
+    RunResult r = run_ratslam({"replay", a.string(), "--out", (t / "m").string(), "--quiet", "--no-progress"}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const std::string map = (t / "m" / "map.rsm").string();
+    fs::create_directories(t / "o");
+    // The same robot twice.
+    r = run_ratslam({"merge", map, map, "-o", (t / "o" / "x.map").string()}, logs);
+    EXPECT_EQ(r.code, 1);
+    EXPECT_THAT(r.err, HasSubstr("both made by robot 0"));
+    // A missing file is named.
+    r = run_ratslam({"merge", map, (t / "nope.map").string(), "-o", (t / "o" / "x.map").string()}, logs);
+    EXPECT_EQ(r.code, 1);
+    EXPECT_THAT(r.err, HasSubstr("nope.map"));
+    // A file that is not a map.
+    write_text(t / "junk.map", "not a map");
+    r = run_ratslam({"merge", map, (t / "junk.map").string(), "-o", (t / "o" / "x.map").string()}, logs);
+    EXPECT_EQ(r.code, 1);
+    EXPECT_THAT(r.err, HasSubstr("junk.map"));
+    // No output named, or one map only.
+    EXPECT_EQ(run_ratslam({"merge", map, map}, logs).code, 2);
+    EXPECT_EQ(run_ratslam({"merge", map, "-o", (t / "o" / "x.map").string()}, logs).code, 2);
+    EXPECT_EQ(run_ratslam({"merge", map, map, "-o", (t / "o" / "x.map").string(), "--merge-matches", "0"}, logs).code,
+              2);
+    EXPECT_TRUE(list_tree(t / "o").empty());
+}
+
+}  // namespace
+}  // namespace ratslam::tools_test

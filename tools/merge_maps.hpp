@@ -1,0 +1,46 @@
+// `ratslam merge A.map B.map -o AB.map`: the offline brain-to-brain merge. It
+// finds the place the two maps share by itself (B's experiences, in the order
+// B made them, matched against A's templates until a consistent run of
+// matches), merges B's structure into A's (core/merge.hpp) and relaxes it.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "ratslam/engine.hpp"
+#include "ratslam/merge.hpp"
+#include "ratslam/merge_evidence.hpp"
+
+namespace ratslam::tools {
+
+struct OfflineMergeOptions {
+    std::string base_map, other_map, out_map;
+    std::string config;      // empty: config.toml (or config.ini) beside the base map, else defaults
+    std::string json;        // also write a JSON report there
+    std::string out_dir;     // also write map.rsm, experiences.csv, links.csv, summary.json there
+    MergeEvidenceParams evidence;
+    int relax_loops = 1000;  // relaxation passes over the joined graph
+    bool quiet = false;
+};
+
+// Where and why two maps were merged.
+struct OfflineMergeReport {
+    bool merged = false;
+    std::uint16_t base_robot = 0, other_robot = 0;
+    GlobalId base_template, other_template, base_experience, other_experience;
+    double base_x = 0.0, base_y = 0.0, base_t = 0.0, other_t = 0.0;  // the matched experiences
+    std::uint32_t evidence = 0, rejected = 0, candidates = 0;
+    MergeTransform transform;
+    MergeResult result;
+    std::uint32_t templates = 0, experiences = 0, links = 0;
+};
+
+// Finds the evidence and merges `other` into `base` (whose robot keeps its
+// pose cells). False with an empty `error` when no consistent run was found
+// (base unchanged), with `error` set when the merge itself failed.
+bool merge_offline(Robot& base, const Robot& other, const Params& params, const MergeEvidenceParams& evidence,
+                   int relax_loops, OfflineMergeReport& report, std::string& error);
+
+int merge_main(int argc, char** argv);
+
+}  // namespace ratslam::tools
