@@ -30,6 +30,7 @@ if(RATSLAM_SANITIZE)
 endif()
 
 add_subdirectory(core)
+add_subdirectory(drivers)
 if(RATSLAM_BUILD_TOOLS)
   add_subdirectory(io)
   add_subdirectory(sim)

@@ -22,6 +22,7 @@ function(ratslam_add_test name)
 endfunction()
 
 add_subdirectory(core)
+add_subdirectory(drivers)
 if(RATSLAM_BUILD_TOOLS)
   add_subdirectory(io)
   add_subdirectory(sim)

@@ -1,0 +1,23 @@
+# ratslam_drivers: the robot's hardware behind small interfaces (V4L2 camera,
+# ...). Plain Linux C++; libjpeg-turbo (MJPEG) is used when found, so a
+# cross build without it still has everything else.
+add_library(ratslam_drivers STATIC
+  src/sys.cpp
+  src/v4l2_camera.cpp)
+target_include_directories(ratslam_drivers PUBLIC include PRIVATE src)
+target_link_libraries(ratslam_drivers PRIVATE ratslam_flags)
+
+# find_path/find_library (not pkg-config) so that a cross build looks only in
+# its own sysroot and does not pick up the host's libraries.
+find_path(TURBOJPEG_INCLUDE_DIR turbojpeg.h)
+find_library(TURBOJPEG_LIBRARY turbojpeg)
+if(TURBOJPEG_INCLUDE_DIR AND TURBOJPEG_LIBRARY)
+  set(RATSLAM_HAVE_TURBOJPEG ON PARENT_SCOPE)
+  set(RATSLAM_HAVE_TURBOJPEG ON)
+  target_compile_definitions(ratslam_drivers PUBLIC RATSLAM_HAVE_TURBOJPEG)
+  target_include_directories(ratslam_drivers SYSTEM PRIVATE ${TURBOJPEG_INCLUDE_DIR})
+  target_link_libraries(ratslam_drivers PUBLIC ${TURBOJPEG_LIBRARY})
+else()
+  message(STATUS "ratslam_drivers: libjpeg-turbo not found, the camera will refuse MJPG")
+endif()
+

@@ -1,0 +1,6 @@
+ratslam_add_test(drivers_tests
+  test_v4l2_camera.cpp)
+target_link_libraries(drivers_tests PRIVATE ratslam_drivers)
+if(TURBOJPEG_LIBRARY)
+  target_link_libraries(drivers_tests PRIVATE ${TURBOJPEG_LIBRARY})
+endif()
