@@ -1,7 +1,14 @@
 # ratslam_drivers: the robot's hardware behind small interfaces (V4L2 camera,
-# ...). Plain Linux C++; libjpeg-turbo (MJPEG) is used when found, so a
-# cross build without it still has everything else.
+# wheel encoders over GPIO or CAN, I2C compass), odometry, and the dataset
+# recorder. Plain Linux C++; libjpeg-turbo (MJPEG) and libgpiod (GPIO
+# encoders) are used when found, so a cross build without them still has
+# everything else.
 add_library(ratslam_drivers STATIC
+  src/can_encoders.cpp
+  src/compass.cpp
+  src/encoders.cpp
+  src/odometry.cpp
+  src/quadrature.cpp
   src/sys.cpp
   src/v4l2_camera.cpp)
 target_include_directories(ratslam_drivers PUBLIC include PRIVATE src)
@@ -21,3 +28,13 @@ else()
   message(STATUS "ratslam_drivers: libjpeg-turbo not found, the camera will refuse MJPG")
 endif()
 
+find_path(GPIOD_INCLUDE_DIR gpiod.h)
+find_library(GPIOD_LIBRARY gpiod)
+if(GPIOD_INCLUDE_DIR AND GPIOD_LIBRARY)
+  target_sources(ratslam_drivers PRIVATE src/gpiod_edge_source.cpp)
+  target_compile_definitions(ratslam_drivers PUBLIC RATSLAM_HAVE_GPIOD)
+  target_include_directories(ratslam_drivers SYSTEM PRIVATE ${GPIOD_INCLUDE_DIR})
+  target_link_libraries(ratslam_drivers PUBLIC ${GPIOD_LIBRARY})
+else()
+  message(STATUS "ratslam_drivers: libgpiod not found, no GPIO encoder backend")
+endif()

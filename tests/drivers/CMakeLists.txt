@@ -1,4 +1,7 @@
 ratslam_add_test(drivers_tests
+  test_can_encoders.cpp
+  test_compass.cpp
+  test_encoders.cpp
   test_v4l2_camera.cpp)
 target_link_libraries(drivers_tests PRIVATE ratslam_drivers)
 if(TURBOJPEG_LIBRARY)
