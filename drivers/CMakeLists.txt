@@ -9,6 +9,7 @@ add_library(ratslam_drivers STATIC
   src/encoders.cpp
   src/odometry.cpp
   src/quadrature.cpp
+  src/recorder.cpp
   src/sys.cpp
   src/v4l2_camera.cpp)
 target_include_directories(ratslam_drivers PUBLIC include PRIVATE src)
@@ -37,4 +38,14 @@ if(GPIOD_INCLUDE_DIR AND GPIOD_LIBRARY)
   target_link_libraries(ratslam_drivers PUBLIC ${GPIOD_LIBRARY})
 else()
   message(STATUS "ratslam_drivers: libgpiod not found, no GPIO encoder backend")
+endif()
+
+# Host-side playback sources (a recorded dataset, the simulator): they need
+# ratslam_io (OpenCV) and ratslam_sim, which the robot's cross build leaves out.
+if(RATSLAM_BUILD_TOOLS)
+  add_library(ratslam_drivers_host STATIC src/playback.cpp)
+  target_include_directories(ratslam_drivers_host PRIVATE src)
+  target_link_libraries(ratslam_drivers_host
+    PUBLIC ratslam_drivers
+    PRIVATE ratslam_flags ratslam_io ratslam_sim)
 endif()

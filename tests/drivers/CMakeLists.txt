@@ -2,8 +2,14 @@ ratslam_add_test(drivers_tests
   test_can_encoders.cpp
   test_compass.cpp
   test_encoders.cpp
+  test_recorder.cpp
   test_v4l2_camera.cpp)
 target_link_libraries(drivers_tests PRIVATE ratslam_drivers)
 if(TURBOJPEG_LIBRARY)
   target_link_libraries(drivers_tests PRIVATE ${TURBOJPEG_LIBRARY})
+endif()
+if(RATSLAM_BUILD_TOOLS)
+  # Playback of datasets and the simulator: host only.
+  target_sources(drivers_tests PRIVATE test_playback.cpp)
+  target_link_libraries(drivers_tests PRIVATE ratslam_drivers_host ratslam_sim)
 endif()
