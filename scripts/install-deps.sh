@@ -6,6 +6,8 @@ packages=(
   cmake ninja-build g++ pkg-config
   libgtest-dev libgmock-dev libbenchmark-dev
   libopencv-dev libtomlplusplus-dev nlohmann-json3-dev libeigen3-dev
+  # drivers: GPIO wheel encoders (libgpiod 1.6) and MJPEG camera frames (libjpeg-turbo)
+  libgpiod-dev libturbojpeg0-dev
   # cross-building the engine for the Raspberry Pi 3 and running its tests under qemu
   g++-aarch64-linux-gnu g++-arm-linux-gnueabihf qemu-user
 )

@@ -13,3 +13,7 @@ if(RATSLAM_BUILD_TOOLS)
   target_sources(drivers_tests PRIVATE test_playback.cpp)
   target_link_libraries(drivers_tests PRIVATE ratslam_drivers_host ratslam_sim)
 endif()
+
+# Replaces the global allocator to count allocations: its own executable.
+ratslam_add_test(drivers_alloc_tests test_no_allocation.cpp)
+target_link_libraries(drivers_alloc_tests PRIVATE ratslam_drivers)

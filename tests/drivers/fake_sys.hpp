@@ -22,8 +22,12 @@ public:
     std::map<int, std::string> open_fds;  // descriptor -> what it is
     int timer_fd = -1;
     bool timer_fired = false;
+    bool logging = true;  // off where a test counts the driver's own allocations
 
     void fire_timer() { timer_fired = true; }
+    void note(std::string entry) {
+        if (logging) log.push_back(std::move(entry));
+    }
     std::size_t count(const std::string& entry) const {
         std::size_t n = 0;
         for (const auto& e : log) n += e == entry;
@@ -31,26 +35,26 @@ public:
     }
 
     int open(const char* path, int) override {
-        log.push_back(std::string("open ") + path);
+        note(std::string("open ") + path);
         const int r = open_device(path);
         if (r >= 0) open_fds[r] = path;
         return r;
     }
     int close(int fd) override {
-        log.push_back(fd == timer_fd ? "close timer" : "close");
+        note(fd == timer_fd ? "close timer" : "close");
         return open_fds.erase(fd) ? 0 : -EBADF;
     }
     int ioctl(int, unsigned long, void*) override { return -ENOTTY; }
     int mmap(std::size_t, int, int, int, off_t, void**) override { return -ENODEV; }
     int munmap(void*, std::size_t) override { return -EINVAL; }
     int poll(pollfd* fds, nfds_t, int timeout_ms) override {
-        log.push_back("poll " + std::to_string(timeout_ms));
+        note("poll " + std::to_string(timeout_ms));
         fds[0].revents = readable(fds[0].fd) ? POLLIN : 0;
         return fds[0].revents ? 1 : 0;
     }
     ssize_t read(int fd, void* buf, std::size_t count) override {
         if (fd == timer_fd) {
-            log.push_back("read timer");
+            note("read timer");
             if (!timer_fired) return -EAGAIN;
             timer_fired = false;
             const std::uint64_t one = 1;
@@ -66,7 +70,7 @@ public:
     int bind(int, const sockaddr*, socklen_t) override { return -EINVAL; }
     int setsockopt(int, int, int, const void*, socklen_t) override { return -EINVAL; }
     int timerfd_create() override {
-        log.push_back("timerfd_create");
+        note("timerfd_create");
         timer_fd = next_fd_++;
         open_fds[timer_fd] = "timer";
         return timer_fd;

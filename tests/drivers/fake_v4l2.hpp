@@ -7,12 +7,31 @@
 
 #include <linux/videodev2.h>
 
-#include <deque>
+#include <array>
 #include <set>
 
 #include "fake_sys.hpp"
 
 namespace ratslam::drivers::testing {
+
+// A fixed ring of buffer indices (a std::deque would allocate now and then,
+// which the allocation test would blame on the camera).
+class IndexFifo {
+public:
+    void push_back(std::uint32_t v) { slots_[(head_ + size_++) % slots_.size()] = v; }
+    void pop_front() {
+        head_ = (head_ + 1) % slots_.size();
+        --size_;
+    }
+    std::uint32_t front() const { return slots_[head_]; }
+    bool empty() const { return size_ == 0; }
+    std::size_t size() const { return size_; }
+    void clear() { head_ = size_ = 0; }
+
+private:
+    std::array<std::uint32_t, 64> slots_{};
+    std::size_t head_ = 0, size_ = 0;
+};
 
 class FakeV4l2 : public FakeSys {
 public:
@@ -30,7 +49,7 @@ public:
         bool mapped = false;
     };
     std::vector<Buffer> buffers;
-    std::deque<std::uint32_t> queued, done;  // buffer indices in FIFO order
+    IndexFifo queued, done;  // buffer indices in FIFO order
     bool streaming = false;
     int device_fd = -1;  // the descriptor of the current plug-in
     int mapped_count = 0;
@@ -60,7 +79,7 @@ public:
     std::uint32_t pixelformat = 0, width = 0, height = 0, bytesperline = 0, sizeimage = 0;
 
     int ioctl(int fd, unsigned long request, void* arg) override {
-        log.push_back(name(request));
+        note(name(request));
         if (fd != device_fd || !present) return -ENODEV;
         switch (request) {
             case VIDIOC_QUERYCAP: return querycap(static_cast<v4l2_capability*>(arg));
@@ -76,7 +95,7 @@ public:
         }
     }
     int mmap(std::size_t length, int, int, int fd, off_t offset, void** addr) override {
-        log.push_back("mmap");
+        note("mmap");
         if (fd != device_fd || !present) return -ENODEV;
         const auto i = static_cast<std::size_t>(offset) / kOffsetStep;
         if (i >= buffers.size() || length != buffers[i].memory.size()) return -EINVAL;
@@ -86,7 +105,7 @@ public:
         return 0;
     }
     int munmap(void*, std::size_t) override {
-        log.push_back("munmap");
+        note("munmap");
         --mapped_count;
         return 0;
     }
