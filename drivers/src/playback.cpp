@@ -25,15 +25,18 @@ bool Playback::start(int width, int height, std::string& error) {
         error = "playback rate must be a finite number >= 0";
         return false;
     }
-    if (rate_ == 0.0 || timer_fd_ >= 0) return rate_ == 0.0 || sys_.timerfd_arm(timer_fd_, 0) == 0;
-    timer_fd_ = sys_.timerfd_create();
+    if (rate_ == 0.0) return true;  // unpaced: no timer
     if (timer_fd_ < 0) {
-        error = std::string("timerfd_create: ") + errno_text(timer_fd_);
-        timer_fd_ = -1;
-        return false;
+        timer_fd_ = sys_.timerfd_create();
+        if (timer_fd_ < 0) {
+            error = std::string("timerfd_create: ") + errno_text(timer_fd_);
+            timer_fd_ = -1;
+            return false;
+        }
     }
-    sys_.timerfd_arm(timer_fd_, 0);  // the first frame is due at once
-    return true;
+    const int r = sys_.timerfd_arm(timer_fd_, 0);  // the first frame is due at once
+    if (r < 0) error = std::string("timerfd_settime: ") + errno_text(r);
+    return r == 0;
 }
 
 ReadResult Playback::read(GreyFrame& out) {

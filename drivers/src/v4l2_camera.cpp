@@ -82,6 +82,7 @@ std::string V4l2Camera::fail(const char* step, int negative_errno) const {
 }
 
 bool V4l2Camera::open(std::string& error) {
+    close();
     if (config_.width <= 0 || config_.height <= 0) {
         error = config_.device + ": the configured size " + std::to_string(config_.width) + "x" +
                 std::to_string(config_.height) + " is not positive";

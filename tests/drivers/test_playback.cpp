@@ -72,6 +72,16 @@ TEST_F(DatasetPlaybackTest, PacedPlaybackWaitsOnItsTimerForEachFrameInterval) {
     EXPECT_EQ(sys.armed_ns, (std::vector<std::int64_t>{0, 0, 250000000}));
 }
 
+TEST_F(DatasetPlaybackTest, ANegativeOrNonFiniteRateIsRefused) {
+    for (double rate : {-1.0, std::nan("")}) {
+        testing::FakeSys sys;
+        DatasetPlayback play(sys, rate);
+        std::string error;
+        EXPECT_FALSE(play.open(dir.string(), error));
+        EXPECT_NE(error.find("rate"), std::string::npos) << error;
+    }
+}
+
 TEST(DatasetPlayback, AMissingDatasetIsRefusedNamingIt) {
     testing::FakeSys sys;
     DatasetPlayback play(sys, 0.0);

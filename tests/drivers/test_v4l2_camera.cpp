@@ -70,6 +70,17 @@ TEST(V4l2Camera, CloseStopsStreamingUnmapsEveryBufferAndClosesTheDevice) {
     EXPECT_FALSE(cam.connected());
 }
 
+TEST(V4l2Camera, OpeningAgainReleasesThePreviousStreamFirst) {
+    FakeV4l2 dev;
+    V4l2Camera cam(dev, config_for(dev, PixelFormat::kGrey));
+    std::string error;
+    ASSERT_TRUE(cam.open(error)) << error;
+    ASSERT_TRUE(cam.open(error)) << error;
+    EXPECT_EQ(dev.mapped_count, 3);
+    EXPECT_EQ(dev.open_fds.size(), 2u);  // the device once, the timer once
+    EXPECT_EQ(dev.count("timerfd_create"), 1u);
+}
+
 TEST(V4l2Camera, EachFrameIsDequeuedCopiedWithoutRowPaddingAndRequeued) {
     FakeV4l2 dev;
     dev.line_padding = 3;
