@@ -49,3 +49,14 @@ if(RATSLAM_BUILD_TOOLS)
     PUBLIC ratslam_drivers
     PRIVATE ratslam_flags ratslam_io ratslam_sim)
 endif()
+
+# The Raspberry Pi camera through libcamera (Debian: libcamera-dev), off by default.
+option(RATSLAM_LIBCAMERA "Build the libcamera camera backend (needs libcamera-dev)" OFF)
+if(RATSLAM_LIBCAMERA)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(LIBCAMERA REQUIRED IMPORTED_TARGET libcamera)
+  target_sources(ratslam_drivers PRIVATE src/libcamera_camera.cpp)
+  target_compile_definitions(ratslam_drivers PUBLIC RATSLAM_HAVE_LIBCAMERA)
+  target_include_directories(ratslam_drivers SYSTEM PRIVATE ${LIBCAMERA_INCLUDE_DIRS})
+  target_link_libraries(ratslam_drivers PUBLIC PkgConfig::LIBCAMERA)
+endif()

@@ -17,3 +17,8 @@ endif()
 # Replaces the global allocator to count allocations: its own executable.
 ratslam_add_test(drivers_alloc_tests test_no_allocation.cpp)
 target_link_libraries(drivers_alloc_tests PRIVATE ratslam_drivers)
+
+if(RATSLAM_LIBCAMERA)
+  ratslam_add_test(drivers_libcamera_tests test_libcamera.cpp)
+  target_link_libraries(drivers_libcamera_tests PRIVATE ratslam_drivers)
+endif()
