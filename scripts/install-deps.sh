@@ -8,6 +8,8 @@ packages=(
   libopencv-dev libtomlplusplus-dev nlohmann-json3-dev libeigen3-dev
   # drivers: GPIO wheel encoders (libgpiod 1.6) and MJPEG camera frames (libjpeg-turbo)
   libgpiod-dev libturbojpeg0-dev
+  # the optional libcamera camera backend (cmake -DRATSLAM_LIBCAMERA=ON)
+  libcamera-dev
   # cross-building the engine for the Raspberry Pi 3 and running its tests under qemu
   g++-aarch64-linux-gnu g++-arm-linux-gnueabihf qemu-user
 )
