@@ -128,7 +128,9 @@ public:
     int bind(int f, const sockaddr* addr, socklen_t) override {
         log.push_back("bind");
         if (f != fd) return -EBADF;
-        bound_ifindex = reinterpret_cast<const sockaddr_can*>(addr)->can_ifindex;
+        sockaddr_can can{};  // copied: sockaddr is less aligned than sockaddr_can on 32-bit ARM
+        std::memcpy(&can, addr, sizeof can);
+        bound_ifindex = can.can_ifindex;
         return 0;
     }
     int setsockopt(int, int level, int name, const void* value, socklen_t length) override {
