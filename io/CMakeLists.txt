@@ -6,7 +6,10 @@ add_library(ratslam_io STATIC
   src/config.cpp
   src/csv.cpp
   src/dataset.cpp
+  src/dataset_writer.cpp
   src/files.cpp
+  src/frame_source.cpp
+  src/odometry_pairing.cpp
   src/text_util.cpp)
 target_include_directories(ratslam_io
   PUBLIC include ${PROJECT_SOURCE_DIR}/core/include
@@ -15,3 +18,17 @@ target_include_directories(ratslam_io SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 # OpenCV and toml++ are only used in the sources, never in the public headers.
 target_link_libraries(ratslam_io
   PRIVATE ratslam_flags ${OpenCV_LIBS} tomlplusplus::tomlplusplus)
+
+# The optional ROS 1 bag reader/writer (cmake/RatslamRosbag.cmake), in an
+# object library of its own because it must be compiled as C++17.
+include(${PROJECT_SOURCE_DIR}/cmake/RatslamRosbag.cmake)
+if(RATSLAM_HAVE_ROSBAG)
+  add_library(ratslam_io_rosbag OBJECT src/rosbag_source.cpp)
+  set_target_properties(ratslam_io_rosbag PROPERTIES CXX_STANDARD 17 POSITION_INDEPENDENT_CODE ON)
+  target_include_directories(ratslam_io_rosbag PRIVATE include src)
+  target_include_directories(ratslam_io_rosbag SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(ratslam_io_rosbag PRIVATE ratslam_flags ratslam_rosbag_deps)
+  target_sources(ratslam_io PRIVATE $<TARGET_OBJECTS:ratslam_io_rosbag>)
+  target_link_libraries(ratslam_io PRIVATE ratslam_rosbag_deps)
+  target_compile_definitions(ratslam_io PUBLIC RATSLAM_HAVE_ROSBAG=1)
+endif()

@@ -83,7 +83,55 @@ int create_temp_file(const std::string& base, std::string& tmp_path) {
     return -1;
 }
 
+bool fsync_path(const std::string& path, bool directory) {
+    Fd fd(::open(path.c_str(), (directory ? O_RDONLY | O_DIRECTORY : O_RDONLY) | O_CLOEXEC));
+    if (fd.get() < 0) return false;
+    // Some file systems cannot sync a directory (EINVAL): nothing to do there.
+    return fsync_retry(fd.get()) == 0 || (directory && errno == EINVAL);
+}
+
 }  // namespace
+
+std::string temp_path_beside(const std::string& path) {
+    static std::atomic<unsigned long> counter{0};
+    const std::filesystem::path target(path);
+    const std::filesystem::path dir = target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
+    // Built by appending: GCC 12 warns falsely (-Wrestrict) on "." + std::string.
+    std::string name(1, '.');
+    name += target.filename().string();
+    name += ".tmp.";
+    name += std::to_string(::getpid());
+    name += '.';
+    name += std::to_string(counter++);
+    return (dir / name).string();
+}
+
+bool commit_temp(const std::string& tmp, const std::string& path, std::string& error) {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    const bool directory = fs::is_directory(tmp, ec);
+    auto fail = [&](const std::string& what) {
+        error = path + ": " + what;
+        fs::remove_all(tmp, ec);
+        return false;
+    };
+    if (directory) {
+        for (const fs::directory_entry& e : fs::recursive_directory_iterator(tmp, ec)) {
+            const bool is_dir = e.is_directory();
+            if ((is_dir || e.is_regular_file()) && !fsync_path(e.path().string(), is_dir))
+                return fail("fsync of " + e.path().string() + " failed: " + errno_text(errno));
+        }
+        if (ec) return fail("cannot list " + tmp + ": " + ec.message());
+    }
+    if (!fsync_path(tmp, directory)) return fail("fsync failed: " + errno_text(errno));
+    if (::rename(tmp.c_str(), path.c_str()) != 0) return fail("rename failed: " + errno_text(errno));
+    const fs::path parent = fs::path(path).has_parent_path() ? fs::path(path).parent_path() : fs::path(".");
+    if (!fsync_path(parent.string(), true)) {
+        error = path + ": written, but fsync of directory " + parent.string() + " failed: " + errno_text(errno);
+        return false;
+    }
+    return true;
+}
 
 bool read_file(const std::string& path, std::string& out, std::string& error) {
     std::error_code ec;

@@ -19,6 +19,17 @@ bool read_file(const std::string& path, std::string& out, std::string& error);
 // temporary file is removed, `path` is untouched and `error` names the path.
 bool write_file_atomic(const std::string& path, std::string_view contents, std::string& error);
 
+// For outputs written by other code (a library that writes a file, or a whole
+// directory): a fresh name next to `path` (".NAME.tmp.PID.N"), to write to
+// first and then move into place with commit_temp().
+std::string temp_path_beside(const std::string& path);
+
+// Moves a finished temporary file or directory `tmp` to `path`: syncs it (a
+// directory: everything in it), renames it (a directory only onto a
+// missing or empty one) and syncs the parent directory. On failure `tmp` is
+// removed, `path` is untouched and `error` names the path.
+bool commit_temp(const std::string& tmp, const std::string& path, std::string& error);
+
 // Creates the directory and any missing parents (mkdir -p). Succeeds if it
 // already exists as a directory.
 bool make_directories(const std::string& path, std::string& error);
