@@ -3,6 +3,7 @@
 #include <cstring>
 #include <string>
 
+#include "convert.hpp"
 #include "demo.hpp"
 #include "ratslam_eval/cli.hpp"
 #include "ratslam_sim/cli.hpp"
@@ -21,6 +22,7 @@ struct Command {
 const Command kCommands[] = {
     {"demo", ratslam::tools::demo_main, "simulate a scenario, map it, evaluate and plot (the README's main job)"},
     {"replay", ratslam::tools::replay_main, "run a recorded dataset through the engine"},
+    {"convert", ratslam::tools::convert_main, "a ROS 1 bag to a dataset directory, or a dataset to a bag"},
     {"sequence", ratslam::tools::sequence_main, "play several recordings as one dataset (video sharing, virtual turns)"},
     {"sim", ratslam::sim::cli_main, "simulate a scenario into datasets"},
     {"eval", ratslam::eval::eval_main, "measure a replay's map against the ground truth"},

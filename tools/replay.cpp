@@ -16,6 +16,7 @@
 #include "ratslam/map_file.hpp"
 #include "ratslam_io/config.hpp"
 #include "ratslam_io/dataset.hpp"
+#include "ratslam_io/frame_source.hpp"
 #include "ratslam_io/files.hpp"
 #include "shared_session.hpp"
 #include <nlohmann/json.hpp>
@@ -220,7 +221,8 @@ void usage(std::FILE* f) {
     std::fputs(
         "usage: ratslam replay DATASET [--config FILE] [--out DIR] [--resume MAP | --shared MAP]\n"
         "                      [--merge-matches N] [--robot-id N] [--odometry wheel|visual] [--no-progress] [--quiet]\n"
-        "  DATASET   a dataset directory (frames/, odometry.csv) or a video file\n"
+        "                      [--image-topic TOPIC] [--odom-topic TOPIC]\n"
+        "  DATASET   a dataset directory (frames/, odometry.csv), a video file or a ROS 1 bag (.bag)\n"
         "  --config  TOML (.toml) or OpenRatSLAM INI config; default DATASET/config.ini if present\n"
         "  --out     write experiences.csv, links.csv, trajectory.tum, loop_closures.csv,\n"
         "            summary.txt, summary.json and map.rsm there\n"
@@ -228,7 +230,10 @@ void usage(std::FILE* f) {
         "  --shared  start from another robot's map (sequential sessions): map in this robot's\n"
         "            own frame until its views match that map's templates in a consistent run\n"
         "            (--merge-matches N distinct views, default 5), then merge and map on in it\n"
-        "  --odometry visual  ignore the odometry columns and use visual odometry\n",
+        "  --odometry visual  ignore the odometry columns and use visual odometry\n"
+        "  --image-topic, --odom-topic  a bag's topics; default from the config's topic_root as\n"
+        "            OpenRatSLAM names them (<root>/camera/image[/compressed], <root>/odom); a bag\n"
+        "            without the odometry topic is mapped with visual odometry\n",
         f);
 }
 
@@ -236,6 +241,12 @@ void usage(std::FILE* f) {
 
 bool resolve_config(const std::string& explicit_path, const std::string& dataset, Params& params,
                     std::string& used_path) {
+    io::GeneralConfig general;
+    return resolve_config(explicit_path, dataset, params, general, used_path);
+}
+
+bool resolve_config(const std::string& explicit_path, const std::string& dataset, Params& params,
+                    io::GeneralConfig& general, std::string& used_path) {
     used_path = explicit_path;
     if (used_path.empty()) {
         std::error_code ec;
@@ -245,9 +256,10 @@ bool resolve_config(const std::string& explicit_path, const std::string& dataset
         if (std::filesystem::is_regular_file(candidate, ec)) used_path = candidate.string();
     }
     params = Params{};
+    general = io::GeneralConfig{};
     if (used_path.empty()) return true;
     std::string error;
-    if (!io::load_config(used_path, params, error)) {
+    if (!io::load_config(used_path, params, general, error)) {
         std::fprintf(stderr, "ratslam: %s\n", error.c_str());
         return false;
     }
@@ -256,15 +268,23 @@ bool resolve_config(const std::string& explicit_path, const std::string& dataset
 
 int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     Params params;
+    io::GeneralConfig general;
     std::string config_path;
-    if (!resolve_config(o.config, o.dataset, params, config_path)) return 1;
+    if (!resolve_config(o.config, o.dataset, params, general, config_path)) return 1;
 
-    io::DatasetReader reader;
     std::string error;
-    if (!reader.open(o.dataset, error)) {
+    const std::unique_ptr<io::FrameSource> source =
+        io::open_frame_source(o.dataset, io::BagTopics{o.image_topic, o.odom_topic, general.topic_root}, error);
+    if (!source) {
         std::fprintf(stderr, "ratslam replay: %s\n", error.c_str());
         return 1;
     }
+    io::FrameSource& reader = *source;
+    // A recording without odometry (a bag with no odometry topic) can only be
+    // mapped with visual odometry.
+    const bool visual_odometry = o.visual_odometry || !reader.has_odometry();
+    if (!o.quiet && !reader.description().empty())
+        std::fprintf(stderr, "ratslam replay: %s\n", reader.description().c_str());
     if (const ParamError pe = validate(params, reader.width(), reader.height())) {
         std::fprintf(stderr, "ratslam replay: %s: key '%s' %s (images are %dx%d)\n",
                      config_path.empty() ? "default configuration" : config_path.c_str(), pe.key, pe.message,
@@ -299,7 +319,7 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
         const ImageView view{frame.pixels.data(), frame.width, frame.height, frame.width};
         const Odometry wheel{frame.vtrans, frame.vrot};
         timer.begin_frame();
-        const FrameResult r = robot->process(view, frame.t, o.visual_odometry ? nullptr : &wheel, &timer);
+        const FrameResult r = robot->process(view, frame.t, visual_odometry ? nullptr : &wheel, &timer);
         timer.end_frame();
         times.push_back(frame.t);
         poses.push_back(robot->relative_pose());
@@ -398,7 +418,9 @@ int replay_main(int argc, char** argv) {
         };
         // Options that take a path: where each one goes.
         const std::pair<const char*, std::string*> path_options[] = {
-            {"--config", &o.config}, {"--out", &o.out_dir}, {"--resume", &o.resume_map}, {"--shared", &o.shared_map}};
+            {"--config", &o.config},           {"--out", &o.out_dir},
+            {"--resume", &o.resume_map},       {"--shared", &o.shared_map},
+            {"--image-topic", &o.image_topic}, {"--odom-topic", &o.odom_topic}};
         std::string* path_target = nullptr;
         for (const auto& [name, target] : path_options)
             if (a == name) path_target = target;

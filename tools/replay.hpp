@@ -9,6 +9,7 @@
 #include "ratslam/merge_evidence.hpp"
 #include "shared_session.hpp"
 #include "ratslam/params.hpp"
+#include "ratslam_io/config.hpp"
 
 namespace ratslam::tools {
 
@@ -18,6 +19,8 @@ struct ReplayOptions {
     std::string out_dir;      // empty: write nothing but the summary on stdout
     std::string resume_map;   // continue from this map file
     std::string shared_map;   // start from another robot's shared structure (sequential sessions)
+    std::string image_topic;  // a bag's image topic; empty: from the config's topic_root
+    std::string odom_topic;   // a bag's odometry topic; empty: <topic_root>/odom if present
     MergeEvidenceParams merge;
     std::uint16_t robot_id = 0;
     bool visual_odometry = false;
@@ -55,5 +58,8 @@ int replay_main(int argc, char** argv);
 // dataset's config.ini, else the defaults). Prints errors; false on failure.
 bool resolve_config(const std::string& explicit_path, const std::string& dataset, Params& params,
                     std::string& used_path);
+// The same, also giving the [general] section (topic_root).
+bool resolve_config(const std::string& explicit_path, const std::string& dataset, Params& params,
+                    io::GeneralConfig& general, std::string& used_path);
 
 }  // namespace ratslam::tools
