@@ -32,3 +32,5 @@ if(RATSLAM_HAVE_ROSBAG)
   target_link_libraries(ratslam_io PRIVATE ratslam_rosbag_deps)
   target_compile_definitions(ratslam_io PUBLIC RATSLAM_HAVE_ROSBAG=1)
 endif()
+# The tests of the bag reader are built only when it is.
+set(RATSLAM_HAVE_ROSBAG ${RATSLAM_HAVE_ROSBAG} PARENT_SCOPE)

@@ -4,6 +4,7 @@ ratslam_add_test(io_tests
   config_test.cpp
   csv_test.cpp
   dataset_test.cpp
+  odometry_pairing_test.cpp
   files_test.cpp)
 target_include_directories(io_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(io_tests PRIVATE ratslam_io ${OpenCV_LIBS})
