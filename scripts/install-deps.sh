@@ -6,6 +6,10 @@ packages=(
   cmake ninja-build g++ pkg-config
   libgtest-dev libgmock-dev libbenchmark-dev
   libopencv-dev libtomlplusplus-dev nlohmann-json3-dev libeigen3-dev
+  # ROS 1 bags (optional part of the build, RATSLAM_WITH_ROSBAG): rosbag_storage and
+  # the message headers; they bring roscpp_serialization, rostime, cpp_common,
+  # console_bridge, pluginlib and the lz4/bz2 libraries with them
+  librosbag-storage-dev libsensor-msgs-dev libnav-msgs-dev
   # cross-building the engine for the Raspberry Pi 3 and running its tests under qemu
   g++-aarch64-linux-gnu g++-arm-linux-gnueabihf qemu-user
 )
