@@ -141,8 +141,8 @@ bool compressed_to_grey(const sensor_msgs::CompressedImage& image, cv::Mat& grey
         problem = "compressed image format '" + image.format + "' is not read (JPEG and PNG are)";
         return false;
     }
-    grey = cv::imdecode(image.data, cv::IMREAD_GRAYSCALE);
-    if (grey.empty()) {
+    if (!image.data.empty()) grey = cv::imdecode(image.data, cv::IMREAD_GRAYSCALE);
+    if (image.data.empty() || grey.empty()) {
         problem = std::string("cannot decode the ") + (jpeg ? "JPEG" : "PNG") + " data (" +
                   std::to_string(image.data.size()) + " bytes)";
         return false;
@@ -274,7 +274,15 @@ bool RosbagSource::read_odometry(std::string& error) {
 bool RosbagSource::read_frame(cv::Mat& grey, double& t, std::string& error) {
     std::string problem;
     const rosbag::MessageInstance& m = *it_;
-    if (!decode_image(m, grey, t, problem)) {
+    bool decoded = false;
+    try {
+        decoded = decode_image(m, grey, t, problem);
+    } catch (const std::exception& e) {
+        // The message could not be deserialised or decoded: a chunk cut
+        // short, or bytes that do not match the message definition.
+        problem = std::string("cannot read the message (truncated or corrupt?): ") + e.what();
+    }
+    if (!decoded) {
         error = where(index_) + " (t " + number_text(m.getTime().toSec()) + "): " + problem;
         return false;
     }
