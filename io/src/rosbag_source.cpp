@@ -8,7 +8,8 @@
 #include "rosbag_source.hpp"
 
 #include <algorithm>
-#include <cmath>
+#include <cctype>
+#include <cstdio>
 #include <exception>
 #include <filesystem>
 #include <map>
@@ -154,12 +155,18 @@ bool compressed_to_grey(const sensor_msgs::CompressedImage& image, cv::Mat& grey
 bool decode_image(const rosbag::MessageInstance& m, cv::Mat& grey, double& t, std::string& problem) {
     if (m.getDataType() == kImageType) {
         const sensor_msgs::Image::ConstPtr image = m.instantiate<sensor_msgs::Image>();
-        if (!image) return problem = "not a readable sensor_msgs/Image", false;
+        if (!image) {
+            problem = "not a readable sensor_msgs/Image";
+            return false;
+        }
         t = stamp_or_receive_time(image->header.stamp, m);
         return raw_to_grey(*image, grey, problem);
     }
     const sensor_msgs::CompressedImage::ConstPtr image = m.instantiate<sensor_msgs::CompressedImage>();
-    if (!image) return problem = "not a readable sensor_msgs/CompressedImage", false;
+    if (!image) {
+        problem = "not a readable sensor_msgs/CompressedImage";
+        return false;
+    }
     t = stamp_or_receive_time(image->header.stamp, m);
     return compressed_to_grey(*image, grey, problem);
 }
