@@ -3,6 +3,7 @@
 #include <cstring>
 #include <string>
 
+#include "convert.hpp"
 #include "demo.hpp"
 #include "merge_maps.hpp"
 #include "ratslam_eval/cli.hpp"
@@ -23,6 +24,7 @@ const Command kCommands[] = {
     {"demo", ratslam::tools::demo_main, "simulate a scenario, map it, evaluate and plot (the README's main job)"},
     {"replay", ratslam::tools::replay_main, "run a recorded dataset through the engine"},
     {"merge", ratslam::tools::merge_main, "merge two robots' map files where they share a place (brain-to-brain)"},
+    {"convert", ratslam::tools::convert_main, "a ROS 1 bag to a dataset directory, or a dataset to a bag"},
     {"sequence", ratslam::tools::sequence_main, "play several recordings as one dataset (video sharing, virtual turns)"},
     {"sim", ratslam::sim::cli_main, "simulate a scenario into datasets"},
     {"eval", ratslam::eval::eval_main, "measure a replay's map against the ground truth"},
