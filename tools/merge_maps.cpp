@@ -5,7 +5,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -45,6 +47,30 @@ bool candidate_for(const LocalView& matcher, const SharedMap& a, const SharedMap
     return true;
 }
 
+// The thesis joins the two maps at the one matched view (eq. 3.23). Every
+// other place the two robots both saw, matched with a transform that agrees
+// with the merge's, is as good a join: linking them all holds B's part in
+// place along the whole overlap instead of pivoting it about one point.
+// Returns the number of joins added.
+std::uint32_t add_consistent_joins(SharedMap& merged, const std::vector<MergeCandidate>& candidates,
+                                   const MergeEvidence& rule, const MergeCandidate& used, const MergeResult& remap) {
+    ExperienceMap& em = merged.experiences();
+    std::uint32_t next_seq = 0;
+    for (std::uint32_t i = 0; i < em.link_count(); ++i)
+        if (em.link(i).id.robot == kMergeRobot) next_seq = std::max(next_seq, em.link(i).id.seq + 1);
+    std::uint32_t added = 0;
+    for (const MergeCandidate& c : candidates) {
+        if (c.own_experience == used.own_experience || !rule.agree(used.transform, c.transform)) continue;
+        const std::uint32_t from = remap.experience_map[c.own_experience];
+        const std::uint32_t to = merged.templates().info(c.peer_template).first_experience;
+        if (from == kNone || to == kNone || from == to || em.linked(from, to)) continue;
+        if (em.add_link(GlobalId{kMergeRobot, next_seq}, from, to, LinkGeometry{0.0, 0.0, 0.0}, 0.0) == kNone) break;
+        ++next_seq;
+        ++added;
+    }
+    return added;
+}
+
 }  // namespace
 
 bool merge_offline(Robot& base, const Robot& other, const Params& params, const MergeEvidenceParams& evidence,
@@ -60,12 +86,14 @@ bool merge_offline(Robot& base, const Robot& other, const Params& params, const 
     // B's experiences in the order B made them stand for B's frames: a gap
     // of max_gap_frames is counted in experiences here.
     bool ready = false;
-    for (std::uint32_t e = 0; e < b.experiences().size() && !ready; ++e) {
+    std::vector<MergeCandidate> candidates;
+    for (std::uint32_t e = 0; e < b.experiences().size(); ++e) {
         MergeCandidate c;
         if (candidate_for(matcher, a, b, e, params, evidence.ambiguous_spread, c)) {
             ++report.candidates;
-            ready = run.add(c);
-        } else {
+            candidates.push_back(c);
+            if (!ready) ready = run.add(c);
+        } else if (!ready) {
             run.miss(e);
         }
     }
@@ -87,6 +115,7 @@ bool merge_offline(Robot& base, const Robot& other, const Params& params, const 
     if (!merge_into(a, b, m.peer_template, m.own_template, m.own_experience, a_experience, m.transform,
                     report.result, error))
         return false;
+    report.joins = 1 + add_consistent_joins(a, candidates, run, m, report.result);
     a.experiences().relax(relax_loops);
     report.merged = true;
     report.templates = a.templates().size();
@@ -110,7 +139,8 @@ void usage(std::FILE* f) {
         "            config.ini) beside A.map, as `ratslam replay --out` leaves it\n"
         "  --relax   relaxation passes over the joined graph (default 1000)\n"
         "  --json    the merge's evidence and transforms as JSON\n"
-        "  --out-dir also write DIR/{map.rsm, experiences.csv, links.csv, summary.json} for\n"
+        "  --out-dir also write DIR/{map.rsm, experiences.csv, links.csv, summary.json,\n"
+        "            merge.json, config.toml} for\n"
         "            `ratslam eval DIR --truth A_DATASET --truth-of ID=B_DATASET` and plot\n"
         "  Exit status: 0 merged, 1 bad input, 2 bad arguments, 3 no shared place found\n"
         "  (nothing written).\n",
@@ -170,6 +200,7 @@ std::string report_json(const OfflineMergeOptions& o, const OfflineMergeReport& 
     j["rejected_matches"] = r.rejected;
     if (r.merged) {
         j["evidence"] = r.evidence;
+        j["joins"] = r.joins;
         j["base_template"] = {r.base_template.robot, r.base_template.seq};
         j["other_template"] = {r.other_template.robot, r.other_template.seq};
         j["base_experience"] = {r.base_experience.robot, r.base_experience.seq};
@@ -191,7 +222,7 @@ std::string report_json(const OfflineMergeOptions& o, const OfflineMergeReport& 
 }
 
 bool write_outputs(const OfflineMergeOptions& o, const OfflineMergeReport& r, const SharedMap& map,
-                   const std::string& map_bytes, std::string& error) {
+                   const Params& params, const std::string& map_bytes, std::string& error) {
     if (!o.out_map.empty() && !io::write_file_atomic(o.out_map, map_bytes, error)) return false;
     if (!o.json.empty() && !io::write_file_atomic(o.json, report_json(o, r), error)) return false;
     if (o.out_dir.empty()) return true;
@@ -201,7 +232,12 @@ bool write_outputs(const OfflineMergeOptions& o, const OfflineMergeReport& r, co
     summary["templates"] = r.templates;
     summary["experiences"] = r.experiences;
     summary["links"] = r.links;
+    // The configuration beside the map, as replay leaves it, so that the
+    // merged map can be merged again (`ratslam merge AB/map.rsm C.map`).
+    std::ostringstream config;
+    io::save_config_toml(params, config);
     const std::pair<const char*, std::string> files[] = {
+        {"config.toml", config.str()},
         {"experiences.csv", experiences_csv(map)}, {"links.csv", links_csv(map)},
         {"summary.json", summary.dump(2) + "\n"},  {"merge.json", report_json(o, r)},
         {"map.rsm", map_bytes},
@@ -253,7 +289,7 @@ int run_merge(const OfflineMergeOptions& o) {
     }
     const std::vector<std::uint8_t> bytes = encode_map(a->robot(), aw, ah);
     const std::string map_bytes(bytes.begin(), bytes.end());
-    if (!write_outputs(o, r, a->map(), map_bytes, error)) {
+    if (!write_outputs(o, r, a->map(), params, map_bytes, error)) {
         std::fprintf(stderr, "ratslam merge: %s\n", error.c_str());
         return 1;
     }

@@ -30,6 +30,7 @@ struct OfflineMergeReport {
     GlobalId base_template, other_template, base_experience, other_experience;
     double base_x = 0.0, base_y = 0.0, base_t = 0.0, other_t = 0.0;  // the matched experiences
     std::uint32_t evidence = 0, rejected = 0, candidates = 0;
+    std::uint32_t joins = 0;  // links joining the maps: the matched view's and every consistent match's
     MergeTransform transform;
     MergeResult result;
     std::uint32_t templates = 0, experiences = 0, links = 0;
