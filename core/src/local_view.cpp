@@ -132,36 +132,56 @@ int LocalView::offset_count() const {
 
 int LocalView::offset_value(int k) const { return k * std::max(1, p_.vt_step_match); }
 
+namespace {
+
+// The kernels as function objects, so match_with inlines them.
+struct ScalarSad {
+    std::uint32_t operator()(const std::uint8_t* a, const std::uint8_t* b, int n) const {
+        return sad_scalar(a, b, static_cast<std::size_t>(n));
+    }
+};
+struct VectorSad {
+    std::uint32_t operator()(const std::uint8_t* a, const std::uint8_t* b, int n) const {
+        return sad_vector(a, b, static_cast<std::size_t>(n));
+    }
+};
+
+}  // namespace
+
+template <typename Sad>
 std::uint32_t LocalView::sad_at(const std::uint8_t* cur, const std::uint8_t* stored, int offset,
-                                std::uint32_t give_up_above) const {
-    std::uint32_t sad = 0;
+                                std::uint32_t give_up_above, Sad sad) const {
+    std::uint32_t total = 0;
     if (panoramic_) {
         // Current column x against stored column (x + offset) mod X: two runs.
         const int first = tx_ - offset;
         for (int y = 0; y < ty_; ++y) {
             const std::uint8_t* c = cur + y * tx_;
             const std::uint8_t* s = stored + y * tx_;
-            for (int x = 0; x < first; ++x) sad += static_cast<std::uint32_t>(std::abs(c[x] - s[x + offset]));
-            for (int x = first; x < tx_; ++x)
-                sad += static_cast<std::uint32_t>(std::abs(c[x] - s[x + offset - tx_]));
-            if (sad > give_up_above) return sad;  // early exit: cannot win any more
+            total += sad(c, s + offset, first);
+            total += sad(c + first, s, offset);
+            if (total > give_up_above) return total;  // early exit: cannot win any more
         }
     } else {
         const int shift = p_.vt_shift_match;
         const int width = tx_ - 2 * shift;
         for (int y = 0; y < ty_; ++y) {
-            const std::uint8_t* c = cur + y * tx_ + shift;
-            const std::uint8_t* s = stored + y * tx_ + offset;
-            for (int x = 0; x < width; ++x) sad += static_cast<std::uint32_t>(std::abs(c[x] - s[x]));
-            if (sad > give_up_above) return sad;
+            total += sad(cur + y * tx_ + shift, stored + y * tx_ + offset, width);
+            if (total > give_up_above) return total;
         }
     }
-    return sad;
+    return total;
+}
+
+std::uint32_t LocalView::sad_with_kernel(const std::uint8_t* cur, const std::uint8_t* stored, int offset,
+                                         std::uint32_t give_up_above) const {
+    if (kernel_ == SadKernel::scalar) return sad_at(cur, stored, offset, give_up_above, ScalarSad{});
+    return sad_at(cur, stored, offset, give_up_above, VectorSad{});
 }
 
 float LocalView::difference(const std::uint8_t* current, const std::uint8_t* stored, int offset) const {
     const int width = panoramic_ ? tx_ : tx_ - 2 * p_.vt_shift_match;
-    const std::uint32_t sad = sad_at(current, stored, offset, 0xFFFFFFFFu);
+    const std::uint32_t sad = sad_with_kernel(current, stored, offset, 0xFFFFFFFFu);
     return static_cast<float>(sad) / (255.0f * static_cast<float>(width * ty_));
 }
 
@@ -170,7 +190,8 @@ bool LocalView::passes_mean_filter(float stored_mean) const {
     return !(std::fabs(stored_mean - current_mean_) > gate);
 }
 
-ViewMatch LocalView::match(const TemplateStore& store) const {
+template <typename Sad>
+ViewMatch LocalView::match_with(const TemplateStore& store, Sad sad) const {
     ViewMatch best;
     const int width = panoramic_ ? tx_ : tx_ - 2 * p_.vt_shift_match;
     const float norm = 255.0f * static_cast<float>(width * ty_);
@@ -184,9 +205,9 @@ ViewMatch LocalView::match(const TemplateStore& store) const {
             const int offset = offset_value(k);
             // Strictly better only: the first minimum wins, so early exit at
             // ">= best" gives the same answer as the exhaustive search.
-            const std::uint32_t sad = sad_at(current_.data(), stored, offset, best_sad == 0 ? 0 : best_sad - 1);
-            if (sad < best_sad) {
-                best_sad = sad;
+            const std::uint32_t total = sad_at(current_.data(), stored, offset, best_sad == 0 ? 0 : best_sad - 1, sad);
+            if (total < best_sad) {
+                best_sad = total;
                 best.index = t;
                 best_offset = offset;
             }
@@ -208,6 +229,11 @@ ViewMatch LocalView::match(const TemplateStore& store) const {
         best.shift = p_.vt_shift_match - best_offset;
     }
     return best;
+}
+
+ViewMatch LocalView::match(const TemplateStore& store) const {
+    if (kernel_ == SadKernel::scalar) return match_with(store, ScalarSad{});
+    return match_with(store, VectorSad{});
 }
 
 }  // namespace ratslam

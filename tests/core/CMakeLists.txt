@@ -5,7 +5,8 @@ ratslam_add_test(core_tests
   test_engine.cpp
   test_merge.cpp
   test_merge_evidence.cpp
-  test_visual_odometry.cpp)
+  test_visual_odometry.cpp
+  test_sad.cpp)
 target_link_libraries(core_tests PRIVATE ratslam_core)
 
 # Replaces the global allocator to count allocations: its own executable.

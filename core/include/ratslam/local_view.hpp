@@ -13,6 +13,7 @@
 #include "ratslam/ids.hpp"
 #include "ratslam/image.hpp"
 #include "ratslam/params.hpp"
+#include "ratslam/sad.hpp"
 
 namespace ratslam {
 
@@ -87,13 +88,24 @@ public:
     // panoramic: stored column (x+o) mod X against current column x).
     float difference(const std::uint8_t* current, const std::uint8_t* stored, int offset) const;
 
+    // The sum-of-absolute-differences kernel match and difference use
+    // (sad.hpp). Both give the same answers; vector is the default, scalar is
+    // the reference for tests and benchmarks.
+    void use_kernel(SadKernel kernel) { kernel_ = kernel; }
+    SadKernel kernel() const { return kernel_; }
+
     int template_width() const { return tx_; }
     int template_height() const { return ty_; }
     bool panoramic() const { return panoramic_; }
 
 private:
+    template <typename Sad>
     std::uint32_t sad_at(const std::uint8_t* cur, const std::uint8_t* stored, int offset,
-                         std::uint32_t give_up_above) const;
+                         std::uint32_t give_up_above, Sad sad) const;
+    template <typename Sad>
+    ViewMatch match_with(const TemplateStore& store, Sad sad) const;
+    std::uint32_t sad_with_kernel(const std::uint8_t* cur, const std::uint8_t* stored, int offset,
+                                  std::uint32_t give_up_above) const;
     int offset_count() const;
     int offset_value(int k) const;
 
@@ -106,6 +118,7 @@ private:
     std::vector<float> patch_;         // patch normalisation output
     std::vector<std::uint8_t> current_;
     float current_mean_ = 0.0f;
+    SadKernel kernel_ = SadKernel::vector;
 };
 
 }  // namespace ratslam
