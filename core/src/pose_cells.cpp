@@ -3,6 +3,12 @@
 #include <algorithm>
 #include <cmath>
 
+#if defined(__ARM_NEON) || defined(__ARM_NEON__)
+#include <arm_neon.h>
+#elif defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace ratslam {
 
 namespace {
@@ -65,6 +71,62 @@ void convolve_axis(const std::vector<float>& kernel, const float* in, float* out
     }
 }
 
+
+// Four float lanes: NEON on ARM, SSE on x86-64, four plain floats elsewhere.
+// Only separate multiplies and adds (never a fused multiply-add), so each lane
+// rounds exactly as the scalar code does. 32-bit NEON (armhf) flushes
+// subnormal results (below 1.2e-38) to zero where the scalar VFP code keeps
+// them; pose cell activity never gets that small (global inhibition clears
+// anything below pc_global_inhib), so the grids stay equal there too.
+#if defined(__ARM_NEON) || defined(__ARM_NEON__)
+using Float4 = float32x4_t;
+inline Float4 load4(const float* p) { return vld1q_f32(p); }
+inline void store4(float* p, Float4 v) { vst1q_f32(p, v); }
+inline Float4 splat4(float v) { return vdupq_n_f32(v); }
+inline Float4 mul4(Float4 a, Float4 b) { return vmulq_f32(a, b); }
+inline Float4 add4(Float4 a, Float4 b) { return vaddq_f32(a, b); }
+#elif defined(__SSE2__)
+using Float4 = __m128;
+inline Float4 load4(const float* p) { return _mm_loadu_ps(p); }
+inline void store4(float* p, Float4 v) { _mm_storeu_ps(p, v); }
+inline Float4 splat4(float v) { return _mm_set1_ps(v); }
+inline Float4 mul4(Float4 a, Float4 b) { return _mm_mul_ps(a, b); }
+inline Float4 add4(Float4 a, Float4 b) { return _mm_add_ps(a, b); }
+#else
+struct Float4 {
+    float v[4];
+};
+inline Float4 load4(const float* p) { return Float4{{p[0], p[1], p[2], p[3]}}; }
+inline void store4(float* p, Float4 a) { std::copy(a.v, a.v + 4, p); }
+inline Float4 splat4(float v) { return Float4{{v, v, v, v}}; }
+inline Float4 mul4(Float4 a, Float4 b) { return Float4{{a.v[0] * b.v[0], a.v[1] * b.v[1], a.v[2] * b.v[2], a.v[3] * b.v[3]}}; }
+inline Float4 add4(Float4 a, Float4 b) { return Float4{{a.v[0] + b.v[0], a.v[1] + b.v[1], a.v[2] + b.v[2], a.v[3] + b.v[3]}}; }
+#endif
+
+// dst[j] = sum over k = 0..width-1, in that order, of kernel[k] * rows[k][first + j],
+// for j in [0, count): the reference's sum for each cell, four cells at a time.
+void weighted_sum_run(const float* kernel, int width, const float* const* rows, int first, float* dst, int count) {
+    int j = 0;
+    for (; j + 4 <= count; j += 4) {
+        Float4 acc = splat4(0.0f);
+        for (int k = 0; k < width; ++k) acc = add4(acc, mul4(splat4(kernel[k]), load4(rows[k] + first + j)));
+        store4(dst + j, acc);
+    }
+    for (; j < count; ++j) {
+        float acc = 0.0f;
+        for (int k = 0; k < width; ++k) acc += kernel[k] * rows[k][first + j];
+        dst[j] = acc;
+    }
+}
+
+// Calls run(begin, count) for the one or two contiguous pieces of a span.
+template <typename Run>
+void for_each_run(int start, int length, int n, Run run) {
+    const int first = std::min(length, n - start);
+    if (first > 0) run(start, first);
+    if (length > first) run(0, length - first);
+}
+
 }  // namespace
 
 PoseCells::PoseCells(const PoseCellParams& params)
@@ -77,7 +139,13 @@ PoseCells::PoseCells(const PoseCellParams& params)
       excite_kernel_(gaussian_kernel(params.pc_w_e_dim, params.pc_w_e_var)),
       inhibit_kernel_(gaussian_kernel(params.pc_w_i_dim, params.pc_w_i_var)),
       layer_cos_(static_cast<std::size_t>(nth_)),
-      layer_sin_(static_cast<std::size_t>(nth_)) {
+      layer_sin_(static_cast<std::size_t>(nth_)),
+      padded_line_(static_cast<std::size_t>(std::max(nxy_, nth_) + std::max(params.pc_w_e_dim, params.pc_w_i_dim))),
+      zero_row_(static_cast<std::size_t>(nxy_), 0.0f),
+      source_rows_(static_cast<std::size_t>(std::max(params.pc_w_e_dim, params.pc_w_i_dim))),
+      active_x_(static_cast<std::size_t>(nxy_)),
+      active_y_(static_cast<std::size_t>(nxy_)),
+      active_th_(static_cast<std::size_t>(nth_)) {
     for (int th = 0; th < nth_; ++th) {
         const double angle = kTwoPi * th / nth_;
         layer_cos_[static_cast<std::size_t>(th)] = static_cast<float>(std::cos(angle));
@@ -106,12 +174,195 @@ void PoseCells::inject(CellPose where, float energy) {
 }
 
 void PoseCells::convolve(const std::vector<float>& kernel, const float* in, float* out) {
+    switch (method_) {
+        case Convolution::scalar_full_grid: convolve_scalar(kernel, in, out); return;
+        case Convolution::vector_full_grid: convolve_vector(kernel, in, out, true); return;
+        case Convolution::vector_active_region: convolve_vector(kernel, in, out, false); return;
+    }
+}
+
+void PoseCells::convolve_scalar(const std::vector<float>& kernel, const float* in, float* out) {
     const std::size_t nx = static_cast<std::size_t>(nxy_), nt = static_cast<std::size_t>(nth_);
     // Along x (contiguous), then y, then theta; in -> a -> b -> out.
     convolve_axis(kernel, in, tmp_a_.data(), nxy_, 1, nx * nt, [&](std::size_t line) { return line * nx; });
     convolve_axis(kernel, tmp_a_.data(), tmp_b_.data(), nxy_, nx, nx * nt,
                   [&](std::size_t line) { return (line / nx) * nx * nx + (line % nx); });
     convolve_axis(kernel, tmp_b_.data(), out, nth_, nx * nx, nx * nx, [](std::size_t line) { return line; });
+}
+
+namespace {
+
+bool span_contains(int start, int length, int v, int n) { return wrap(static_cast<long>(v) - start, n) < length; }
+
+// The shortest span holding every flagged cell of a circular axis: all of it
+// but its longest circular run of unflagged cells.
+void covering_span(const std::uint8_t* flagged, int n, int& start, int& length) {
+    int first = -1;
+    for (int i = 0; i < n && first < 0; ++i)
+        if (flagged[i]) first = i;
+    if (first < 0) {
+        start = 0;
+        length = 0;
+        return;
+    }
+    int longest_gap = 0, gap = 0, after_longest = first;
+    for (int step = 1; step <= n; ++step) {
+        const int i = (first + step) % n;
+        if (!flagged[i]) {
+            ++gap;
+            continue;
+        }
+        if (gap > longest_gap) {
+            longest_gap = gap;
+            after_longest = i;
+        }
+        gap = 0;
+    }
+    start = after_longest;
+    length = n - longest_gap;
+}
+
+// Output cell i reads inputs i - centre .. i + width - 1 - centre, so a span
+// of input cells reaches outputs from width - 1 - centre before it to centre
+// after it.
+void widen_span(int& start, int& length, int width, int n) {
+    if (length == 0) return;
+    const int centre = width / 2;
+    length += width - 1;
+    if (length >= n) {
+        start = 0;
+        length = n;
+        return;
+    }
+    start = wrap(static_cast<long>(start) - (width - 1 - centre), n);
+}
+
+}  // namespace
+
+void PoseCells::find_active_box(const float* in, Span& x, Span& y, Span& th) {
+    std::fill(active_x_.begin(), active_x_.end(), std::uint8_t{0});
+    std::fill(active_y_.begin(), active_y_.end(), std::uint8_t{0});
+    std::fill(active_th_.begin(), active_th_.end(), std::uint8_t{0});
+    const std::size_t n = static_cast<std::size_t>(nxy_);
+    for (int t = 0; t < nth_; ++t)
+        for (int r = 0; r < nxy_; ++r) {
+            const float* row = in + index(0, r, t);
+            bool any = false;
+            for (std::size_t c = 0; c < n; ++c)
+                if (row[c] != 0.0f) {
+                    active_x_[c] = 1;
+                    any = true;
+                }
+            if (!any) continue;
+            active_y_[static_cast<std::size_t>(r)] = 1;
+            active_th_[static_cast<std::size_t>(t)] = 1;
+        }
+    covering_span(active_x_.data(), nxy_, x.start, x.length);
+    covering_span(active_y_.data(), nxy_, y.start, y.length);
+    covering_span(active_th_.data(), nth_, th.start, th.length);
+}
+
+// The vector convolution computes exactly the reference's sums, but only
+// where they can be non-zero. Outside the box of non-zero input cells widened
+// by the kernel along the axes convolved so far, every reference sum adds
+// only zeros and is +0, so the cells there are not computed: the passes read
+// a row of zeros instead, and the output is set to +0 at the end.
+void PoseCells::convolve_vector(const std::vector<float>& kernel, const float* in, float* out, bool whole_grid) {
+    Span x{0, nxy_}, y{0, nxy_}, th{0, nth_};
+    if (!whole_grid) find_active_box(in, x, y, th);
+    const int width = static_cast<int>(kernel.size());
+    Span x_out = x, y_out = y, th_out = th;
+    widen_span(x_out.start, x_out.length, width, nxy_);
+    widen_span(y_out.start, y_out.length, width, nxy_);
+    widen_span(th_out.start, th_out.length, width, nth_);
+    convolve_x(kernel, in, tmp_a_.data(), x_out, y, th);
+    convolve_y(kernel, tmp_a_.data(), tmp_b_.data(), x_out, y, y_out, th);
+    convolve_th(kernel, tmp_b_.data(), out, x_out, y_out, th, th_out);
+    zero_outside(out, x_out, y_out, th_out);
+}
+
+void PoseCells::convolve_x(const std::vector<float>& kernel, const float* in, float* out, Span x_out, Span y,
+                           Span th) {
+    const int width = static_cast<int>(kernel.size()), centre = width / 2;
+    float* pad = padded_line_.data();
+    for (int k = 0; k < width; ++k) source_rows_[static_cast<std::size_t>(k)] = pad + k;
+    for_each_run(th.start, th.length, nth_, [&](int t0, int tn) {
+        for (int t = t0; t < t0 + tn; ++t)
+            for_each_run(y.start, y.length, nxy_, [&](int r0, int rn) {
+                for (int r = r0; r < r0 + rn; ++r) {
+                    // The line with its wrap-around copied to both ends:
+                    // pad[i + k] is the line's cell i + k - centre (mod n).
+                    const float* line = in + index(0, r, t);
+                    for (int j = 0; j < nxy_ + width - 1; ++j) pad[j] = line[wrap(j - centre, nxy_)];
+                    float* dst = out + index(0, r, t);
+                    for_each_run(x_out.start, x_out.length, nxy_, [&](int c0, int cn) {
+                        weighted_sum_run(kernel.data(), width, source_rows_.data(), c0, dst + c0, cn);
+                    });
+                }
+            });
+    });
+}
+
+void PoseCells::convolve_y(const std::vector<float>& kernel, const float* in, float* out, Span x, Span y_in,
+                           Span y_out, Span th) {
+    const int width = static_cast<int>(kernel.size()), centre = width / 2;
+    for_each_run(th.start, th.length, nth_, [&](int t0, int tn) {
+        for (int t = t0; t < t0 + tn; ++t)
+            for_each_run(y_out.start, y_out.length, nxy_, [&](int r0, int rn) {
+                for (int r = r0; r < r0 + rn; ++r) {
+                    for (int k = 0; k < width; ++k) {
+                        const int src = wrap(r + k - centre, nxy_);
+                        source_rows_[static_cast<std::size_t>(k)] =
+                            span_contains(y_in.start, y_in.length, src, nxy_) ? in + index(0, src, t) : zero_row_.data();
+                    }
+                    float* dst = out + index(0, r, t);
+                    for_each_run(x.start, x.length, nxy_, [&](int c0, int cn) {
+                        weighted_sum_run(kernel.data(), width, source_rows_.data(), c0, dst + c0, cn);
+                    });
+                }
+            });
+    });
+}
+
+void PoseCells::convolve_th(const std::vector<float>& kernel, const float* in, float* out, Span x, Span y,
+                            Span th_in, Span th_out) {
+    const int width = static_cast<int>(kernel.size()), centre = width / 2;
+    for_each_run(th_out.start, th_out.length, nth_, [&](int t0, int tn) {
+        for (int t = t0; t < t0 + tn; ++t)
+            for_each_run(y.start, y.length, nxy_, [&](int r0, int rn) {
+                for (int r = r0; r < r0 + rn; ++r) {
+                    for (int k = 0; k < width; ++k) {
+                        const int src = wrap(t + k - centre, nth_);
+                        source_rows_[static_cast<std::size_t>(k)] =
+                            span_contains(th_in.start, th_in.length, src, nth_) ? in + index(0, r, src) : zero_row_.data();
+                    }
+                    float* dst = out + index(0, r, t);
+                    for_each_run(x.start, x.length, nxy_, [&](int c0, int cn) {
+                        weighted_sum_run(kernel.data(), width, source_rows_.data(), c0, dst + c0, cn);
+                    });
+                }
+            });
+    });
+}
+
+void PoseCells::zero_outside(float* out, Span x, Span y, Span th) {
+    const std::size_t n = static_cast<std::size_t>(nxy_);
+    for (int t = 0; t < nth_; ++t) {
+        if (!span_contains(th.start, th.length, t, nth_)) {
+            std::fill(out + index(0, 0, t), out + index(0, 0, t) + n * n, 0.0f);
+            continue;
+        }
+        for (int r = 0; r < nxy_; ++r) {
+            float* row = out + index(0, r, t);
+            if (!span_contains(y.start, y.length, r, nxy_)) {
+                std::fill(row, row + n, 0.0f);
+                continue;
+            }
+            // The x span's complement: one run from its end round to its start.
+            for_each_run(wrap(static_cast<long>(x.start) + x.length, nxy_), nxy_ - x.length, nxy_,
+                         [&](int c0, int cn) { std::fill(row + c0, row + c0 + cn, 0.0f); });
+        }
+    }
 }
 
 void PoseCells::attract() {

@@ -6,7 +6,8 @@ ratslam_add_test(core_tests
   test_merge.cpp
   test_merge_evidence.cpp
   test_visual_odometry.cpp
-  test_sad.cpp)
+  test_sad.cpp
+  test_pose_cells_convolution.cpp)
 target_link_libraries(core_tests PRIVATE ratslam_core)
 
 # Replaces the global allocator to count allocations: its own executable.

@@ -9,6 +9,15 @@
 
 namespace ratslam {
 
+// How the attractor's separable 3-D convolutions are computed. All three give
+// bit-identical activity: every cell's sum keeps the reference's terms and
+// their order (see pose_cells.cpp).
+enum class Convolution {
+    scalar_full_grid,      // the reference: one cell at a time, every cell
+    vector_full_grid,      // four neighbouring cells per SIMD operation, every cell
+    vector_active_region,  // SIMD, only the box around the non-zero cells (default)
+};
+
 struct CellPose {
     float x = 0.0f, y = 0.0f, th = 0.0f;  // in cells, each in [0, dim)
 };
@@ -39,6 +48,13 @@ public:
     // vtrans*dt/pc_cell_x_size cells, then the layers rotated by
     // vrot*dt/(2pi/dim_th); linear interpolation, any distance, no energy lost.
     void path_integrate(double vtrans, double vrot, double dt);
+    // W_exc * in and W_inh * in (each cell_count() floats; out may be in), the
+    // two convolutions attract() makes, with the configured method. Public for
+    // tests and benchmarks.
+    void excite(const float* in, float* out) { convolve(excite_kernel_, in, out); }
+    void inhibit(const float* in, float* out) { convolve(inhibit_kernel_, in, out); }
+    void use_convolution(Convolution method) { method_ = method; }
+    Convolution convolution() const { return method_; }
     // Moves the whole activity by whole cells (used by map merging, f).
     void roll(int dx, int dy, int dth);
 
@@ -55,7 +71,21 @@ private:
                    static_cast<std::size_t>(nxy_) +
                static_cast<std::size_t>(x);
     }
+    // A run of cells along one axis, start, start + 1, ..., wrapping at the
+    // axis length; length 0 is empty.
+    struct Span {
+        int start = 0, length = 0;
+    };
     void convolve(const std::vector<float>& kernel, const float* in, float* out);
+    void convolve_scalar(const std::vector<float>& kernel, const float* in, float* out);
+    void convolve_vector(const std::vector<float>& kernel, const float* in, float* out, bool whole_grid);
+    void find_active_box(const float* in, Span& x, Span& y, Span& th);
+    void convolve_x(const std::vector<float>& kernel, const float* in, float* out, Span x_out, Span y, Span th);
+    void convolve_y(const std::vector<float>& kernel, const float* in, float* out, Span x, Span y_in, Span y_out,
+                    Span th);
+    void convolve_th(const std::vector<float>& kernel, const float* in, float* out, Span x, Span y, Span th_in,
+                     Span th_out);
+    void zero_outside(float* out, Span x, Span y, Span th);
     void translate_layers(double cells);
     void rotate_layers(double layers);
 
@@ -65,6 +95,12 @@ private:
     std::vector<float> tmp_a_, tmp_b_;
     std::vector<float> excite_kernel_, inhibit_kernel_;  // 1-D, normalised, odd or even width
     std::vector<float> layer_cos_, layer_sin_;
+    Convolution method_ = Convolution::vector_active_region;
+    // Scratch of the vector convolution, sized here: one wrapped line, the
+    // kernel's source rows, a row of zeros, which cells hold activity.
+    std::vector<float> padded_line_, zero_row_;
+    std::vector<const float*> source_rows_;
+    std::vector<std::uint8_t> active_x_, active_y_, active_th_;
 };
 
 }  // namespace ratslam
