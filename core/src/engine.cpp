@@ -234,7 +234,7 @@ FrameResult Robot::process(const ImageView& image, double t, const Odometry* whe
 
     dead_reckon(result.odometry, result.dt);
     result.action = choose_action(templ, t, result);
-    map_.experiences().relax(p_.em.exp_loops);
+    result.link_updates = map_.experiences().relax_bounded(p_.em.exp_loops);
     result.experience = pose_.experience;
     prev_template_ = templ;
     notify(observer, Stage::ExperienceMap);

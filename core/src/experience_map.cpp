@@ -30,6 +30,7 @@ ExperienceMap::ExperienceMap(const ExperienceMapParams& params)
 void ExperienceMap::clear() {
     count_ = 0;
     link_count_ = 0;
+    relax_cursor_ = 0;
 }
 
 std::uint32_t ExperienceMap::add_experience(const Experience& e) {
@@ -77,26 +78,42 @@ bool ExperienceMap::linked(std::uint32_t a, std::uint32_t b) const {
     return false;
 }
 
-void ExperienceMap::relax(int loops) {
+void ExperienceMap::relax_link(std::size_t i) {
     const double k = p_.exp_correction;
-    for (int pass = 0; pass < loops; ++pass) {
-        for (std::size_t i = 0; i < link_count_; ++i) {
-            const Link& l = links_[i];
-            Experience& a = experiences_[l.from];
-            Experience& b = experiences_[l.to];
-            // Where the link says `b` should be, seen from `a`.
-            const double lx = a.x + l.d * std::cos(a.th + l.heading);
-            const double ly = a.y + l.d * std::sin(a.th + l.heading);
-            const double ex = (b.x - lx) * k, ey = (b.y - ly) * k;
-            a.x += ex;
-            a.y += ey;
-            b.x -= ex;
-            b.y -= ey;
-            const double eth = wrap_angle(b.th - (a.th + l.facing)) * k;
-            a.th = wrap_angle(a.th + eth);
-            b.th = wrap_angle(b.th - eth);
-        }
+    const Link& l = links_[i];
+    Experience& a = experiences_[l.from];
+    Experience& b = experiences_[l.to];
+    // Where the link says `b` should be, seen from `a`.
+    const double lx = a.x + l.d * std::cos(a.th + l.heading);
+    const double ly = a.y + l.d * std::sin(a.th + l.heading);
+    const double ex = (b.x - lx) * k, ey = (b.y - ly) * k;
+    a.x += ex;
+    a.y += ey;
+    b.x -= ex;
+    b.y -= ey;
+    const double eth = wrap_angle(b.th - (a.th + l.facing)) * k;
+    a.th = wrap_angle(a.th + eth);
+    b.th = wrap_angle(b.th - eth);
+}
+
+std::uint64_t ExperienceMap::relax(int loops) {
+    for (int pass = 0; pass < loops; ++pass)
+        for (std::size_t i = 0; i < link_count_; ++i) relax_link(i);
+    return static_cast<std::uint64_t>(std::max(loops, 0)) * link_count_;
+}
+
+std::uint64_t ExperienceMap::relax_bounded(int loops) {
+    const std::uint64_t budget = p_.exp_relax_max_updates;
+    const std::uint64_t wanted = static_cast<std::uint64_t>(std::max(loops, 0)) * link_count_;
+    if (budget == 0 || wanted <= budget) {
+        relax_cursor_ = 0;  // the next budgeted sweep starts at link 0 again
+        return relax(loops);
     }
+    for (std::uint64_t n = 0; n < budget; ++n) {
+        if (relax_cursor_ >= link_count_) relax_cursor_ = 0;
+        relax_link(relax_cursor_++);
+    }
+    return budget;
 }
 
 double ExperienceMap::shortest_path(std::uint32_t from, std::uint32_t to, std::vector<std::uint32_t>& path) {

@@ -161,6 +161,9 @@ const ConfigKey kKeys[] = {
             "capacity of the experience arena (see \"When an arena is full\")", kOurs),
     u32_key("exp_max_links", kRatslam, &em_field<&EM::exp_max_links>, 1,
             "capacity of the link arena (see \"When an arena is full\")", kOurs),
+    u32_key("exp_relax_max_updates", kRatslam, &em_field<&EM::exp_relax_max_updates>, 0,
+            "most relaxation link updates per frame, 0 = no limit (see \"Relaxation on large maps\")",
+            kOurs),
 
     // Visual odometry.
     int_key("vtrans_image_x_min", kVo, &vo_field<&VO::vtrans_image_x_min>, 0, kIntMax,

@@ -58,6 +58,7 @@ struct FrameResult {
     std::uint32_t experience = kNone;  // current experience after the frame
     bool loop_closure = false;         // a new link between two existing experiences
     std::uint32_t closure_from = kNone;
+    std::uint64_t link_updates = 0;    // relaxation's link updates (at most exp_relax_max_updates)
 };
 
 struct RobotCounters {

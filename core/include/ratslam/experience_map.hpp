@@ -60,8 +60,14 @@ public:
 
     // Graph relaxation: `loops` passes; in each, every link moves both of its
     // ends towards agreement by exp_correction of the disagreement (position
-    // and heading), in place, in link order.
-    void relax(int loops);
+    // and heading), in place, in link order. Returns the link updates made
+    // (loops x links).
+    std::uint64_t relax(int loops);
+    // One frame's relaxation, bounded by exp_relax_max_updates: relax(loops)
+    // when loops x links is within it; otherwise exactly that many link
+    // updates, continuing the cyclic link-order sweep where the previous
+    // bounded call stopped. Returns the link updates made.
+    std::uint64_t relax_bounded(int loops);
 
     // Shortest path by link time (Dijkstra), links usable both ways. Writes
     // the experience indices from `from` to `to` into `path` (cleared first;
@@ -75,10 +81,13 @@ public:
                                  double to_th);
 
 private:
+    void relax_link(std::size_t i);
+
     ExperienceMapParams p_;
     std::vector<Experience> experiences_;
     std::vector<Link> links_;
     std::size_t count_ = 0, link_count_ = 0;
+    std::size_t relax_cursor_ = 0;  // next link of a budgeted sweep
     // Dijkstra work arrays, sized with the arena.
     std::vector<double> dist_;
     std::vector<std::uint32_t> prev_, heap_, heap_pos_;

@@ -70,6 +70,12 @@ struct ExperienceMapParams {
     // --- ours ---
     std::uint32_t exp_max_experiences = 40000;
     std::uint32_t exp_max_links = 80000;
+    // Most link updates one frame's relaxation makes (0 = no limit). While
+    // exp_loops x links fits, a frame relaxes exactly as OpenRatSLAM does;
+    // beyond that, each frame continues the same link-order sweeps for this
+    // many updates from where the previous frame stopped, so the per-frame
+    // cost stays bounded as the map grows (see docs/configuration.md).
+    std::uint32_t exp_relax_max_updates = 100000;
 };
 
 // Visual odometry ([visual_odometry] section). Region bounds in input pixels,
