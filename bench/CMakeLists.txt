@@ -4,7 +4,8 @@ find_package(benchmark REQUIRED)
 # Google Benchmark programs: per-module costs and template-matching scaling.
 add_executable(ratslam_bench
   bench_modules.cpp
-  bench_matching.cpp)
+  bench_matching.cpp
+  bench_kernels.cpp)
 target_link_libraries(ratslam_bench PRIVATE ratslam_core ratslam_flags benchmark::benchmark_main)
 
 # Instruction count per Engine frame under callgrind (needs valgrind's

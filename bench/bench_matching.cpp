@@ -42,14 +42,16 @@ const TemplateStore& store_for(std::uint32_t count, bool close_means) {
     return *store;
 }
 
-// One iteration = one query against the whole store. items_per_second counts
+// One iteration = one query against the whole store, with the vector SAD
+// kernel (kernel:1, the default) or the scalar reference (kernel:0). items_per_second counts
 // stored templates searched (including those the filter skips); "compared"
 // is how many of them passed the filter and had their differences computed.
 void BM_Match_Store(benchmark::State& state) {
     const auto count = static_cast<std::uint32_t>(state.range(0));
     const bool close_means = state.range(1) != 0;
     const TemplateStore& store = store_for(count, close_means);
-    const LocalView& lv = query();
+    LocalView lv = query();
+    lv.use_kernel(state.range(2) != 0 ? SadKernel::vector : SadKernel::scalar);
     ViewMatch m;
     for (auto _ : state) {
         m = lv.match(store);
@@ -60,10 +62,11 @@ void BM_Match_Store(benchmark::State& state) {
     state.counters["compared"] =
         passing_mean_filter(store, lv);
     state.counters["best_error"] = m.error;
+    state.SetLabel(state.range(2) != 0 ? sad_vector_isa() : "scalar");
 }
 BENCHMARK(BM_Match_Store)
-    ->ArgsProduct({{1000, 10000, 100000}, {1, 0}})
-    ->ArgNames({"templates", "close_means"})
+    ->ArgsProduct({{1000, 10000, 100000}, {1, 0}, {0, 1}})
+    ->ArgNames({"templates", "close_means", "kernel"})
     ->Unit(benchmark::kMicrosecond);
 
 }  // namespace

@@ -1,4 +1,4 @@
-// ratslam_frame_cost [warm_up_frames] [measured_frames]
+// ratslam_frame_cost [warm_up_frames] [measured_frames] [stored_templates] [vector|scalar]
 //
 // Drives an Engine at the St Lucia configuration through the same panorama
 // as BM_Engine_Process: warm_up_frames (default 700) to build a map, then
@@ -7,11 +7,19 @@
 // total Ir / measured_frames is the instruction count of one frame:
 //
 //   valgrind --tool=callgrind --instr-atstart=no ratslam_frame_cost 700 200
+//
+// stored_templates (default 0) pre-fills the template store with that many
+// random templates whose means pass the pre-filter (as vt_normalisation makes
+// them) but that match nothing, so every frame searches a store of that size.
+// The last argument picks the kernels: vector (default: SIMD SAD, pose-cell
+// convolution over the active region) or scalar (the reference kernels).
 #include <valgrind/callgrind.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <memory>
 
 #include "bench_world.hpp"
@@ -22,10 +30,19 @@ int main(int argc, char** argv) {
     using namespace ratslam::bench;
     const std::uint64_t warm_up = argc > 1 ? std::strtoull(argv[1], nullptr, 10) : 700;
     const std::uint64_t measured = argc > 2 ? std::strtoull(argv[2], nullptr, 10) : 200;
+    const auto stored = static_cast<std::uint32_t>(argc > 3 ? std::strtoul(argv[3], nullptr, 10) : 0);
+    const bool scalar = argc > 4 && std::strcmp(argv[4], "scalar") == 0;
 
-    const Params p = st_lucia_params();
+    Params p = st_lucia_params();
+    p.lv.vt_max_templates = std::max<std::uint32_t>(p.lv.vt_max_templates, stored + 1000);
     const Panorama world(p.vo, 2007);
     auto engine = std::make_unique<Engine>(p, 0, kWidth, kHeight);
+    if (scalar) {
+        engine->robot().local_view().use_kernel(SadKernel::scalar);
+        engine->robot().pose_cells().use_convolution(Convolution::scalar_full_grid);
+    }
+    // The real views' mean after vt_normalisation 0.4.
+    fill_store(engine->map().templates(), stored, true, 0.4f, 5);
     std::uint64_t frame = 0;
     for (; frame < warm_up; ++frame) engine->process(world.frame(frame), kDt * static_cast<double>(frame), nullptr);
 
@@ -36,6 +53,7 @@ int main(int argc, char** argv) {
     CALLGRIND_STOP_INSTRUMENTATION;
     const RobotCounters& after = engine->robot().counters();
 
+    std::printf("kernels %s\n", scalar ? "scalar" : sad_vector_isa());
     std::printf("warm_up_frames %llu\nmeasured_frames %llu\n", static_cast<unsigned long long>(warm_up),
                 static_cast<unsigned long long>(measured));
     std::printf("templates %u\nexperiences %u\nlinks %u\n", engine->map().templates().size(),

@@ -75,9 +75,12 @@ void convolve_axis(const std::vector<float>& kernel, const float* in, float* out
 // Four float lanes: NEON on ARM, SSE on x86-64, four plain floats elsewhere.
 // Only separate multiplies and adds (never a fused multiply-add), so each lane
 // rounds exactly as the scalar code does. 32-bit NEON (armhf) flushes
-// subnormal results (below 1.2e-38) to zero where the scalar VFP code keeps
-// them; pose cell activity never gets that small (global inhibition clears
-// anything below pc_global_inhib), so the grids stay equal there too.
+// subnormal numbers (below 1.2e-38) to zero where the scalar VFP code keeps
+// them: there the grids are equal only while no cell or product is that
+// small. Attract leaves no positive cell below about 1e-12 (a difference of
+// numbers near pc_global_inhib), so that takes several path-integration and
+// kernel weights at the extremes of their range at once; the equality tests
+// run under qemu-arm, which flushes as the hardware does.
 #if defined(__ARM_NEON) || defined(__ARM_NEON__)
 using Float4 = float32x4_t;
 inline Float4 load4(const float* p) { return vld1q_f32(p); }

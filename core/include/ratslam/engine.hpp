@@ -96,6 +96,7 @@ public:
     const SharedMap& map() const { return map_; }
     PoseCells& pose_cells() { return pose_cells_; }
     const PoseCells& pose_cells() const { return pose_cells_; }
+    LocalView& local_view() { return local_view_; }
     const LocalView& local_view() const { return local_view_; }
     const RobotCounters& counters() const { return counters_; }
     RelativePose relative_pose() const { return pose_; }

@@ -14,6 +14,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
 
 #if defined(__ARM_NEON) || defined(__ARM_NEON__)
 #include <arm_neon.h>
@@ -27,9 +28,11 @@ namespace ratslam {
 
 enum class SadKernel { scalar, vector };
 
+// The matcher's loop as it was before the vector kernel (the compiler may
+// still vectorise it on its own; benchmarks compare against it as built).
 inline std::uint32_t sad_scalar(const std::uint8_t* a, const std::uint8_t* b, std::size_t n) {
     std::uint32_t sum = 0;
-    for (std::size_t i = 0; i < n; ++i) sum += static_cast<std::uint32_t>(a[i] > b[i] ? a[i] - b[i] : b[i] - a[i]);
+    for (std::size_t i = 0; i < n; ++i) sum += static_cast<std::uint32_t>(std::abs(a[i] - b[i]));
     return sum;
 }
 
