@@ -47,9 +47,19 @@ constexpr const char* sad_vector_isa() {
 #endif
 }
 
+// Runs of 16 cells or more end with one more 16-cell load that overlaps the
+// last full block; the lanes counted already are masked to zero difference
+// (both operands and-ed with the same mask), so no scalar loop runs for
+// them. kSadTailMask + r holds 16 - r zeros then r ones: it keeps the last
+// r lanes.
+alignas(16) inline constexpr std::uint8_t kSadTailMask[32] = {
+    0,    0,    0,    0,    0,    0,    0,    0,    0,    0,    0,    0,    0,    0,    0,    0,
+    0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF};
+
 #if defined(RATSLAM_SAD_NEON)
 
 inline std::uint32_t sad_vector(const std::uint8_t* a, const std::uint8_t* b, std::size_t n) {
+    if (n < 16) return sad_scalar(a, b, n);
     // |a - b| per byte, added pairwise into eight 16-bit lanes. Each 16-byte
     // step adds at most 2 * 255 to a lane, so a lane holds 128 steps (2048
     // cells) before it could overflow: flush to 32 bits every 128 steps.
@@ -62,19 +72,21 @@ inline std::uint32_t sad_vector(const std::uint8_t* a, const std::uint8_t* b, st
             lanes = vpadalq_u8(lanes, vabdq_u8(vld1q_u8(a + i), vld1q_u8(b + i)));
         total = vpadalq_u16(total, lanes);
     }
-    if (n - i >= 8) {
-        total = vaddw_u16(total, vpaddl_u8(vabd_u8(vld1_u8(a + i), vld1_u8(b + i))));
-        i += 8;
+    if (i < n) {
+        const std::size_t r = n - i;  // 1..15 cells left: the last 16, masked
+        const uint8x16_t keep = vld1q_u8(kSadTailMask + r);
+        const uint8x16_t diff = vandq_u8(vabdq_u8(vld1q_u8(a + n - 16), vld1q_u8(b + n - 16)), keep);
+        total = vpadalq_u16(total, vpaddlq_u8(diff));
     }
     // Horizontal sum (vaddvq is aarch64-only; the pairwise form works on both).
     const uint64x2_t pairs = vpaddlq_u32(total);
-    std::uint32_t sum = static_cast<std::uint32_t>(vgetq_lane_u64(pairs, 0) + vgetq_lane_u64(pairs, 1));
-    return sum + sad_scalar(a + i, b + i, n - i);
+    return static_cast<std::uint32_t>(vgetq_lane_u64(pairs, 0) + vgetq_lane_u64(pairs, 1));
 }
 
 #elif defined(RATSLAM_SAD_SSE2)
 
 inline std::uint32_t sad_vector(const std::uint8_t* a, const std::uint8_t* b, std::size_t n) {
+    if (n < 16) return sad_scalar(a, b, n);
     // psadbw sums 8 absolute differences into each 64-bit half: no overflow
     // for any length a template can have.
     __m128i total = _mm_setzero_si128();
@@ -84,15 +96,16 @@ inline std::uint32_t sad_vector(const std::uint8_t* a, const std::uint8_t* b, st
         const __m128i vb = _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + i));
         total = _mm_add_epi64(total, _mm_sad_epu8(va, vb));
     }
-    if (n - i >= 8) {
-        const __m128i va = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(a + i));
-        const __m128i vb = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(b + i));
+    if (i < n) {
+        const std::size_t r = n - i;  // 1..15 cells left: the last 16, masked
+        const __m128i keep = _mm_loadu_si128(reinterpret_cast<const __m128i*>(kSadTailMask + r));
+        const __m128i va = _mm_and_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(a + n - 16)), keep);
+        const __m128i vb = _mm_and_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(b + n - 16)), keep);
         total = _mm_add_epi64(total, _mm_sad_epu8(va, vb));
-        i += 8;
     }
     const std::uint32_t low = static_cast<std::uint32_t>(_mm_cvtsi128_si32(total));
     const std::uint32_t high = static_cast<std::uint32_t>(_mm_cvtsi128_si32(_mm_unpackhi_epi64(total, total)));
-    return low + high + sad_scalar(a + i, b + i, n - i);
+    return low + high;
 }
 
 #else
