@@ -235,7 +235,7 @@ TEST(Config, TableCoversEveryParamsField) {
            "pc_vt_inject_energy=0.23\npc_vt_restore=0.24\npc_cell_x_size=2.5\n"
            "exp_delta_pc_threshold=2.6\npc_vt_no_inject_newest=27\n"
            "exp_correction=0.28\nexp_loops=29\nexp_initial_em_deg=30.5\n"
-           "exp_max_experiences=31\nexp_max_links=32\n"
+           "exp_max_experiences=31\nexp_max_links=32\nexp_relax_max_updates=45\n"
            "[visual_odometry]\n"
            "vtrans_image_x_min=33\nvtrans_image_x_max=34\nvtrans_image_y_min=35\n"
            "vtrans_image_y_max=36\nvrot_image_x_min=37\nvrot_image_x_max=38\n"
@@ -277,6 +277,7 @@ TEST(Config, TableCoversEveryParamsField) {
     EXPECT_DOUBLE_EQ(p.em.exp_initial_em_deg, 30.5);
     EXPECT_EQ(p.em.exp_max_experiences, 31u);
     EXPECT_EQ(p.em.exp_max_links, 32u);
+    EXPECT_EQ(p.em.exp_relax_max_updates, 45u);
     EXPECT_EQ(p.vo.vtrans_image_x_min, 33);
     EXPECT_EQ(p.vo.vtrans_image_x_max, 34);
     EXPECT_EQ(p.vo.vtrans_image_y_min, 35);
