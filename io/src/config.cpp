@@ -168,6 +168,9 @@ const ConfigKey kKeys[] = {
     real_key("exp_closure_gate_per_m", kRatslam, &em_field<&EM::exp_closure_gate_per_m>, 0, kInf,
              "loop-closure gate: metres of correction allowed per metre travelled since known ground",
              kOurs),
+    u32_key("exp_relax_max_updates", kRatslam, &em_field<&EM::exp_relax_max_updates>, 0,
+            "most relaxation link updates per frame, 0 = no limit (see \"Relaxation on large maps\")",
+            kOurs),
 
     // Visual odometry.
     int_key("vtrans_image_x_min", kVo, &vo_field<&VO::vtrans_image_x_min>, 0, kIntMax,

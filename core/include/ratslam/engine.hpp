@@ -59,6 +59,7 @@ struct FrameResult {
     bool loop_closure = false;         // a new link between two existing experiences
     bool closure_gated = false;        // a closure refused by the loop-closure gate
     std::uint32_t closure_from = kNone;
+    std::uint64_t link_updates = 0;    // relaxation's link updates (at most exp_relax_max_updates)
 };
 
 struct RobotCounters {
@@ -97,6 +98,7 @@ public:
     const SharedMap& map() const { return map_; }
     PoseCells& pose_cells() { return pose_cells_; }
     const PoseCells& pose_cells() const { return pose_cells_; }
+    LocalView& local_view() { return local_view_; }
     const LocalView& local_view() const { return local_view_; }
     const RobotCounters& counters() const { return counters_; }
     RelativePose relative_pose() const { return pose_; }

@@ -80,6 +80,12 @@ struct ExperienceMapParams {
     // match. 0 for exp_closure_gate_m turns the gate off (OpenRatSLAM).
     double exp_closure_gate_m = 0.0;
     double exp_closure_gate_per_m = 0.1;
+    // Most link updates one frame's relaxation makes (0 = no limit). While
+    // exp_loops x links fits, a frame relaxes exactly as OpenRatSLAM does;
+    // beyond that, each frame continues the same link-order sweeps for this
+    // many updates from where the previous frame stopped, so the per-frame
+    // cost stays bounded as the map grows (see docs/configuration.md).
+    std::uint32_t exp_relax_max_updates = 100000;
 };
 
 // Visual odometry ([visual_odometry] section). Region bounds in input pixels,
