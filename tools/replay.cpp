@@ -175,6 +175,7 @@ std::string summary_json(const ReplaySummary& s) {
             m["peer_template"] = {s.merge.peer_template.robot, s.merge.peer_template.seq};
             m["own_template"] = {s.merge.own_template.robot, s.merge.own_template.seq};
             m["evidence"] = s.merge.evidence;
+            m["joins"] = s.merge.joins;
             m["x"] = s.merge.own_x;
             m["y"] = s.merge.own_y;
             m["g"] = {{"tx", s.merge.transform.tx}, {"ty", s.merge.transform.ty}, {"rot", s.merge.transform.rot}};

@@ -2,11 +2,27 @@
 
 #include <cmath>
 #include <cstdio>
+#include <vector>
 
 #include "ratslam/map_file.hpp"
 #include "ratslam_io/files.hpp"
 
 namespace ratslam::tools {
+
+namespace {
+
+// The merge placed this robot in the peer's frame only as well as the
+// evidence agreed (max_translation): its first closures there may correct
+// that much more than its own drift, so the loop-closure gate allows it.
+void widen_closure_gate(Robot& robot, double merge_uncertainty_m) {
+    const double per_m = robot.params().em.exp_closure_gate_per_m;
+    if (robot.params().em.exp_closure_gate_m <= 0.0 || per_m <= 0.0) return;
+    Robot::State s = robot.state();
+    s.travel_since_known += merge_uncertainty_m / per_m;
+    robot.restore(s);
+}
+
+}  // namespace
 
 bool SharedSession::open(const std::string& path, const Params& params, std::uint16_t own_id, int width,
                          int height, const MergeEvidenceParams& evidence, std::string& error) {
@@ -69,15 +85,26 @@ bool SharedSession::after_frame(const Robot& own, const FrameResult& r, double t
     if (!evidence_->add(c)) return false;
 
     const MergeCandidate& e = evidence_->latest();
+    // Before merging: every experience this robot made so far, matched
+    // against the peer's templates, for the extra joins below.
+    const LocalView matcher(params_.lv, width_, height_);
+    std::vector<MergeCandidate> joins;
+    for (std::uint32_t x = 0; x < own.map().experiences().size(); ++x) {
+        MergeCandidate j;
+        if (experience_candidate(matcher, peer_->map(), own.map(), x, params_, evidence_params_.ambiguous_spread, j))
+            joins.push_back(j);
+    }
     const std::uint32_t peer_experience = peer_->map().templates().info(e.peer_template).first_experience;
     if (!merge_into(peer_->map(), own.map(), e.peer_template, e.own_template, e.own_experience, peer_experience,
                     e.transform, remap_, error))
         return false;
+    event_.joins = 1 + add_consistent_joins(peer_->map(), joins, *evidence_, e, remap_);
     merged_ = std::make_unique<Robot>(params_, own.id(), peer_->map(), width_, height_);
     if (!move_robot(own, *merged_, e.transform, remap_, error)) {
         merged_.reset();
         return false;
     }
+    widen_closure_gate(*merged_, evidence_params_.max_translation);
     event_.frame = frame;
     event_.t = t;
     event_.peer_template = peer_->map().templates().info(e.peer_template).id;

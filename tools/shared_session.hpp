@@ -21,6 +21,7 @@ struct MergeEvent {
     GlobalId peer_template, own_template;
     std::uint32_t evidence = 0;      // matches in the run that triggered it
     std::uint32_t inconsistent = 0;  // matches rejected before it
+    std::uint32_t joins = 0;         // links joining the maps (the matched view's and every consistent match's)
     MergeTransform transform;
     double own_x = 0.0, own_y = 0.0;  // B's experience where it happened, in the shared frame
 };

@@ -57,4 +57,51 @@ bool MergeEvidence::add(const MergeCandidate& c) {
     return ready();
 }
 
+// One of B's experiences seen as a view: does it match one of A's templates,
+// and which transform would that match imply?
+bool experience_candidate(const LocalView& matcher, const SharedMap& a, const SharedMap& b, std::uint32_t b_experience,
+                   const Params& params, double spread, MergeCandidate& c) {
+    const Experience& e = b.experiences().experience(b_experience);
+    const std::uint32_t b_template = e.template_index;
+    const TemplateStore& bt = b.templates();
+    const ViewMatch m = matcher.match(bt.pixels(b_template), bt.info(b_template).mean, a.templates());
+    if (m.index == kNone || m.error > static_cast<float>(params.lv.vt_match_threshold)) return false;
+    if (a.templates().info(m.index).first_experience == kNone) return false;
+    // A view either robot saw in more than one place is no evidence of where.
+    if (template_is_ambiguous(a, m.index, spread) || template_is_ambiguous(b, b_template, spread)) return false;
+    c.frame = b_experience;
+    c.peer_template = m.index;
+    c.own_template = b_template;
+    c.own_experience = b_experience;
+    c.error = m.error;
+    c.relative_heading = m.relative_heading;
+    c.transform = compute_transform(a, m.index, b, b_template, b_experience, params.pc.pc_dim_xy,
+                                    params.pc.pc_dim_th, m.relative_heading);
+    return true;
+}
+
+// The thesis joins the two maps at the one matched view (eq. 3.23). Every
+// other place the two robots both saw, matched with a transform that agrees
+// with the merge's, is as good a join: linking them all holds B's part in
+// place along the whole overlap instead of pivoting it about one point.
+// Returns the number of joins added.
+std::uint32_t add_consistent_joins(SharedMap& merged, const std::vector<MergeCandidate>& candidates,
+                                   const MergeEvidence& rule, const MergeCandidate& used, const MergeResult& remap) {
+    ExperienceMap& em = merged.experiences();
+    std::uint32_t next_seq = 0;
+    for (std::uint32_t i = 0; i < em.link_count(); ++i)
+        if (em.link(i).id.robot == kMergeRobot) next_seq = std::max(next_seq, em.link(i).id.seq + 1);
+    std::uint32_t added = 0;
+    for (const MergeCandidate& c : candidates) {
+        if (c.own_experience == used.own_experience || !rule.agree(used.transform, c.transform)) continue;
+        const std::uint32_t from = remap.experience_map[c.own_experience];
+        const std::uint32_t to = merged.templates().info(c.peer_template).first_experience;
+        if (from == kNone || to == kNone || from == to || em.linked(from, to)) continue;
+        if (em.add_link(GlobalId{kMergeRobot, next_seq}, from, to, LinkGeometry{0.0, 0.0, 0.0}, 0.0) == kNone) break;
+        ++next_seq;
+        ++added;
+    }
+    return added;
+}
+
 }  // namespace ratslam

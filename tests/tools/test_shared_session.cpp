@@ -115,6 +115,50 @@ TEST(ToolsSharedSession, LabRobotBMergesIntoRobotAsMapWhereThePathsMeet) {
               0.5 * e.at("odometry").at("ate_se2").at("rmse").get<double>());
 }
 
+// The map over its experiences (eval's experience_map) of a replay directory.
+nlohmann::json experience_eval(const TempDir& t, const fs::path& result, const std::vector<std::string>& truths,
+                               const std::string& name) {
+    std::vector<std::string> args = {"eval", result.string()};
+    args.insert(args.end(), truths.begin(), truths.end());
+    args.insert(args.end(), {"--json", (t / (name + ".json")).string()});
+    const RunResult r = run_ratslam(args, t / "logs");
+    EXPECT_EQ(r.code, 0) << r.err;
+    return read_json(t / (name + ".json")).at("experience_map");
+}
+
+TEST(ToolsSharedSession, CircleMergedMapIsWithinTenPercentOfTheSingleRobotAndBCorrectsA) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
+#endif
+    TempDir t;
+    const Session s = run_sequential(t, "circle");
+    ASSERT_EQ(s.code, 0) << s.err;
+    ASSERT_TRUE(s.summary.at("merge").at("merged").get<bool>());
+    EXPECT_LT(s.merge_error_m, 1.0);
+    const fs::path sim = t / "sim";
+    const RunResult r = run_ratslam(
+        {"replay", (sim / "single").string(), "--out", (t / "single").string(), "--quiet", "--no-progress"}, t / "logs");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const nlohmann::json single = experience_eval(t, t / "single", {"--truth", (sim / "single").string()}, "single");
+    const nlohmann::json alone = experience_eval(t, t / "mapA", {"--truth", (sim / "A").string()}, "alone");
+    const nlohmann::json merged = experience_eval(
+        t, t / "mapAB", {"--truth", (sim / "B").string(), "--truth-of", "0=" + (sim / "A").string()}, "merged");
+    const double single_rmse = single.at("ate_se2").at("rmse").get<double>();
+    const double merged_rmse = merged.at("ate_se2").at("rmse").get<double>();
+    RecordProperty("single_rmse", std::to_string(single_rmse));
+    RecordProperty("merged_rmse", std::to_string(merged_rmse));
+    EXPECT_LE(merged_rmse, 1.1 * single_rmse) << "merged " << merged_rmse << " m, single robot " << single_rmse << " m";
+    // Robot A's part, aligned on its own: closer to the truth once B's
+    // experiences joined it than in A's map alone.
+    double a_before = alone.at("ate_se2").at("rmse").get<double>(), a_after = -1.0;
+    for (const auto& robot : merged.at("robots"))
+        if (robot.at("robot").get<int>() == 0) a_after = robot.at("rmse_own_alignment").get<double>();
+    RecordProperty("a_part_before", std::to_string(a_before));
+    RecordProperty("a_part_after", std::to_string(a_after));
+    ASSERT_GE(a_after, 0.0);
+    EXPECT_LT(a_after, 0.8 * a_before) << "A's part " << a_before << " m before, " << a_after << " m after";
+}
+
 TEST(ToolsSharedSession, AliasedWorldDoesNotMergeFalsely) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";

@@ -67,4 +67,22 @@ private:
     std::uint32_t inconsistent_ = 0;
 };
 
+// Offline evidence, for a merge of two whole maps (and for the joins after a
+// merge): B's experience `b_experience` seen as a view. True, with `c` filled
+// (its frame = b_experience), when it matches one of A's templates within
+// vt_match_threshold and neither template is ambiguous (`spread`). `matcher`
+// must have the maps' template geometry. Off the per-frame path.
+bool experience_candidate(const LocalView& matcher, const SharedMap& a, const SharedMap& b, std::uint32_t b_experience,
+                          const Params& params, double spread, MergeCandidate& c);
+
+// The thesis joins two maps at the one matched view (eq. 3.23). Every other
+// place both robots saw, matched with a transform that agrees with the
+// merge's (`rule`), is as good a join: linking them all holds B's part in
+// place along the whole overlap instead of pivoting it about one point.
+// `candidates` index B's experiences in B's map, `remap` is the merge's.
+// Adds a zero-length link for each (skipping the one `used`, pairs already
+// linked, and stopping if the link arena is full); returns how many.
+std::uint32_t add_consistent_joins(SharedMap& merged, const std::vector<MergeCandidate>& candidates,
+                                   const MergeEvidence& rule, const MergeCandidate& used, const MergeResult& remap);
+
 }  // namespace ratslam
