@@ -3,10 +3,13 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
+#include "merge_maps.hpp"
 #include "ratslam_eval/cli.hpp"
+#include "ratslam_eval/evaluate.hpp"
 #include "ratslam_sim/scenarios.hpp"
 #include "replay.hpp"
 
@@ -25,10 +28,117 @@ int call(int (*entry)(int, char**), std::vector<std::string> args) {
 void usage(std::FILE* f) {
     std::fputs(
         "usage: ratslam demo [--scenario NAME] [--robot NAME] [--out DIR] [--seed N]\n"
-        "  Simulates the scenario (default: lab), maps one robot's recording (default: the\n"
-        "  single robot that drives the whole route), evaluates the map against the\n"
-        "  ground truth and plots it. Everything lands in DIR (default: out/demo).\n",
+        "  Brain-to-brain mapping on a simulated scenario (default: lab): robots A and B map\n"
+        "  their parts; B maps on from A's map and merges where it sees A's places (sequential\n"
+        "  session), and A's and B's own maps are merged offline; both merged maps are\n"
+        "  evaluated against the ground truth beside the single robot that drives the whole\n"
+        "  route, and plotted. With --robot NAME (or a scenario without robots A and B), one\n"
+        "  recording is mapped, evaluated and plotted instead. Everything lands in DIR\n"
+        "  (default: out/demo).\n",
         f);
+}
+
+void step(const std::string& what) {
+    std::printf("== %s\n", what.c_str());
+    std::fflush(stdout);
+}
+
+int replay_into(const std::string& dataset, const std::string& out, std::uint16_t robot_id,
+                const std::string& shared = {}, ReplaySummary* summary = nullptr) {
+    ReplayOptions o;
+    o.dataset = dataset;
+    o.out_dir = out;
+    o.robot_id = robot_id;
+    o.shared_map = shared;
+    o.quiet = true;
+    o.progress = false;
+    return run_replay(o, summary);
+}
+
+// The map over its experiences, each robot's against its own truth.
+eval::ExperienceEval evaluate_map(const std::string& result, const std::string& truth,
+                                  const std::map<std::int64_t, std::filesystem::path>& others) {
+    eval::EvalOptions options;
+    options.robot_truths = others;
+    return eval::evaluate(result, truth, options).experience_map;
+}
+
+double own_part(const eval::ExperienceEval& e, std::int64_t robot) {
+    for (const auto& r : e.robots)
+        if (r.robot == robot) return r.rmse_own;
+    return -1.0;
+}
+
+int plot(const std::string& result, const std::string& png, const std::string& title,
+         const std::string& truth = {}) {
+    std::vector<std::string> args = {"plot", result, "-o", png, "--title", title};
+    if (!truth.empty()) args.insert(args.end(), {"--truth", truth});
+    return call(eval::plot_main, args);
+}
+
+// Robots A and B of a scenario: map, merge both ways, evaluate, plot.
+int brain_to_brain(const std::filesystem::path& root, const std::string& scenario) {
+    const std::string data = (root / "data").string();
+    const std::string a = data + "/A", b = data + "/B", single = data + "/single";
+    const std::string map_a = (root / "map-A").string(), map_b = (root / "map-B").string();
+    const std::string seq = (root / "map-AB-sequential").string(), off = (root / "map-AB-offline").string();
+    const std::string map_single = (root / "map-single").string();
+    step("map robot A (" + a + "), robot B (" + b + ") and the single robot of the whole route");
+    if (int rc = replay_into(a, map_a, 0); rc != 0) return rc;
+    if (int rc = replay_into(b, map_b, 1); rc != 0) return rc;
+    if (int rc = replay_into(single, map_single, 0); rc != 0) return rc;
+    step("sequential session: robot B maps on from robot A's map and merges into it");
+    ReplaySummary session;
+    if (int rc = replay_into(b, seq, 1, map_a + "/map.rsm", &session); rc != 0) return rc;
+    if (session.merged)
+        std::printf("B merged into A's map at its frame %llu (t %.2f s, at %.2f, %.2f in A's frame): %u consistent "
+                    "matches, %u joins, %u matches rejected\n",
+                    static_cast<unsigned long long>(session.merge.frame), session.merge.t, session.merge.own_x,
+                    session.merge.own_y, session.merge.evidence, session.merge.joins, session.merge_rejected);
+    else
+        std::printf("B found no consistent run of matches on A's map: no merge\n");
+    step("offline merge of A's and B's own maps");
+    OfflineMergeOptions m;
+    m.base_map = map_a + "/map.rsm";
+    m.other_map = map_b + "/map.rsm";
+    m.out_dir = off;
+    m.config = map_a + "/config.toml";
+    if (int rc = call(merge_main, {"merge", m.base_map, m.other_map, "--out-dir", off, "--config", m.config});
+        rc != 0)
+        return rc;
+
+    step("evaluate: every experience against its robot's ground truth, one alignment per map");
+    const eval::ExperienceEval e_single = evaluate_map(map_single, single, {});
+    const eval::ExperienceEval e_a = evaluate_map(map_a, a, {});
+    const eval::ExperienceEval e_seq = evaluate_map(seq, b, {{0, a}});
+    const eval::ExperienceEval e_off = evaluate_map(off, a, {{1, b}});
+    const double s = e_single.ate_se2.position.rmse;
+    std::printf("  %-34s %12s %10s %12s\n", "map", "experiences", "rmse (m)", "vs single");
+    auto row = [&](const char* name, const eval::ExperienceEval& e) {
+        std::printf("  %-34s %12zu %10.3f %+11.0f%%\n", name, e.experiences, e.ate_se2.position.rmse,
+                    100.0 * (e.ate_se2.position.rmse / s - 1.0));
+    };
+    row("single robot, whole route", e_single);
+    row("A and B, sequential session", e_seq);
+    row("A and B, offline merge", e_off);
+    std::printf("  robot A's part, aligned alone: %.3f m in A's map, %.3f m sequential, %.3f m offline\n",
+                e_a.ate_se2.position.rmse, own_part(e_seq, 0), own_part(e_off, 0));
+
+    step("plot");
+    if (int rc = plot(map_single, (root / "map-single.png").string(),
+                      "RatSLAM: " + scenario + ", one robot, whole route", single);
+        rc != 0)
+        return rc;
+    if (int rc = plot(seq, (root / "map-AB-sequential.png").string(),
+                      "Brain-to-brain: " + scenario + ", B mapped on from A's map");
+        rc != 0)
+        return rc;
+    if (int rc = plot(off, (root / "map-AB-offline.png").string(),
+                      "Brain-to-brain: " + scenario + ", A's and B's maps merged offline");
+        rc != 0)
+        return rc;
+    step("done: " + root.string());
+    return 0;
 }
 
 }  // namespace
@@ -71,6 +181,8 @@ int demo_main(int argc, char** argv) {
         std::fprintf(stderr, "ratslam demo: %s\n", error.c_str());
         return unknown ? 2 : 1;
     }
+    if (robot.empty() && std::filesystem::exists(root / "data" / "B") && std::filesystem::exists(root / "data" / "single"))
+        return brain_to_brain(root, scenario);
     if (robot.empty()) robot = std::filesystem::exists(root / "data" / "single") ? "single" : "A";
     const std::string dataset = (root / "data" / robot).string();
     const std::string result = (root / ("map-" + robot)).string();

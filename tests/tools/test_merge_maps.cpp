@@ -180,3 +180,34 @@ TEST(ToolsMerge, BadInputIsRefusedAndWritesNothing) {
 
 }  // namespace
 }  // namespace ratslam::tools_test
+
+namespace ratslam::tools_test {
+namespace {
+
+TEST(ToolsDemo, TheMainJobMapsMergesEvaluatesAndPlotsBrainToBrain) {
+    TempDir t;
+    const fs::path out = t / "demo";
+    const RunResult r = run_ratslam({"demo", "--out", out.string()}, t / "logs");
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_THAT(r.out, HasSubstr("B merged into A's map at its frame"));
+    EXPECT_THAT(r.out, HasSubstr("merged robot 1's map into robot 0's"));
+    for (const char* row : {"single robot, whole route", "A and B, sequential session", "A and B, offline merge"})
+        EXPECT_THAT(r.out, HasSubstr(row));
+    for (const char* png : {"map-single.png", "map-AB-sequential.png", "map-AB-offline.png"}) {
+        EXPECT_TRUE(fs::is_regular_file(out / png)) << png;
+        EXPECT_GT(fs::file_size(out / png), 1000u) << png;
+    }
+    // Both merged maps hold both robots' experiences.
+    for (const char* dir : {"map-AB-sequential", "map-AB-offline"}) {
+        std::set<std::string> robots;
+        const std::vector<std::string> lines = read_lines(out / dir / "experiences.csv");
+        for (std::size_t i = 1; i < lines.size(); ++i) {
+            const std::size_t a = lines[i].find(','), b = lines[i].find(',', a + 1);
+            robots.insert(lines[i].substr(a + 1, b - a - 1));
+        }
+        EXPECT_EQ(robots, (std::set<std::string>{"0", "1"})) << dir;
+    }
+}
+
+}  // namespace
+}  // namespace ratslam::tools_test
