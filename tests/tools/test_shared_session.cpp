@@ -159,6 +159,48 @@ TEST(ToolsSharedSession, CircleMergedMapIsWithinTenPercentOfTheSingleRobotAndBCo
     EXPECT_LT(a_after, 0.8 * a_before) << "A's part " << a_before << " m before, " << a_after << " m after";
 }
 
+TEST(ToolsSharedSession, RoadsFiveRobotsMergeInTurnWithinTenPercentOfTheSingleRobot) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
+#endif
+    // Thesis fig. 15: five robots map a road network in turn, each starting
+    // from its predecessor's shared map. The roads' strict match threshold
+    // makes matches sparse, so a run of 3 consistent matches is the evidence.
+    TempDir t;
+    const fs::path logs = t / "logs", sim = t / "sim";
+    RunResult r = run_ratslam({"sim", "roads", "--out", sim.string(), "--seed", "1"}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    r = run_ratslam({"replay", (sim / "A").string(), "--out", (t / "A").string(), "--quiet", "--no-progress"}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const std::vector<std::string> robots = {"A", "B", "C", "D", "E"};
+    std::vector<std::string> truths;
+    for (std::size_t i = 1; i < robots.size(); ++i) {
+        r = run_ratslam({"replay", (sim / robots[i]).string(), "--shared", (t / robots[i - 1] / "map.rsm").string(),
+                         "--robot-id", std::to_string(i), "--merge-matches", "3", "--out", (t / robots[i]).string(),
+                         "--quiet", "--no-progress"},
+                        logs);
+        ASSERT_EQ(r.code, 0) << r.err;
+        EXPECT_TRUE(read_json(t / robots[i] / "summary.json").at("merge").at("merged").get<bool>()) << robots[i];
+        truths.insert(truths.end(), {"--truth-of", std::to_string(i - 1) + "=" + (sim / robots[i - 1]).string()});
+    }
+    r = run_ratslam({"replay", (sim / "single").string(), "--out", (t / "single").string(), "--quiet", "--no-progress"},
+                    logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    truths.insert(truths.begin(), {"--truth", (sim / "E").string()});
+    const nlohmann::json merged = experience_eval(t, t / "E", truths, "merged");
+    const nlohmann::json single = experience_eval(t, t / "single", {"--truth", (sim / "single").string()}, "single");
+    const nlohmann::json alone = experience_eval(t, t / "A", {"--truth", (sim / "A").string()}, "alone");
+    EXPECT_EQ(merged.at("robots").size(), 5u);
+    const double merged_rmse = merged.at("ate_se2").at("rmse").get<double>();
+    const double single_rmse = single.at("ate_se2").at("rmse").get<double>();
+    RecordProperty("merged_rmse", std::to_string(merged_rmse));
+    RecordProperty("single_rmse", std::to_string(single_rmse));
+    EXPECT_LE(merged_rmse, 1.1 * single_rmse) << "merged " << merged_rmse << " m, single robot " << single_rmse << " m";
+    // The later robots' experiences correct A's part of the map.
+    const double a_after = merged.at("robots").at(0).at("rmse_own_alignment").get<double>();
+    EXPECT_LT(a_after, 0.8 * alone.at("ate_se2").at("rmse").get<double>());
+}
+
 TEST(ToolsSharedSession, AliasedWorldDoesNotMergeFalsely) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
