@@ -62,6 +62,19 @@ ReadResult Playback::read(GreyFrame& out) {
     return ReadResult::kFrame;
 }
 
+ReadResult Playback::skip(std::size_t count, GreyFrame& scratch) {
+    if (scratch.width != width_ || scratch.height != height_) return ReadResult::kError;
+    for (std::size_t i = 0; i < count; ++i) {
+        Motion motion;
+        const ReadResult r = next(scratch, motion);
+        if (r != ReadResult::kFrame) return r;
+        ++index_;
+        have_t_ = true;
+        last_t_ = scratch.t;
+    }
+    return ReadResult::kFrame;
+}
+
 struct DatasetPlayback::Reader {
     io::DatasetReader reader;
     io::Frame frame;

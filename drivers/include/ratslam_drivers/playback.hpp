@@ -48,6 +48,11 @@ public:
     const std::string& last_error() const override { return error_; }
     RecordedOdometry& odometry() { return odometry_; }
     std::size_t position() const { return index_; }
+    // At set-up, before the first read: steps over the first `count` frames
+    // unpaced (a restarted daemon continuing a recording where its map left
+    // off); the next read is due at once. kFrame, or kEnd/kError if the
+    // recording is shorter or unreadable. `scratch` as for read().
+    ReadResult skip(std::size_t count, GreyFrame& scratch);
 
 protected:
     // Opens the pacing timer (at set-up); false with `error` set.
