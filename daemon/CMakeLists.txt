@@ -1,0 +1,12 @@
+# ratslamd, the on-robot daemon. Built with the host tools: its replay
+# sources (dataset, simulator) and its configuration reader need ratslam_io.
+find_package(tomlplusplus REQUIRED)
+
+add_library(ratslamd_lib STATIC daemon_config.cpp notify.cpp snapshots.cpp)
+target_include_directories(ratslamd_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(ratslamd_lib
+  PUBLIC ratslam_core ratslam_io ratslam_drivers
+  PRIVATE ratslam_flags tomlplusplus::tomlplusplus)
+
+add_executable(ratslamd ratslamd.cpp)
+target_link_libraries(ratslamd PRIVATE ratslamd_lib ratslam_drivers_host ratslam_flags)

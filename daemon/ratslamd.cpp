@@ -1,0 +1,325 @@
+// ratslamd: the on-robot RatSLAM daemon. One thread, one event loop: poll over
+// the frame source, a timerfd (status, watchdog, snapshots) and a signalfd
+// (SIGTERM/SIGINT). The map is snapshotted to the state directory and
+// restored from there at start, so a restart (crash, power loss, update)
+// carries on with the map it had.
+#include <poll.h>
+#include <sys/signalfd.h>
+#include <sys/timerfd.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cinttypes>
+#include <csignal>
+#include <cstdarg>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <memory>
+#include <string>
+
+#include "daemon_config.hpp"
+#include "notify.hpp"
+#include "ratslam/engine.hpp"
+#include "ratslam/params.hpp"
+#include "ratslam_drivers/playback.hpp"
+#include "ratslam_drivers/v4l2_camera.hpp"
+#include "ratslam_io/files.hpp"
+#include "snapshots.hpp"
+
+namespace ratslam::daemon {
+namespace {
+
+// journald reads a "<N>" prefix on stderr lines as the syslog priority.
+void log_line(int priority, const char* format, ...) __attribute__((format(printf, 2, 3)));
+void log_line(int priority, const char* format, ...) {
+    char line[1024];
+    va_list args;
+    va_start(args, format);
+    std::vsnprintf(line, sizeof line, format, args);
+    va_end(args);
+    std::fprintf(stderr, "<%d>ratslamd: %s\n", priority, line);
+}
+constexpr int kError = 3, kWarning = 4, kInfo = 6;
+
+double monotonic_s() {
+    timespec ts{};
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
+}
+
+// The frame source and, for a recording, its odometry.
+struct Source {
+    std::unique_ptr<drivers::FrameSource> frames;
+    drivers::Playback* playback = nullptr;        // when replaying: skip(), odometry()
+    drivers::V4l2Camera* camera = nullptr;        // when live: stats()
+};
+
+bool open_source(const DaemonConfig& c, Source& s, std::string& error) {
+    if (c.source == SourceKind::kCamera) {
+        drivers::V4l2Config v;
+        v.device = c.camera_device;
+        v.width = c.camera_width;
+        v.height = c.camera_height;
+        drivers::parse_pixel_format(c.camera_format, v.format);  // checked when the config was read
+        auto camera = std::make_unique<drivers::V4l2Camera>(drivers::real_sys(), v);
+        if (!camera->open(error)) return false;
+        s.camera = camera.get();
+        s.frames = std::move(camera);
+        return true;
+    }
+    if (c.source == SourceKind::kSim) {
+        auto sim = std::make_unique<drivers::SimPlayback>(drivers::real_sys(), c.rate);
+        if (!sim->open(c.scenario, c.run, c.seed, error)) return false;
+        s.playback = sim.get();
+        s.frames = std::move(sim);
+        return true;
+    }
+    auto dataset = std::make_unique<drivers::DatasetPlayback>(drivers::real_sys(), c.rate);
+    if (!dataset->open(c.dataset, error)) return false;
+    s.playback = dataset.get();
+    s.frames = std::move(dataset);
+    return true;
+}
+
+// Blocks the stop signals (so only the signalfd sees them) and opens it.
+int open_signal_fd() {
+    sigset_t set;
+    sigemptyset(&set);
+    sigaddset(&set, SIGTERM);
+    sigaddset(&set, SIGINT);
+    if (sigprocmask(SIG_BLOCK, &set, nullptr) != 0) return -1;
+    std::signal(SIGPIPE, SIG_IGN);
+    return signalfd(-1, &set, SFD_NONBLOCK | SFD_CLOEXEC);
+}
+
+int open_tick_timer(double period_s) {
+    const int fd = timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC);
+    if (fd < 0) return -1;
+    const auto ns = static_cast<long long>(period_s * 1e9);
+    itimerspec spec{};
+    spec.it_interval.tv_sec = static_cast<time_t>(ns / 1000000000LL);
+    spec.it_interval.tv_nsec = static_cast<long>(ns % 1000000000LL);
+    spec.it_value = spec.it_interval;
+    if (timerfd_settime(fd, 0, &spec, nullptr) != 0) {
+        close(fd);
+        return -1;
+    }
+    return fd;
+}
+
+class Daemon {
+public:
+    Daemon(const DaemonConfig& config, std::string config_path)
+        : c_(config), config_path_(std::move(config_path)) {}
+    ~Daemon() {
+        if (signal_fd_ >= 0) close(signal_fd_);
+        if (timer_fd_ >= 0) close(timer_fd_);
+    }
+    Daemon(const Daemon&) = delete;
+    Daemon& operator=(const Daemon&) = delete;
+
+    // Everything that can fail at start, in order; false = exit non-zero.
+    bool start();
+    // The event loop; the exit status.
+    int run();
+
+private:
+    bool open_engine(std::string& error);
+    bool restore(std::string& error);
+    bool resume_recording(std::uint64_t frames, std::string& error);
+    bool open_loop_fds(std::string& error);
+    // false = leave the loop (`exit_code_` set)
+    bool on_frame_ready();
+    void on_tick();
+    void send_status();
+    bool snapshot(const char* why);
+    std::uint64_t dropped() const { return source_.camera ? source_.camera->stats().dropped : 0; }
+    std::uint64_t frames() const { return engine_->robot().counters().frames; }
+
+    const DaemonConfig& c_;
+    std::string config_path_;
+    Notifier notifier_;
+    Source source_;
+    drivers::GreyFrame frame_;
+    std::unique_ptr<Engine> engine_;
+    int signal_fd_ = -1, timer_fd_ = -1;
+    double tick_s_ = 1.0;
+    double last_snapshot_s_ = 0.0;
+    std::uint64_t frames_at_snapshot_ = 0, frames_at_ping_ = 0;
+    int exit_code_ = 0;
+    bool disconnected_ = false;
+};
+
+bool Daemon::start() {
+    std::string error;
+    if (!notifier_.open_from_environment(error) || !io::make_directories(c_.state_directory, error) ||
+        !open_source(c_, source_, error) || !open_engine(error) || !restore(error) || !open_loop_fds(error)) {
+        log_line(kError, "%s", error.c_str());
+        return false;
+    }
+    notifier_.send("READY=1");
+    log_line(kInfo, "ready: %dx%d frames, state in %s", frame_.width, frame_.height, c_.state_directory.c_str());
+    return true;
+}
+
+bool Daemon::open_engine(std::string& error) {
+    const int w = source_.frames->width(), h = source_.frames->height();
+    if (const ParamError pe = validate(c_.engine.params, w, h)) {
+        error = config_path_ + ": key '" + pe.key + "' " + pe.message + " (images are " + std::to_string(w) + "x" +
+                std::to_string(h) + ")";
+        return false;
+    }
+    // The capacities (vt_max_templates, exp_max_*) are allocated here, once.
+    engine_ = std::make_unique<Engine>(c_.engine.params, c_.robot_id, w, h);
+    frame_.allocate(w, h);
+    return true;
+}
+
+bool Daemon::restore(std::string& error) {
+    Loaded loaded;
+    const LoadResult r = load_newest(c_.state_directory, engine_->robot(), frame_.width, frame_.height, loaded, error);
+    for (const std::string& bad : loaded.set_aside) log_line(kWarning, "corrupt snapshot set aside: %s", bad.c_str());
+    if (r == LoadResult::kFailed) return false;
+    if (r == LoadResult::kNone) {
+        log_line(kInfo, "no snapshot in %s: starting a new map", c_.state_directory.c_str());
+        return true;
+    }
+    log_line(kInfo, "restored %s: %" PRIu64 " frames, %u templates, %u experiences", loaded.name.c_str(),
+             loaded.frames, engine_->map().templates().size(), engine_->map().experiences().size());
+    frames_at_snapshot_ = frames_at_ping_ = loaded.frames;
+    return resume_recording(loaded.frames, error);
+}
+
+// A replayed recording continues with the frame after the ones the map has seen.
+bool Daemon::resume_recording(std::uint64_t frames, std::string& error) {
+    if (source_.playback == nullptr || frames == 0) return true;
+    if (source_.playback->skip(frames, frame_) == drivers::ReadResult::kFrame) return true;
+    error = "the recording has fewer than the snapshot's " + std::to_string(frames) + " frames";
+    if (!source_.frames->last_error().empty()) error += ": " + source_.frames->last_error();
+    return false;
+}
+
+bool Daemon::open_loop_fds(std::string& error) {
+    // Ticks twice per watchdog interval (as sd_watchdog_enabled(3) advises), at least once a second.
+    if (notifier_.watchdog_usec() > 0) tick_s_ = std::min(1.0, static_cast<double>(notifier_.watchdog_usec()) * 0.5e-6);
+    tick_s_ = std::min(tick_s_, c_.snapshot_interval_s);
+    signal_fd_ = open_signal_fd();
+    timer_fd_ = open_tick_timer(tick_s_);
+    if (signal_fd_ < 0 || timer_fd_ < 0) {
+        error = std::string("signalfd/timerfd: ") + std::strerror(errno);
+        return false;
+    }
+    last_snapshot_s_ = monotonic_s();
+    return true;
+}
+
+int Daemon::run() {
+    for (;;) {
+        const int source_fd = source_.frames->poll_fd();
+        pollfd fds[3] = {{signal_fd_, POLLIN, 0}, {timer_fd_, POLLIN, 0}, {source_fd, POLLIN, 0}};
+        // An unpaced replay (fd -1, ignored by poll) is always ready: just look at the others.
+        if (poll(fds, 3, source_fd < 0 ? 0 : -1) < 0 && errno != EINTR) {
+            log_line(kError, "poll: %s", std::strerror(errno));
+            return 1;
+        }
+        if (fds[0].revents & POLLIN) {
+            signalfd_siginfo info{};
+            if (read(signal_fd_, &info, sizeof info) == static_cast<ssize_t>(sizeof info)) {
+                log_line(kInfo, "signal %u: stopping", info.ssi_signo);
+                notifier_.send("STOPPING=1");
+                return snapshot("stop") ? 0 : 1;
+            }
+        }
+        if (fds[1].revents & POLLIN) on_tick();
+        if ((source_fd < 0 || (fds[2].revents & (POLLIN | POLLERR | POLLHUP))) && !on_frame_ready()) return exit_code_;
+    }
+}
+
+bool Daemon::on_frame_ready() {
+    const drivers::ReadResult r = source_.frames->read(frame_);
+    if (r == drivers::ReadResult::kFrame) {
+        disconnected_ = false;
+        const ImageView view{frame_.pixels.data(), frame_.width, frame_.height, frame_.width};
+        const bool wheel = source_.playback != nullptr && !c_.visual_odometry;
+        const drivers::Motion m = wheel ? source_.playback->odometry().motion_until(frame_.t) : drivers::Motion{};
+        const Odometry odometry{m.vtrans, m.vrot};
+        engine_->process(view, frame_.t, wheel ? &odometry : nullptr);
+        return true;
+    }
+    if (r == drivers::ReadResult::kNone) return true;
+    if (r == drivers::ReadResult::kDisconnected) {
+        if (!disconnected_) log_line(kWarning, "camera disconnected: %s", source_.frames->last_error().c_str());
+        disconnected_ = true;
+        return true;
+    }
+    if (r == drivers::ReadResult::kEnd) {
+        log_line(kInfo, "end of the recording after %" PRIu64 " frames", frames());
+        exit_code_ = snapshot("end") ? 0 : 1;
+    } else {
+        log_line(kError, "frame source: %s", source_.frames->last_error().c_str());
+        exit_code_ = snapshot("error") ? 1 : 1;
+    }
+    send_status();
+    notifier_.send("STOPPING=1");
+    return false;
+}
+
+void Daemon::on_tick() {
+    std::uint64_t expirations = 0;
+    if (read(timer_fd_, &expirations, sizeof expirations) < 0) return;
+    send_status();
+    if (notifier_.watchdog_usec() > 0 && watchdog_due(frames(), frames_at_ping_)) {
+        notifier_.send("WATCHDOG=1");
+        frames_at_ping_ = frames();
+    }
+    if (monotonic_s() - last_snapshot_s_ >= c_.snapshot_interval_s && frames() != frames_at_snapshot_)
+        snapshot("periodic");
+}
+
+void Daemon::send_status() {
+    char status[200];
+    std::snprintf(status, sizeof status, "STATUS=frames %" PRIu64 ", templates %u, experiences %u, dropped %" PRIu64,
+                  frames(), engine_->map().templates().size(), engine_->map().experiences().size(), dropped());
+    notifier_.send(status);
+}
+
+bool Daemon::snapshot(const char* why) {
+    std::string name, error;
+    last_snapshot_s_ = monotonic_s();
+    if (!write_snapshot(c_.state_directory, engine_->robot(), frame_.width, frame_.height, c_.snapshots_kept, name,
+                        error)) {
+        log_line(kError, "snapshot (%s): %s", why, error.c_str());
+        return false;
+    }
+    frames_at_snapshot_ = frames();
+    log_line(kInfo, "snapshot (%s) %s: frames %" PRIu64 ", templates %u, experiences %u", why, name.c_str(), frames(),
+             engine_->map().templates().size(), engine_->map().experiences().size());
+    return true;
+}
+
+void usage(std::FILE* f) { std::fputs("usage: ratslamd --config FILE.toml\n", f); }
+
+}  // namespace
+}  // namespace ratslam::daemon
+
+int main(int argc, char** argv) {
+    using namespace ratslam::daemon;
+    if (argc == 2 && (std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0)) {
+        usage(stdout);
+        return 0;
+    }
+    if (argc != 3 || std::strcmp(argv[1], "--config") != 0) {
+        usage(stderr);
+        return 2;
+    }
+    DaemonConfig config;
+    std::string error;
+    if (!load_daemon_config(argv[2], config, error)) {
+        log_line(kError, "%s", error.c_str());
+        return 1;
+    }
+    Daemon daemon(config, argv[2]);
+    if (!daemon.start()) return 1;
+    return daemon.run();
+}
