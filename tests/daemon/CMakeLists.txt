@@ -1,0 +1,10 @@
+# ratslamd: its configuration and snapshots as units, and the executable run
+# as a child process against a stand-in for systemd's notification socket.
+ratslam_add_test(daemon_tests
+  daemon_harness.cpp
+  test_config.cpp
+  test_snapshots.cpp
+  test_daemon.cpp)
+target_link_libraries(daemon_tests PRIVATE ratslamd_lib ratslam_core)
+target_compile_definitions(daemon_tests PRIVATE RATSLAMD_EXE="$<TARGET_FILE:ratslamd>")
+add_dependencies(daemon_tests ratslamd)

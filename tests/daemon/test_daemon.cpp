@@ -1,0 +1,249 @@
+// ratslamd as systemd runs it: notifications, stopping, being killed and
+// restarted, and a damaged snapshot on the way. The daemon replays the
+// simulator's loop scenario (1276 frames of 64x48). Timeouts are generous and
+// only keep a broken daemon from hanging the test; nothing asserts on timing.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+
+#include <chrono>
+#include <cstdint>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "daemon_config.hpp"
+#include "daemon_harness.hpp"
+#include "ratslam/engine.hpp"
+#include "ratslam/map_file.hpp"
+#include "snapshots.hpp"
+
+namespace ratslam::daemon {
+namespace {
+
+namespace fs = std::filesystem;
+using daemon_test::DaemonProcess;
+using daemon_test::NotifySocket;
+using daemon_test::read_text;
+using daemon_test::TempDir;
+using daemon_test::write_text;
+
+constexpr int kHang = 300000;  // ms: only so a broken daemon cannot hang the suite
+
+bool starts_with(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0; }
+
+// Waits for a message starting with `prefix`; every message seen is appended to `seen`.
+bool wait_for(NotifySocket& socket, const char* prefix, std::vector<std::string>& seen) {
+    for (int waited = 0; waited < kHang; waited += 100) {
+        const std::string m = socket.receive(100);
+        if (m.empty()) continue;
+        seen.push_back(m);
+        if (starts_with(m, prefix)) return true;
+    }
+    return false;
+}
+
+// Every message until the daemon has ended and the socket is drained.
+void drain(NotifySocket& socket, DaemonProcess& daemon, std::vector<std::string>& seen) {
+    for (int waited = 0; waited < kHang; waited += 100) {
+        const std::string m = socket.receive(100);
+        if (!m.empty()) seen.push_back(m);
+        else if (!daemon.running()) return;
+    }
+}
+
+std::uint64_t status_frames(const std::string& status) {
+    return std::stoull(status.substr(std::string("STATUS=frames ").size()));
+}
+
+struct Snapshot {
+    std::string name;
+    MapInfo info;
+};
+
+// The newest snapshot, checked to decode into a robot of the configuration's parameters.
+Snapshot newest_snapshot(const fs::path& config, const fs::path& state) {
+    Snapshot s;
+    const std::vector<std::string> names = list_snapshots(state.string());
+    if (names.empty()) return s;
+    s.name = names.front();
+    DaemonConfig c;
+    std::string error;
+    EXPECT_TRUE(load_daemon_config(config.string(), c, error)) << error;
+    const std::string bytes = read_text(state / s.name);
+    const auto* data = reinterpret_cast<const std::uint8_t*>(bytes.data());
+    EXPECT_TRUE(read_map_info(data, bytes.size(), s.info, error)) << s.name << ": " << error;
+    Engine engine(c.engine.params, c.robot_id, s.info.image_width, s.info.image_height);
+    EXPECT_TRUE(decode_map(data, bytes.size(), engine.robot(), s.info.image_width, s.info.image_height, error))
+        << s.name << ": " << error;
+    std::uint64_t named_frames = 0;
+    EXPECT_TRUE(parse_snapshot_name(s.name, named_frames));
+    EXPECT_EQ(named_frames, s.info.frames) << s.name;
+    EXPECT_EQ(engine.robot().counters().frames, s.info.frames) << s.name;
+    return s;
+}
+
+std::string restored_line(const Snapshot& s) {
+    return "<6>ratslamd: restored " + s.name + ": " + std::to_string(s.info.frames) + " frames, " +
+           std::to_string(s.info.templates) + " templates, " + std::to_string(s.info.experiences) + " experiences";
+}
+
+TEST(Daemon, NotifiesReadyStatusWatchdogAndStopping) {
+    TempDir dir;
+    write_text(dir / "c.toml", daemon_test::sim_config(dir / "state", 0, 0.2));
+    NotifySocket socket(dir / "notify");
+    DaemonProcess daemon(dir / "c.toml", dir / "stderr.txt",
+                         {{"NOTIFY_SOCKET", socket.path()}, {"WATCHDOG_USEC", "100000"}});
+    std::vector<std::string> seen;
+    drain(socket, daemon, seen);
+    ASSERT_EQ(daemon.wait(kHang), 0) << read_text(dir / "stderr.txt");
+    ASSERT_FALSE(seen.empty());
+    EXPECT_EQ(seen.front(), "READY=1");
+    EXPECT_EQ(seen.back(), "STOPPING=1");
+    int statuses = 0, pings = 0;
+    for (const std::string& m : seen) {
+        statuses += starts_with(m, "STATUS=frames ");
+        pings += m == "WATCHDOG=1";
+    }
+    EXPECT_GE(statuses, 1);
+    EXPECT_GE(pings, 1);
+    // The last status, sent at the end, counts every frame.
+    const std::string last_status = seen[seen.size() - 2];
+    ASSERT_TRUE(starts_with(last_status, "STATUS=frames 1276, templates ")) << last_status;
+    EXPECT_NE(last_status.find(", dropped 0"), std::string::npos) << last_status;
+}
+
+// A source that stalls (the next frame due in days) gets no pings, so systemd
+// would restart the daemon; the status messages go on.
+TEST(Daemon, NoWatchdogPingWithoutProgress) {
+    TempDir dir;
+    write_text(dir / "c.toml", daemon_test::sim_config(dir / "state", 1e-6, 0.2));
+    NotifySocket socket(dir / "notify");
+    DaemonProcess daemon(dir / "c.toml", dir / "stderr.txt",
+                         {{"NOTIFY_SOCKET", socket.path()}, {"WATCHDOG_USEC", "100000"}});
+    std::vector<std::string> seen;
+    ASSERT_TRUE(wait_for(socket, "READY=1", seen));
+    // The first two frames are due at once (the first has no interval before
+    // it); from then on the count stands still.
+    std::uint64_t last_frames = 0;
+    int same = 0, pings_while_still = 0;
+    while (same < 10) {
+        const std::string m = socket.receive(kHang);
+        ASSERT_FALSE(m.empty()) << read_text(dir / "stderr.txt");
+        if (starts_with(m, "STATUS=")) {
+            const std::uint64_t f = status_frames(m);
+            same = f == last_frames ? same + 1 : 0;
+            last_frames = f;
+        }
+        // A ping after the second status with the same count would be a ping without progress.
+        if (m == "WATCHDOG=1" && same >= 1) ++pings_while_still;
+    }
+    EXPECT_EQ(last_frames, 2u);
+    EXPECT_EQ(pings_while_still, 0);
+    daemon.signal(SIGTERM);
+    EXPECT_EQ(daemon.wait(kHang), 0);
+}
+
+TEST(Daemon, SigtermWritesAFinalSnapshotAndExitsZero) {
+    TempDir dir;
+    write_text(dir / "c.toml", daemon_test::sim_config(dir / "state", 1.0, 3600));
+    NotifySocket socket(dir / "notify");
+    DaemonProcess daemon(dir / "c.toml", dir / "stderr.txt", {{"NOTIFY_SOCKET", socket.path()}});
+    std::vector<std::string> seen;
+    ASSERT_TRUE(wait_for(socket, "READY=1", seen));
+    std::uint64_t reported = 0;
+    while (reported < 3) {
+        ASSERT_TRUE(wait_for(socket, "STATUS=", seen)) << read_text(dir / "stderr.txt");
+        reported = status_frames(seen.back());
+    }
+    EXPECT_TRUE(list_snapshots((dir / "state").string()).empty());  // the interval is an hour
+    daemon.signal(SIGTERM);
+    ASSERT_EQ(daemon.wait(kHang), 0) << read_text(dir / "stderr.txt");
+    const Snapshot s = newest_snapshot(dir / "c.toml", dir / "state");
+    ASSERT_FALSE(s.name.empty());
+    EXPECT_GE(s.info.frames, reported);
+    EXPECT_NE(read_text(dir / "stderr.txt").find("snapshot (stop) " + s.name), std::string::npos);
+    for (const std::string& m : seen) EXPECT_NE(m, "WATCHDOG=1");  // no $WATCHDOG_USEC, no pings
+}
+
+// Runs the whole recording without interruption; the final snapshot's bytes.
+std::string uninterrupted_final_map(const TempDir& dir) {
+    write_text(dir / "whole.toml", daemon_test::sim_config(dir / "whole", 0, 0.2));
+    EXPECT_EQ(daemon_test::run_daemon(dir / "whole.toml", dir / "whole.txt"), 0) << read_text(dir / "whole.txt");
+    const Snapshot s = newest_snapshot(dir / "whole.toml", dir / "whole");
+    EXPECT_EQ(s.info.frames, 1276u);
+    return read_text(dir / "whole" / s.name);
+}
+
+TEST(Daemon, KilledAndRestartedItCarriesOnFromItsLastSnapshot) {
+    TempDir dir;
+    const fs::path config = dir / "c.toml", state = dir / "state";
+    write_text(config, daemon_test::sim_config(state, 0, 0.2));
+    std::mt19937 random(20261213);  // fixed: the same kill moments every run
+    std::uniform_int_distribution<int> delay_ms(200, 1200);
+    Snapshot previous;
+    for (int k = 0; k < 4; ++k) {
+        const fs::path err = dir / ("stderr-" + std::to_string(k) + ".txt");
+        NotifySocket socket(dir / ("notify-" + std::to_string(k)));
+        DaemonProcess daemon(config, err, {{"NOTIFY_SOCKET", socket.path()}});
+        std::vector<std::string> seen;
+        ASSERT_TRUE(wait_for(socket, "READY=1", seen)) << read_text(err);
+        // Restored from the snapshot the previous run left, whole.
+        if (!previous.name.empty()) {
+            EXPECT_NE(read_text(err).find(restored_line(previous)), std::string::npos) << read_text(err);
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms(random)));
+        daemon.signal(SIGKILL);
+        const int code = daemon.wait(kHang);
+        // 0: the recording ended before the kill came.
+        if (code != 0) {
+            ASSERT_EQ(code, 128 + SIGKILL) << read_text(err);
+        }
+        const Snapshot s = newest_snapshot(config, state);
+        if (s.name.empty()) continue;  // killed before its first snapshot
+        EXPECT_GE(s.info.frames, previous.info.frames);
+        EXPECT_GE(s.info.templates, previous.info.templates);
+        EXPECT_GE(s.info.experiences, previous.info.experiences);
+        previous = s;
+        if (code == 0) break;
+    }
+    ASSERT_EQ(daemon_test::run_daemon(config, dir / "last.txt"), 0) << read_text(dir / "last.txt");
+    if (!previous.name.empty()) {
+        EXPECT_NE(read_text(dir / "last.txt").find(restored_line(previous)), std::string::npos);
+    }
+    const Snapshot final_map = newest_snapshot(config, state);
+    EXPECT_EQ(final_map.info.frames, 1276u);
+    // The map file holds all of the robot's state, so resuming from it is
+    // exact: the interrupted runs end with the same bytes as an uninterrupted one.
+    EXPECT_EQ(read_text(state / final_map.name), uninterrupted_final_map(dir));
+}
+
+TEST(Daemon, CorruptSnapshotIsSetAsideAndThePreviousOneUsed) {
+    TempDir dir;
+    const fs::path config = dir / "c.toml", state = dir / "state";
+    write_text(config, daemon_test::sim_config(state, 0, 0.2));
+    ASSERT_EQ(daemon_test::run_daemon(config, dir / "first.txt"), 0) << read_text(dir / "first.txt");
+    const std::vector<std::string> names = list_snapshots(state.string());
+    ASSERT_GE(names.size(), 2u) << read_text(dir / "first.txt");
+    const std::string good_final = read_text(state / names[0]);
+    std::string damaged = good_final;
+    damaged[damaged.size() / 3] = static_cast<char>(damaged[damaged.size() / 3] ^ 1);
+    write_text(state / names[0], damaged);
+    const Snapshot previous = [&] {
+        TempDir copy;
+        fs::copy_file(state / names[1], copy / names[1]);
+        return newest_snapshot(config, copy.path());
+    }();
+
+    ASSERT_EQ(daemon_test::run_daemon(config, dir / "second.txt"), 0) << read_text(dir / "second.txt");
+    const std::string err = read_text(dir / "second.txt");
+    EXPECT_NE(err.find("<4>ratslamd: corrupt snapshot set aside: " + names[0]), std::string::npos) << err;
+    EXPECT_NE(err.find(restored_line(previous)), std::string::npos) << err;
+    EXPECT_EQ(read_text(state / (names[0] + ".corrupt")), damaged);
+    // It replayed the rest of the recording again and ended where the first run did.
+    EXPECT_EQ(read_text(state / names[0]), good_final);
+}
+
+}  // namespace
+}  // namespace ratslam::daemon
