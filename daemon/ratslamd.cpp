@@ -128,6 +128,7 @@ private:
     bool open_engine(std::string& error);
     bool restore(std::string& error);
     bool resume_recording(std::uint64_t frames, std::string& error);
+    void forget_last_frame_time();
     bool open_loop_fds(std::string& error);
     // false = leave the loop (`exit_code_` set)
     bool on_frame_ready();
@@ -188,7 +189,17 @@ bool Daemon::restore(std::string& error) {
     log_line(kInfo, "restored %s: %" PRIu64 " frames, %u templates, %u experiences", loaded.name.c_str(),
              loaded.frames, engine_->map().templates().size(), engine_->map().experiences().size());
     frames_at_snapshot_ = frames_at_ping_ = loaded.frames;
+    if (source_.camera != nullptr) forget_last_frame_time();
     return resume_recording(loaded.frames, error);
+}
+
+// A live camera's times are on this boot's monotonic clock, not the one the
+// snapshot's last frame was timed by: the first frame after a restart gets
+// no interval (as the very first frame), instead of a meaningless one.
+void Daemon::forget_last_frame_time() {
+    Robot::State s = engine_->robot().state();
+    s.has_t_prev = false;
+    engine_->robot().restore(s);
 }
 
 // A replayed recording continues with the frame after the ones the map has seen.
