@@ -72,6 +72,39 @@ TEST_F(DatasetPlaybackTest, PacedPlaybackWaitsOnItsTimerForEachFrameInterval) {
     EXPECT_EQ(sys.armed_ns, (std::vector<std::int64_t>{0, 0, 250000000}));
 }
 
+// A restarted daemon skips the frames its map has seen: unpaced (no timer
+// waits), and the next read is the frame after them, paced from its own interval.
+TEST_F(DatasetPlaybackTest, SkipStepsOverFramesWithoutWaitingAndPacingGoesOnFromThem) {
+    testing::FakeSys sys;
+    DatasetPlayback play(sys, 2.0);
+    std::string error;
+    ASSERT_TRUE(play.open(dir.string(), error)) << error;
+    GreyFrame f;
+    f.allocate(play.width(), play.height());
+    ASSERT_EQ(play.skip(2, f), ReadResult::kFrame);
+    EXPECT_EQ(play.position(), 2u);
+    EXPECT_EQ(sys.armed_ns, (std::vector<std::int64_t>{0}));  // only the open's: the next frame is due at once
+    sys.fire_timer();
+    ASSERT_EQ(play.read(f), ReadResult::kFrame);
+    EXPECT_EQ(f.sequence, 2u);
+    EXPECT_DOUBLE_EQ(f.t, 3.0);
+    EXPECT_EQ(f.pixels[5], 107);
+    EXPECT_DOUBLE_EQ(play.odometry().motion_until(f.t).vrot, 0.4);
+    EXPECT_EQ(sys.armed_ns.back(), 250000000);  // 0.5 s after the skipped frame 1, at rate 2
+    sys.fire_timer();
+    EXPECT_EQ(play.read(f), ReadResult::kEnd);
+}
+
+TEST_F(DatasetPlaybackTest, SkippingPastTheEndSaysSo) {
+    testing::FakeSys sys;
+    DatasetPlayback play(sys, 0.0);
+    std::string error;
+    ASSERT_TRUE(play.open(dir.string(), error)) << error;
+    GreyFrame f;
+    f.allocate(play.width(), play.height());
+    EXPECT_EQ(play.skip(4, f), ReadResult::kEnd);
+}
+
 TEST_F(DatasetPlaybackTest, ANegativeOrNonFiniteRateIsRefused) {
     for (double rate : {-1.0, std::nan("")}) {
         testing::FakeSys sys;
