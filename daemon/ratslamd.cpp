@@ -178,6 +178,8 @@ bool Daemon::open_engine(std::string& error) {
 }
 
 bool Daemon::restore(std::string& error) {
+    if (const int n = remove_interrupted_writes(c_.state_directory))
+        log_line(kInfo, "removed %d temporary file(s) of interrupted snapshot writes", n);
     Loaded loaded;
     const LoadResult r = load_newest(c_.state_directory, engine_->robot(), frame_.width, frame_.height, loaded, error);
     for (const std::string& bad : loaded.set_aside) log_line(kWarning, "corrupt snapshot set aside: %s", bad.c_str());

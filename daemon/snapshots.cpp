@@ -46,18 +46,40 @@ bool parse_snapshot_name(const std::string& name, std::uint64_t& frames) {
     return true;
 }
 
+namespace {
+
+// The names of the regular files in `dir` ({} if it cannot be read).
+std::vector<std::string> list_files(const std::string& dir) {
+    std::vector<std::string> names;
+    std::error_code ec;
+    // increment(ec), not a range-for: that would throw on an I/O error.
+    for (std::filesystem::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
+        if (it->is_regular_file(ec)) names.push_back(it->path().filename().string());
+    return names;
+}
+
+}  // namespace
+
 std::vector<std::string> list_snapshots(const std::string& dir) {
     std::vector<std::pair<std::uint64_t, std::string>> found;
-    std::error_code ec;
-    for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    for (const std::string& name : list_files(dir)) {
         std::uint64_t frames = 0;
-        const std::string name = entry.path().filename().string();
-        if (entry.is_regular_file(ec) && parse_snapshot_name(name, frames)) found.emplace_back(frames, name);
+        if (parse_snapshot_name(name, frames)) found.emplace_back(frames, name);
     }
     std::sort(found.begin(), found.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
     std::vector<std::string> names;
     for (auto& f : found) names.push_back(std::move(f.second));
     return names;
+}
+
+int remove_interrupted_writes(const std::string& dir) {
+    int removed = 0;
+    for (const std::string& name : list_files(dir)) {
+        if (!name.starts_with(".map-") || name.find(".rsm.tmp.") == std::string::npos) continue;
+        std::error_code ec;
+        removed += std::filesystem::remove(join(dir, name), ec) ? 1 : 0;
+    }
+    return removed;
 }
 
 LoadResult load_newest(const std::string& dir, Robot& robot, int width, int height, Loaded& loaded,

@@ -20,6 +20,11 @@ bool parse_snapshot_name(const std::string& name, std::uint64_t& frames);
 // The snapshots' names in `dir`, newest first.
 std::vector<std::string> list_snapshots(const std::string& dir);
 
+// Removes the temporary files of snapshot writes that a crash interrupted
+// (".map-NNNNNN.rsm.tmp.*"; never complete, never renamed into place).
+// Returns how many.
+int remove_interrupted_writes(const std::string& dir);
+
 enum class LoadResult { kLoaded, kNone, kFailed };
 
 struct Loaded {

@@ -66,6 +66,16 @@ TEST(Snapshots, NamesCarryTheFrameCountAndSortNewestFirst) {
               (std::vector<std::string>{"map-1000000.rsm", "map-000200.rsm", "map-000010.rsm"}));
 }
 
+TEST(Snapshots, TemporaryFilesOfInterruptedWritesAreRemovedAndNothingElse) {
+    TempDir dir;
+    const char* keep[] = {"map-000010.rsm", "map-000010.rsm.corrupt", ".other.tmp.1.2", "notes.tmp"};
+    for (const char* f : keep) write_text(dir / f, "x");
+    write_text(dir / ".map-000012.rsm.tmp.77.0.12345", "half a map");
+    EXPECT_EQ(remove_interrupted_writes(dir.path().string()), 1);
+    EXPECT_FALSE(fs::exists(dir / ".map-000012.rsm.tmp.77.0.12345"));
+    for (const char* f : keep) EXPECT_TRUE(fs::exists(dir / f)) << f;
+}
+
 TEST(Snapshots, OnlyTheNewestFewAreKept) {
     TempDir dir;
     Engine engine(small_params(), 0, kW, kH);
