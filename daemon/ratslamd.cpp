@@ -55,6 +55,16 @@ struct Source {
     drivers::V4l2Camera* camera = nullptr;        // when live: stats()
 };
 
+// The [daemon] key that says where the source is, for its errors.
+const char* source_key(SourceKind kind) {
+    switch (kind) {
+    case SourceKind::kCamera: return "camera_device";
+    case SourceKind::kSim: return "scenario";
+    case SourceKind::kDataset: break;
+    }
+    return "dataset";
+}
+
 bool open_source(const DaemonConfig& c, Source& s, std::string& error) {
     if (c.source == SourceKind::kCamera) {
         drivers::V4l2Config v;
@@ -125,6 +135,7 @@ public:
     int run();
 
 private:
+    bool open_configured_source(std::string& error);
     bool open_engine(std::string& error);
     bool restore(std::string& error);
     bool resume_recording(std::uint64_t frames, std::string& error);
@@ -155,13 +166,19 @@ private:
 bool Daemon::start() {
     std::string error;
     if (!notifier_.open_from_environment(error) || !io::make_directories(c_.state_directory, error) ||
-        !open_source(c_, source_, error) || !open_engine(error) || !restore(error) || !open_loop_fds(error)) {
+        !open_configured_source(error) || !open_engine(error) || !restore(error) || !open_loop_fds(error)) {
         log_line(kError, "%s", error.c_str());
         return false;
     }
     notifier_.send("READY=1");
     log_line(kInfo, "ready: %dx%d frames, state in %s", frame_.width, frame_.height, c_.state_directory.c_str());
     return true;
+}
+
+bool Daemon::open_configured_source(std::string& error) {
+    if (open_source(c_, source_, error)) return true;
+    error = config_path_ + ": key '" + source_key(c_.source) + "': " + error;
+    return false;
 }
 
 bool Daemon::open_engine(std::string& error) {
@@ -270,8 +287,10 @@ bool Daemon::on_frame_ready() {
         log_line(kInfo, "end of the recording after %" PRIu64 " frames", frames());
         exit_code_ = snapshot("end") ? 0 : 1;
     } else {
+        // Save what was mapped, then fail: Restart=on-failure starts over from the snapshot.
         log_line(kError, "frame source: %s", source_.frames->last_error().c_str());
-        exit_code_ = snapshot("error") ? 1 : 1;
+        snapshot("error");
+        exit_code_ = 1;
     }
     send_status();
     notifier_.send("STOPPING=1");

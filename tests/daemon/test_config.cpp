@@ -116,6 +116,17 @@ TEST(DaemonExecutable, BadConfigExitsNonZeroWithAnErrorPriorityLine) {
     EXPECT_FALSE(std::filesystem::exists(dir / "state"));  // nothing was created
 }
 
+TEST(DaemonExecutable, ASourceThatCannotBeOpenedIsNamedWithItsKey) {
+    TempDir dir;
+    write_text(dir / "c.toml", "[daemon]\nstate_directory = \"" + (dir / "state").string() +
+                                   "\"\nsource = \"dataset\"\ndataset = \"/nonexistent/recording\"\n");
+    const int code = daemon_test::run_daemon(dir / "c.toml", dir / "stderr.txt");
+    const std::string err = daemon_test::read_text(dir / "stderr.txt");
+    EXPECT_EQ(code, 1) << err;
+    EXPECT_NE(err.find("<3>ratslamd: " + (dir / "c.toml").string() + ": key 'dataset': "), std::string::npos) << err;
+    EXPECT_NE(err.find("/nonexistent/recording"), std::string::npos) << err;
+}
+
 TEST(DaemonExecutable, EngineParametersThatDoNotFitTheImagesAreRefused) {
     TempDir dir;
     // The simulator's 64x48 frames with the default 60-wide templates.
