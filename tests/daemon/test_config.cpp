@@ -141,3 +141,19 @@ TEST(DaemonExecutable, EngineParametersThatDoNotFitTheImagesAreRefused) {
 
 }  // namespace
 }  // namespace ratslam::daemon
+
+namespace ratslam::daemon {
+namespace {
+
+// The example shipped beside the unit must stay a valid configuration.
+TEST(DaemonConfig, TheExampleConfigurationLoads) {
+    DaemonConfig c;
+    std::string error;
+    ASSERT_TRUE(load_daemon_config(RATSLAM_SOURCE_DIR "/systemd/ratslamd.toml", c, error)) << error;
+    EXPECT_EQ(c.state_directory, "/var/lib/ratslamd");
+    EXPECT_EQ(c.source, SourceKind::kCamera);
+    EXPECT_EQ(c.snapshots_kept, 3);
+}
+
+}  // namespace
+}  // namespace ratslam::daemon
