@@ -10,3 +10,12 @@ target_link_libraries(ratslamd_lib
 
 add_executable(ratslamd ratslamd.cpp)
 target_link_libraries(ratslamd PRIVATE ratslamd_lib ratslam_drivers_host ratslam_flags)
+
+# Installation and the Debian package (`cpack -G DEB` in the build directory):
+# the daemon, its unit, udev rules, system user and example configuration.
+include(GNUInstallDirs)
+install(TARGETS ratslamd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES ${PROJECT_SOURCE_DIR}/systemd/ratslamd.service DESTINATION lib/systemd/system)
+install(FILES ${PROJECT_SOURCE_DIR}/systemd/60-ratslamd.rules DESTINATION lib/udev/rules.d)
+install(FILES ${PROJECT_SOURCE_DIR}/systemd/ratslamd.sysusers DESTINATION lib/sysusers.d RENAME ratslamd.conf)
+install(FILES ${PROJECT_SOURCE_DIR}/systemd/ratslamd.toml DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples)
