@@ -293,6 +293,7 @@ std::vector<std::uint8_t> encode_map(const Robot& robot, int image_width, int im
         w.u32(l.next_out);
         w.u32(l.next_in);
     }
+    w.u64(em.relax_cursor());
     // The robot's own state.
     w.u32(s.pose.experience);
     w.f64(s.pose.dx);
@@ -432,6 +433,11 @@ bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int im
             return false;
         }
     }
+    const std::uint64_t relax_cursor = r.u64();
+    if (r.ok() && relax_cursor > h.links) {
+        error = "corrupted map file: the relaxation cursor is past the links";
+        return false;
+    }
     for (const TemplateStore::Info& t : infos)
         if (bad_index(t.first_experience, h.experiences)) {
             error = "corrupted map file: a template refers outside the map";
@@ -496,6 +502,7 @@ bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int im
         em.link(index).next_out = l.next_out;
         em.link(index).next_in = l.next_in;
     }
+    em.set_relax_cursor(static_cast<std::size_t>(relax_cursor));
     // add_link threads lists; restore the stored heads exactly.
     for (std::uint32_t i = 0; i < h.experiences; ++i) {
         em.experience(i).first_out = exps[i].first_out;

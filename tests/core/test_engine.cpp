@@ -256,8 +256,8 @@ TEST(Engine, ViewCellDecayGrowsWhileActiveAndRestoresOverTime) {
 }
 
 std::vector<std::uint8_t> run_and_encode(const LoopWorld& world, int frames, int save_at,
-                                         std::vector<std::uint8_t>* snapshot) {
-    const Params p = LoopWorld::params();
+                                         std::vector<std::uint8_t>* snapshot,
+                                         const Params& p = LoopWorld::params()) {
     auto engine = std::make_unique<Engine>(p, 1, world.width, world.height);
     for (int i = 0; i < frames; ++i) {
         if (i == save_at && snapshot != nullptr) *snapshot = encode_map(engine->robot(), world.width, world.height);
@@ -288,6 +288,29 @@ TEST(MapFile, SavedAndReloadedMapReplaysIdenticallyToAnUninterruptedRun) {
         << error;
     // The snapshot re-encodes to the same bytes (nothing lost in decoding).
     EXPECT_EQ(encode_map(resumed->robot(), world.width, world.height), snapshot);
+    for (int i = 70; i < 130; ++i) {
+        const Image img = world.frame(i);
+        const Odometry odo = world.odometry();
+        resumed->process(img.view(), i * world.dt, &odo);
+    }
+    EXPECT_EQ(encode_map(resumed->robot(), world.width, world.height), uninterrupted);
+}
+
+TEST(MapFile, ResumingOverTheRelaxationBudgetContinuesTheSweepExactly) {
+    // A budget of 7 link updates per frame: at the snapshot the sweep stands
+    // part-way through the links; the map file carries where.
+    LoopWorld world;
+    world.odo_scale = 1.05;
+    world.vrot_bias = 0.03;
+    Params p = LoopWorld::params();
+    p.em.exp_relax_max_updates = 7;
+    std::vector<std::uint8_t> snapshot;
+    const std::vector<std::uint8_t> uninterrupted = run_and_encode(world, 130, 70, &snapshot, p);
+    auto resumed = std::make_unique<Engine>(p, 1, world.width, world.height);
+    std::string error;
+    ASSERT_TRUE(decode_map(snapshot.data(), snapshot.size(), resumed->robot(), world.width, world.height, error))
+        << error;
+    EXPECT_GT(resumed->map().experiences().relax_cursor(), 0u);
     for (int i = 70; i < 130; ++i) {
         const Image img = world.frame(i);
         const Odometry odo = world.odometry();

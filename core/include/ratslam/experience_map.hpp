@@ -68,6 +68,10 @@ public:
     // updates, continuing the cyclic link-order sweep where the previous
     // bounded call stopped. Returns the link updates made.
     std::uint64_t relax_bounded(int loops);
+    // Where the next budgeted sweep starts (a link index), for map files: a
+    // resumed run continues the sweep exactly. Values past the links wrap to 0.
+    std::size_t relax_cursor() const { return relax_cursor_; }
+    void set_relax_cursor(std::size_t link) { relax_cursor_ = link < link_count_ ? link : 0; }
 
     // Shortest path by link time (Dijkstra), links usable both ways. Writes
     // the experience indices from `from` to `to` into `path` (cleared first;
