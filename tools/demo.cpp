@@ -98,12 +98,8 @@ int brain_to_brain(const std::filesystem::path& root, const std::string& scenari
     else
         std::printf("B found no consistent run of matches on A's map: no merge\n");
     step("offline merge of A's and B's own maps");
-    OfflineMergeOptions m;
-    m.base_map = map_a + "/map.rsm";
-    m.other_map = map_b + "/map.rsm";
-    m.out_dir = off;
-    m.config = map_a + "/config.toml";
-    if (int rc = call(merge_main, {"merge", m.base_map, m.other_map, "--out-dir", off, "--config", m.config});
+    if (int rc = call(merge_main, {"merge", map_a + "/map.rsm", map_b + "/map.rsm", "--out-dir", off, "--config",
+                                   map_a + "/config.toml"});
         rc != 0)
         return rc;
 

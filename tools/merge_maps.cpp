@@ -112,15 +112,13 @@ std::string config_beside(const std::string& map_path) {
 
 // Loads a map file into a new engine with `params`' matching settings and
 // capacities for `extra` more of everything (what the merge will add).
-std::unique_ptr<Engine> load_map(const std::string& path, const std::string& bytes, Params params,
-                                 const MapInfo& extra, int& width, int& height, std::string& error) {
+std::unique_ptr<Engine> load_map(const std::string& path, const std::string& bytes, const MapInfo& own,
+                                 Params params, const MapInfo& extra, int& width, int& height, std::string& error) {
     Params structural;
     if (!params_for_map_file(bytes, structural, width, height, error)) {
         error = path + ": " + error;
         return nullptr;
     }
-    MapInfo own;
-    read_map_info(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), own, error);
     params.lv.vt_max_templates = std::max(params.lv.vt_max_templates, own.templates + extra.templates + 1);
     params.em.exp_max_experiences = std::max(params.em.exp_max_experiences, own.experiences + extra.experiences + 1);
     params.em.exp_max_links = std::max(params.em.exp_max_links, own.links + extra.links + 2);
@@ -219,8 +217,8 @@ int run_merge(const OfflineMergeOptions& o) {
         return 1;
     }
     int aw = 0, ah = 0, bw = 0, bh = 0;
-    std::unique_ptr<Engine> a = load_map(o.base_map, a_bytes, params, b_info, aw, ah, error);
-    std::unique_ptr<Engine> b = a ? load_map(o.other_map, b_bytes, params, MapInfo{}, bw, bh, error) : nullptr;
+    std::unique_ptr<Engine> a = load_map(o.base_map, a_bytes, a_info, params, b_info, aw, ah, error);
+    std::unique_ptr<Engine> b = a ? load_map(o.other_map, b_bytes, b_info, params, MapInfo{}, bw, bh, error) : nullptr;
     if (!a || !b) {
         std::fprintf(stderr, "ratslam merge: %s%s\n", error.c_str(),
                      config.empty() ? "" : (" (configuration " + config + ")").c_str());

@@ -51,7 +51,6 @@ bool SharedSession::open(const std::string& path, const Params& params, std::uin
         return false;
     }
     evidence_ = std::make_unique<MergeEvidence>(evidence);
-    evidence_params_ = evidence;
     return true;
 }
 
@@ -67,8 +66,8 @@ bool SharedSession::after_frame(const Robot& own, const FrameResult& r, double t
                         own.map().experiences().experience(r.experience).template_index == own_template &&
                         peer_->map().templates().info(m.index).first_experience != kNone &&
                         // A view either robot saw in more than one place is no evidence of where.
-                        !template_is_ambiguous(peer_->map(), m.index, evidence_params_.ambiguous_spread) &&
-                        !template_is_ambiguous(own.map(), own_template, evidence_params_.ambiguous_spread);
+                        !template_is_ambiguous(peer_->map(), m.index, evidence_->params().ambiguous_spread) &&
+                        !template_is_ambiguous(own.map(), own_template, evidence_->params().ambiguous_spread);
     if (!usable) {
         evidence_->miss(frame);
         return false;
@@ -91,7 +90,7 @@ bool SharedSession::after_frame(const Robot& own, const FrameResult& r, double t
     std::vector<MergeCandidate> joins;
     for (std::uint32_t x = 0; x < own.map().experiences().size(); ++x) {
         MergeCandidate j;
-        if (experience_candidate(matcher, peer_->map(), own.map(), x, params_, evidence_params_.ambiguous_spread, j))
+        if (experience_candidate(matcher, peer_->map(), own.map(), x, params_, evidence_->params().ambiguous_spread, j))
             joins.push_back(j);
     }
     const std::uint32_t peer_experience = peer_->map().templates().info(e.peer_template).first_experience;
@@ -104,7 +103,7 @@ bool SharedSession::after_frame(const Robot& own, const FrameResult& r, double t
         merged_.reset();
         return false;
     }
-    widen_closure_gate(*merged_, evidence_params_.max_translation);
+    widen_closure_gate(*merged_, evidence_->params().max_translation);
     event_.frame = frame;
     event_.t = t;
     event_.peer_template = peer_->map().templates().info(e.peer_template).id;

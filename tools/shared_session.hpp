@@ -50,7 +50,6 @@ private:
     std::uint16_t peer_robot_ = 0;
     std::unique_ptr<Engine> peer_;
     std::unique_ptr<MergeEvidence> evidence_;
-    MergeEvidenceParams evidence_params_;
     std::unique_ptr<Robot> merged_;
     MergeResult remap_;
     MergeEvent event_;

@@ -49,6 +49,7 @@ public:
     void miss(std::uint64_t frame);
     void reset() { count_ = 0; }
 
+    const MergeEvidenceParams& params() const { return p_; }
     bool ready() const { return count_ >= static_cast<std::size_t>(p_.min_matches); }
     std::size_t count() const { return count_; }
     // The run so far, oldest first (count() entries).
