@@ -4,6 +4,8 @@ set -euo pipefail
 export DEBIAN_FRONTEND=noninteractive
 packages=(
   cmake ninja-build g++ pkg-config
+  # the daemon's Debian package: cpack's DEB generator runs dpkg-shlibdeps
+  dpkg-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libopencv-dev libtomlplusplus-dev nlohmann-json3-dev libeigen3-dev
   # drivers: GPIO wheel encoders (libgpiod 1.6) and MJPEG camera frames (libjpeg-turbo)
