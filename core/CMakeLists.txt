@@ -1,6 +1,8 @@
 # The RatSLAM engine: pure computation, no I/O, no clocks, no allocation per frame.
 add_library(ratslam_core STATIC
+  src/delta.cpp
   src/engine.cpp
+  src/fleet.cpp
   src/experience_map.cpp
   src/local_view.cpp
   src/map_file.cpp

@@ -5,6 +5,7 @@
 
 #include "convert.hpp"
 #include "demo.hpp"
+#include "fleet.hpp"
 #include "merge_maps.hpp"
 #include "ratslam_eval/cli.hpp"
 #include "ratslam_sim/cli.hpp"
@@ -24,6 +25,7 @@ const Command kCommands[] = {
     {"demo", ratslam::tools::demo_main, "simulate a scenario, map it, evaluate and plot (the README's main job)"},
     {"replay", ratslam::tools::replay_main, "run a recorded dataset through the engine"},
     {"merge", ratslam::tools::merge_main, "merge two robots' map files where they share a place (brain-to-brain)"},
+    {"fleet", ratslam::tools::fleet_main, "robots mapping at the same time, sharing deltas and merging on the fly"},
     {"convert", ratslam::tools::convert_main, "a ROS 1 bag to a dataset directory, or a dataset to a bag"},
     {"sequence", ratslam::tools::sequence_main, "play several recordings as one dataset (video sharing, virtual turns)"},
     {"sim", ratslam::sim::cli_main, "simulate a scenario into datasets"},

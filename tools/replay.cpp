@@ -90,12 +90,6 @@ private:
     int last_ = -1;
 };
 
-struct ClosureRecord {
-    double t;
-    std::size_t frame;
-    std::uint32_t from, to;
-};
-
 std::string fmt(const char* format, ...) __attribute__((format(printf, 1, 2)));
 std::string fmt(const char* format, ...) {
     char buf[512];
@@ -104,24 +98,6 @@ std::string fmt(const char* format, ...) {
     std::vsnprintf(buf, sizeof buf, format, ap);
     va_end(ap);
     return buf;
-}
-
-std::string trajectory_tum(const SharedMap& map, const std::vector<double>& times,
-                           const std::vector<RelativePose>& poses) {
-    std::string out;
-    for (std::size_t i = 0; i < poses.size(); ++i) {
-        if (poses[i].experience == kNone) continue;
-        const MapPose m = compose(map.experiences().experience(poses[i].experience), poses[i]);
-        out += fmt("%.9f %.9g %.9g 0 0 0 %.9g %.9g\n", times[i], m.x, m.y, std::sin(m.th / 2), std::cos(m.th / 2));
-    }
-    return out;
-}
-
-std::string closures_csv(const SharedMap& map, const std::vector<ClosureRecord>& closures) {
-    std::string out = "t,frame,from,to,to_t\n";
-    for (const ClosureRecord& c : closures)
-        out += fmt("%.9f,%zu,%u,%u,%.9f\n", c.t, c.frame, c.from, c.to, map.experiences().experience(c.to).t_created);
-    return out;
 }
 
 std::string summary_text(const ReplaySummary& s) {
@@ -240,6 +216,24 @@ std::string links_csv(const SharedMap& map) {
         const Link& l = em.link(i);
         out += fmt("%u,%u,%.17g,%.17g,%.17g,%.17g\n", l.from, l.to, l.d, l.heading, l.facing, l.dt);
     }
+    return out;
+}
+
+std::string trajectory_tum(const SharedMap& map, const std::vector<double>& times,
+                           const std::vector<RelativePose>& poses) {
+    std::string out;
+    for (std::size_t i = 0; i < poses.size(); ++i) {
+        if (poses[i].experience == kNone) continue;
+        const MapPose m = compose(map.experiences().experience(poses[i].experience), poses[i]);
+        out += fmt("%.9f %.9g %.9g 0 0 0 %.9g %.9g\n", times[i], m.x, m.y, std::sin(m.th / 2), std::cos(m.th / 2));
+    }
+    return out;
+}
+
+std::string closures_csv(const SharedMap& map, const std::vector<ClosureRecord>& closures) {
+    std::string out = "t,frame,from,to,to_t\n";
+    for (const ClosureRecord& c : closures)
+        out += fmt("%.9f,%zu,%u,%u,%.9f\n", c.t, c.frame, c.from, c.to, map.experiences().experience(c.to).t_created);
     return out;
 }
 

@@ -31,6 +31,18 @@ struct ReplayOptions {
 // The experience map as experiences.csv and links.csv (docs/formats.md).
 std::string experiences_csv(const SharedMap& map);
 std::string links_csv(const SharedMap& map);
+// A loop closure the robot made: at time t (frame), a link from -> to.
+struct ClosureRecord {
+    double t;
+    std::size_t frame;
+    std::uint32_t from, to;
+};
+// loop_closures.csv (docs/formats.md).
+std::string closures_csv(const SharedMap& map, const std::vector<ClosureRecord>& closures);
+// The robot's map-frame pose at each frame (TUM format), from its relative
+// poses; frames before its first experience are left out.
+std::string trajectory_tum(const SharedMap& map, const std::vector<double>& times,
+                           const std::vector<RelativePose>& poses);
 
 // Per-stage timing summary, milliseconds per frame.
 struct StageTiming {

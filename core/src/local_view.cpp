@@ -236,4 +236,19 @@ ViewMatch LocalView::match(const std::uint8_t* view, float view_mean, const Temp
     return match_with(view, view_mean, store, VectorSad{});
 }
 
+std::uint32_t LocalView::matches_within(const std::uint8_t* view, float view_mean, const TemplateStore& store,
+                                        float threshold, std::uint32_t* out, std::uint32_t max) const {
+    std::uint32_t found = 0;
+    for (std::uint32_t i = 0; i < store.size(); ++i) {
+        if (!passes_mean_filter(view_mean, store.info(i).mean)) continue;
+        float best = 2.0f;
+        for (int k = 0; k < offset_count() && best > threshold; ++k)
+            best = std::min(best, difference(view, store.pixels(i), offset_value(k)));
+        if (best > threshold) continue;
+        if (found < max) out[found] = i;
+        ++found;
+    }
+    return found;
+}
+
 }  // namespace ratslam

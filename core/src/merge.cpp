@@ -218,15 +218,86 @@ CellPose apply_f(const MergeTransform& t, CellPose c) {
     const double half = 0.5 * t.dim_xy;
     double ox = wrap_float(static_cast<double>(c.x) - t.pivot_x + half, t.dim_xy) - half;
     double oy = wrap_float(static_cast<double>(c.y) - t.pivot_y + half, t.dim_xy) - half;
-    if (t.dth != 0) {
-        const double a = 2.0 * kPi * t.dth / t.dim_th, ca = std::cos(a), sa = std::sin(a);
+    const double turn = t.dth + static_cast<double>(t.fine_th);
+    if (turn != 0.0) {
+        const double a = 2.0 * kPi * turn / t.dim_th, ca = std::cos(a), sa = std::sin(a);
         const double rx = ca * ox - sa * oy, ry = sa * ox + ca * oy;
         ox = rx;
         oy = ry;
     }
-    return CellPose{wrap_float(static_cast<double>(t.pivot_x) + t.dx + ox, t.dim_xy),
-                    wrap_float(static_cast<double>(t.pivot_y) + t.dy + oy, t.dim_xy),
-                    wrap_float(static_cast<double>(c.th) + t.dth, t.dim_th)};
+    return CellPose{wrap_float(static_cast<double>(t.pivot_x) + t.dx + static_cast<double>(t.fine_x) + ox, t.dim_xy),
+                    wrap_float(static_cast<double>(t.pivot_y) + t.dy + static_cast<double>(t.fine_y) + oy, t.dim_xy),
+                    wrap_float(static_cast<double>(c.th) + turn, t.dim_th)};
+}
+
+MergeTransform identity_transform(int dim_xy, int dim_th) {
+    MergeTransform t;
+    t.dim_xy = dim_xy;
+    t.dim_th = dim_th;
+    return t;
+}
+
+namespace {
+
+// f's whole shift, fractions included.
+double total_x(const MergeTransform& t) { return t.dx + static_cast<double>(t.fine_x); }
+double total_y(const MergeTransform& t) { return t.dy + static_cast<double>(t.fine_y); }
+double total_th(const MergeTransform& t) { return t.dth + static_cast<double>(t.fine_th); }
+
+// Splits a shift into whole cells in [0, n) and the fraction in [-0.5, 0.5].
+void set_shift(double v, int n, int& whole, float& fine) {
+    const long r = std::lround(v);
+    whole = wrap_int(r, n);
+    fine = static_cast<float>(v - static_cast<double>(r));
+}
+
+}  // namespace
+
+MergeTransform inverse(const MergeTransform& t) {
+    MergeTransform r = identity_transform(t.dim_xy, t.dim_th);
+    // f(c) = p + d + R(c - p), so c = (p + d) - d + R^-1(c' - (p + d)).
+    r.pivot_x = wrap_float(static_cast<double>(t.pivot_x) + total_x(t), t.dim_xy);
+    r.pivot_y = wrap_float(static_cast<double>(t.pivot_y) + total_y(t), t.dim_xy);
+    set_shift(-total_x(t), t.dim_xy, r.dx, r.fine_x);
+    set_shift(-total_y(t), t.dim_xy, r.dy, r.fine_y);
+    set_shift(-total_th(t), t.dim_th, r.dth, r.fine_th);
+    // g(p) = R p + t, so p = R^-1 (p' - t).
+    r.rot = wrap_angle(-t.rot);
+    const double c = std::cos(r.rot), s = std::sin(r.rot);
+    r.tx = -(c * t.tx - s * t.ty);
+    r.ty = -(s * t.tx + c * t.ty);
+    return r;
+}
+
+MergeTransform compose(const MergeTransform& second, const MergeTransform& first) {
+    MergeTransform r = identity_transform(first.dim_xy, first.dim_th);
+    // g: R2 (R1 p + t1) + t2.
+    r.rot = wrap_angle(first.rot + second.rot);
+    const double c2 = std::cos(second.rot), s2 = std::sin(second.rot);
+    r.tx = c2 * first.tx - s2 * first.ty + second.tx;
+    r.ty = s2 * first.tx + c2 * first.ty + second.ty;
+    // f: about the first's pivot p1, second(first(c)) = second(first(p1)) + R(c - p1),
+    // R turning by both heading shifts.
+    set_shift(total_th(first) + total_th(second), first.dim_th, r.dth, r.fine_th);
+    const CellPose p1{first.pivot_x, first.pivot_y, 0.0f};
+    const CellPose image = apply_f(second, apply_f(first, p1));
+    const double half = 0.5 * first.dim_xy;
+    r.pivot_x = p1.x;
+    r.pivot_y = p1.y;
+    set_shift(wrap_float(static_cast<double>(image.x) - p1.x + half, first.dim_xy) - half, first.dim_xy, r.dx,
+              r.fine_x);
+    set_shift(wrap_float(static_cast<double>(image.y) - p1.y + half, first.dim_xy) - half, first.dim_xy, r.dy,
+              r.fine_y);
+    return r;
+}
+
+void fit_f_to_g(MergeTransform& t, double shift_x, double shift_y) {
+    const double half_th = 0.5 * t.dim_th;
+    const double turn = wrap_float(t.rot * t.dim_th / (2.0 * kPi) + half_th, t.dim_th) - half_th;
+    set_shift(turn, t.dim_th, t.dth, t.fine_th);
+    const double half = 0.5 * t.dim_xy;
+    set_shift(wrap_float(shift_x + half, t.dim_xy) - half, t.dim_xy, t.dx, t.fine_x);
+    set_shift(wrap_float(shift_y + half, t.dim_xy) - half, t.dim_xy, t.dy, t.fine_y);
 }
 
 void map_transform(const Experience& e_q, const Experience& e_r, MergeTransform& t) {

@@ -14,18 +14,6 @@ namespace {
 
 using ::testing::HasSubstr;
 
-// Ground-truth position of a dataset nearest to time t.
-std::pair<double, double> truth_at(const fs::path& dataset, double t) {
-    double best_dt = 1e300, x = 0, y = 0;
-    const std::vector<std::string> lines = read_lines(dataset / "groundtruth.csv");
-    for (std::size_t i = 1; i < lines.size(); ++i) {
-        double rt = 0, rx = 0, ry = 0;
-        if (std::sscanf(lines[i].c_str(), "%lf,%lf,%lf", &rt, &rx, &ry) != 3) continue;
-        if (std::fabs(rt - t) < best_dt) best_dt = std::fabs(rt - t), x = rx, y = ry;
-    }
-    return {x, y};
-}
-
 struct TwoMaps {
     fs::path sim, a, b;
 };
@@ -47,8 +35,8 @@ TwoMaps map_apart(const TempDir& t, const std::string& scenario) {
 
 // True distance between the two matched places of a merge report.
 double merge_place_error(const TwoMaps& m, const nlohmann::json& j, const std::string& base, const std::string& other) {
-    const auto pa = truth_at(m.sim / base, j.at("base_t").get<double>());
-    const auto pb = truth_at(m.sim / other, j.at("other_t").get<double>());
+    const auto pa = truth_position(m.sim / base, j.at("base_t").get<double>());
+    const auto pb = truth_position(m.sim / other, j.at("other_t").get<double>());
     return std::hypot(pa.first - pb.first, pa.second - pb.second);
 }
 

@@ -219,4 +219,15 @@ void write_tiny_dataset(const fs::path& dst, std::size_t frames) {
                "exp_loops=20\n");
 }
 
+std::pair<double, double> truth_position(const fs::path& dataset, double t) {
+    double best_dt = 1e300, x = 0, y = 0;
+    const std::vector<std::string> lines = read_lines(dataset / "groundtruth.csv");
+    for (std::size_t i = 1; i < lines.size(); ++i) {
+        double rt = 0, rx = 0, ry = 0;
+        if (std::sscanf(lines[i].c_str(), "%lf,%lf,%lf", &rt, &rx, &ry) != 3) continue;
+        if (std::fabs(rt - t) < best_dt) best_dt = std::fabs(rt - t), x = rx, y = ry;
+    }
+    return {x, y};
+}
+
 }  // namespace ratslam::tools_test

@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -51,6 +52,9 @@ std::vector<std::string> list_tree(const fs::path& dir);
 // `ratslam sim loop --out OUT --seed SEED`; returns OUT/A (empty path on failure,
 // with a gtest failure recorded).
 fs::path simulate_loop(const fs::path& out, int seed = 1);
+
+// Ground-truth position (x, y) in a dataset's groundtruth.csv nearest to time t.
+std::pair<double, double> truth_position(const fs::path& dataset, double t);
 
 // Number of frames of a dataset directory (rows of odometry.csv).
 std::size_t dataset_frames(const fs::path& dataset);

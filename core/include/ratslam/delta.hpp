@@ -6,7 +6,9 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
+#include "ratslam/engine.hpp"
 #include "ratslam/ids.hpp"
 #include "ratslam/merge.hpp"
 #include "ratslam/pose_cells.hpp"
@@ -71,5 +73,46 @@ struct Delta {
         return GlobalId{};
     }
 };
+
+// Where collect_deltas stopped in each arena: everything before these
+// indices has been published.
+struct DeltaCursor {
+    std::uint32_t templates = 0, experiences = 0, links = 0;
+};
+
+// Appends the deltas of what `robot` created in `map` since `cursor`
+// (templates, then experiences, then links, so each refers only to what came
+// before it) and moves the cursor. Template deltas point into `map`.
+// Appends to `out`, which allocates only beyond its reserved capacity.
+void collect_deltas(const SharedMap& map, std::uint16_t robot, DeltaCursor& cursor, std::vector<Delta>& out);
+
+enum class ApplyStatus {
+    Applied,
+    Duplicate,  // already held (the same id, or for a link the same pair of experiences)
+    Missing,    // refers to something not held yet: keep it and try again later
+    Full,       // an arena is full
+    Invalid,    // wrong template size
+};
+
+// Applies a template, experience or link delta to `map`, moved into the
+// map's frames by `t` (identity_transform for a map in the origin's frames).
+// Idempotent: applying a delta again, or in another order, changes nothing
+// more. A link to an experience that has no link yet (one just applied from a
+// delta) places that experience where the link says, relative to `from`: the
+// origin's pose at creation means little once two maps are relaxed apart.
+// Lookups by GlobalId are linear in the map (off the per-frame path).
+ApplyStatus apply_delta(SharedMap& map, const Delta& d, const MergeTransform& t);
+
+// Index of the experience with this id, or kNone (linear).
+std::uint32_t find_experience(const ExperienceMap& map, GlobalId id);
+
+// An order-independent digest of a structure: the ids of its experiences, the
+// pairs of experiences its links join (a pair once, whichever robot's link
+// joined it) and the number of templates. Equal digests mean equal
+// structures, whatever order they were built in and whatever frame they are
+// in. Template ids are left out: a merge keeps the base's twin of the matched
+// view (no template is duplicated), so which twin a robot holds depends on
+// who merged whom; the experiences of both twins are the same.
+std::uint64_t structure_digest(const SharedMap& map);
 
 }  // namespace ratslam

@@ -86,6 +86,13 @@ public:
     // Best match of any template of this geometry (for example one stored in
     // another robot's map, when maps are merged offline) among the stored ones.
     ViewMatch match(const std::uint8_t* view, float view_mean, const TemplateStore& store) const;
+    // Every stored template that `view` matches within `threshold` (its best
+    // shift, after the same mean pre-filter as match): up to `max` indices
+    // written to `out`, in store order. Returns how many match (which may be
+    // more than `max`). No early exit, so it costs a full search: for
+    // checking a match that was found, not for every frame.
+    std::uint32_t matches_within(const std::uint8_t* view, float view_mean, const TemplateStore& store,
+                                 float threshold, std::uint32_t* out, std::uint32_t max) const;
     // Mean absolute difference of two templates at a given column offset
     // (forward: stored columns [o, o+X-2S) against current [S, X-S);
     // panoramic: stored column (x+o) mod X against current column x).

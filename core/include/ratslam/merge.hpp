@@ -51,6 +51,14 @@ struct MergeTransform {
     // turn with it or only those near the match would stay consistent. With
     // dth = 0 this is the thesis' pure shift (eq. 3.8-3.10).
     float pivot_x = 0.0f, pivot_y = 0.0f;
+    // Fractions of a cell added to (dx, dy, dth) when f moves template links
+    // and experiences (apply_f), never when a robot's activity is rolled
+    // (whole cells). compute_transform leaves them 0, the thesis' whole-cell
+    // f. A fleet robot, which never rolls its activity, sets them so that f
+    // turns by exactly g's rotation (fit_f_to_g): a whole-cell turn is up to
+    // 5 degrees off g's (36 heading cells), which puts a peer's experiences
+    // further from their pose cells the further they are from the match.
+    float fine_x = 0.0f, fine_y = 0.0f, fine_th = 0.0f;
 };
 
 // g applied to a map pose (heading wrapped to (-pi, pi]).
@@ -61,6 +69,20 @@ void apply_h(const MergeTransform& t, double& x, double& y);
 // the (x, y) offset from the pivot turned by dth cells of heading, then the
 // pivot shifted by (dx, dy); th shifted by dth.
 CellPose apply_f(const MergeTransform& t, CellPose c);
+
+// The transform taking A's frames back onto B's: apply_f(inverse(t),
+// apply_f(t, c)) == c and likewise for g (up to rounding).
+MergeTransform inverse(const MergeTransform& t);
+// `second` after `first` (first: C -> B, second: B -> A; the result C -> A),
+// for a robot that places a third robot through one it merged already. g is
+// exact; so is f, whose shifts keep their fractions of a cell in fine_*.
+// Both must have the same dimensions.
+MergeTransform compose(const MergeTransform& second, const MergeTransform& first);
+// f's heading shift made g's rotation exactly (its fraction in fine_th), the
+// (x, y) shift kept unrounded (pc_a - pc_b at the match, given in cells).
+void fit_f_to_g(MergeTransform& t, double shift_x, double shift_y);
+// The identity for pose cells of these dimensions.
+MergeTransform identity_transform(int dim_xy, int dim_th);
 
 // g from the two matched experiences: g(e_q) = e_r (sets rot, tx, ty only).
 void map_transform(const Experience& e_q, const Experience& e_r, MergeTransform& t);

@@ -1,0 +1,146 @@
+// One robot of a fleet mapping at the same time as its peers (brain-to-brain
+// mapping with simultaneous robots, beyond the thesis' sequential sessions).
+//
+// The robot maps in its own frame with its own pose cells, always. What it
+// learns from a peer arrives only as deltas (delta.hpp):
+//   * Until it has merged a peer, it keeps that peer's deltas in a replica of
+//     the peer's structure, in the peer's frame, and matches its own views
+//     against the replica's templates each frame (MergeEvidence: a run of
+//     consistent matches, never one).
+//   * When the evidence is enough, it merges the replica into its own map
+//     (merge_into with its own map as the base, so its pose cells and frame
+//     do not move) and publishes the merge. From then on the peer's deltas go
+//     straight into its own map through the merge's (f, g).
+//   * A peer's published merge places robots without evidence of one's own:
+//     a peer that merged us (its transform inverted), or a robot that a peer
+//     we hold merged (the transforms composed).
+// Links that name experiences not held yet wait in a bounded queue and are
+// applied once both ends are there; so a link of B's that closes a loop onto
+// A's experiences corrects A's part of every map that holds both.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "ratslam/delta.hpp"
+#include "ratslam/engine.hpp"
+#include "ratslam/local_view.hpp"
+#include "ratslam/merge.hpp"
+#include "ratslam/merge_evidence.hpp"
+
+namespace ratslam {
+
+struct FleetParams {
+    MergeEvidenceParams evidence;
+    std::uint32_t max_peers = 8;        // peers beyond this are ignored (counted)
+    std::uint32_t max_pending = 20000;  // deltas waiting for what they refer to
+    // Beyond the thesis: a run of evidence that is enough must still stand
+    // while the robot travels this far (m) before the merge is made. Any
+    // disagreeing match meanwhile, or a view of the run that the peer's
+    // growing map shows at a second place, cancels it. While maps are young
+    // a repeated place looks unique; this gives the repetition time to show.
+    double confirm_m = 4.0;
+};
+
+struct FleetMerge {
+    std::uint16_t peer = 0;
+    std::uint16_t via = 0;          // whose merge event placed it (== own id: own evidence)
+    std::uint64_t frame = 0;        // own frame count when it happened
+    double t = 0.0;
+    std::uint32_t evidence = 0;     // consistent matches (own evidence only)
+    std::uint32_t joins = 0;        // links joining the maps
+    // The peer's experiences that match our templates where the merge puts
+    // them, and those that match elsewhere (a sign of repeated places).
+    std::uint32_t overlap_agreeing = 0, overlap_disagreeing = 0;
+    MergeTransform transform;       // peer frame -> own frame
+    double x = 0.0, y = 0.0;        // own map position of the matched experience
+    // The matched experiences (ours, or the robot's we hold that the event
+    // named, and the peer's) and when they were made: where the paths met.
+    GlobalId own_experience, peer_experience;
+    double own_experience_t = 0.0, peer_experience_t = 0.0;
+};
+
+struct FleetCounters {
+    std::uint64_t applied = 0, duplicates = 0, pending = 0, full = 0, invalid = 0;
+    std::uint64_t pending_dropped = 0;  // the pending queue was full
+    std::uint64_t peers_refused = 0;    // deltas from a peer beyond max_peers
+    std::uint64_t merges_cancelled = 0; // runs of evidence that did not stand (confirm_m)
+};
+
+class FleetMember {
+public:
+    FleetMember(const Params& params, std::uint16_t robot_id, int image_width, int image_height,
+                const FleetParams& fleet);
+    FleetMember(const FleetMember&) = delete;
+    FleetMember& operator=(const FleetMember&) = delete;
+    ~FleetMember();
+
+    // One camera frame: the robot's own update, then the merge evidence
+    // against every peer not merged yet (and the merge when it is enough).
+    FrameResult process(const ImageView& image, double t, const Odometry* wheel);
+
+    // A moment without a camera frame (the robot stands still, or its
+    // recording is over): the map still relaxes, as in a frame, so what peers
+    // sent settles in. Returns the link updates (bounded as in a frame).
+    std::uint64_t idle();
+
+    // Appends what this robot created since the last call, merge events last.
+    // Template deltas point into this robot's map until its next frame.
+    void publish(std::vector<Delta>& out);
+    // A peer's delta (its own items; the robot's own echo is ignored).
+    void receive(const Delta& d);
+
+    std::uint16_t id() const { return engine_.robot().id(); }
+    Robot& robot() { return engine_.robot(); }
+    const Robot& robot() const { return engine_.robot(); }
+    const SharedMap& map() const { return engine_.map(); }
+    bool merged_with(std::uint16_t peer) const;
+    const std::vector<FleetMerge>& merges() const { return merges_; }
+    const FleetCounters& counters() const { return counters_; }
+    std::uint32_t rejected_matches() const;  // matches that broke a run of evidence
+
+private:
+    struct Peer;
+    Peer* peer(std::uint16_t robot, bool create);
+    ApplyStatus apply(Peer& p, const Delta& d);
+    void keep_pending(const Delta& d);
+    void retry_pending(std::size_t budget);
+    void gather_evidence(Peer& p, const FrameResult& r);
+    void cancel_candidate(Peer& p);
+    // Does the current view match templates of `map` learned at places
+    // further apart than `spread`?
+    bool view_is_ambiguous(const SharedMap& map, float threshold, double spread);
+    bool merge_peer(Peer& p, std::uint32_t own_template, std::uint32_t own_experience, std::uint32_t peer_template,
+                    std::uint32_t peer_experience, const MergeTransform& t, std::uint16_t via, std::uint32_t evidence);
+    bool try_merge_event(const MergeDelta& m);  // false: neither robot is held yet
+    void handle_merge_event(const MergeDelta& m);
+    void retry_events();
+    void rename_joins(std::uint32_t first_link);
+    // Our template a merge mapped the peer's `templ` onto, or nullptr.
+    const GlobalId* twin_of(GlobalId templ) const;
+
+    Params params_;
+    FleetParams fleet_;
+    int width_, height_;
+    Engine engine_;
+    LocalView matcher_;  // matches a replica's experiences against our templates when merging
+    std::vector<std::unique_ptr<Peer>> peers_;
+    std::vector<std::uint32_t> similar_;     // matches_within's output (sized at start)
+    std::vector<Delta> pending_;             // link and experience deltas waiting (reserved)
+    std::vector<MergeDelta> pending_events_; // merge events neither of whose robots we hold yet
+    std::vector<FleetMerge> merges_;
+    struct Twin {
+        GlobalId theirs, ours;
+    };
+    std::vector<Twin> twins_;  // peers' templates a merge mapped onto ours
+    std::vector<MergeDelta> unpublished_merges_;
+    std::size_t retry_cursor_ = 0;
+    DeltaCursor cursor_;
+    std::uint32_t next_merge_seq_ = 0;
+    std::uint64_t frame_ = 0;
+    double t_ = 0.0;
+    FleetCounters counters_;
+};
+
+}  // namespace ratslam

@@ -1,0 +1,422 @@
+#include "ratslam/fleet.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+namespace ratslam {
+
+struct FleetMember::Peer {
+    Peer(std::uint16_t id, const Params& params, const MergeEvidenceParams& evidence_params)
+        : robot(id), replica(std::make_unique<SharedMap>(params)), evidence(evidence_params) {
+        run.reserve(static_cast<std::size_t>(std::max(1, evidence_params.min_matches)));
+    }
+
+    std::uint16_t robot;
+    // The peer's structure in its own frames, until it is merged (then freed).
+    std::unique_ptr<SharedMap> replica;
+    MergeEvidence evidence;
+    bool merged = false;
+    MergeTransform to_own;  // peer frames -> own frames, once merged
+    // A run of evidence that was enough, standing for confirm_m of travel.
+    bool confirming = false;
+    double confirm_travel = 0.0;
+    MergeCandidate candidate;
+    std::vector<MergeCandidate> run;  // reserved for min_matches
+};
+
+namespace {
+
+// Pending deltas retried per frame (the rest wait for the next frame): a
+// retry looks its references up, linear in the map, so this bounds the work.
+constexpr std::size_t kRetriesPerFrame = 64;
+// A view that matches more templates than this is ambiguous by itself.
+constexpr std::size_t kMaxSimilarViews = 32;
+
+}  // namespace
+
+FleetMember::FleetMember(const Params& params, std::uint16_t robot_id, int image_width, int image_height,
+                         const FleetParams& fleet)
+    : params_(params),
+      fleet_(fleet),
+      width_(image_width),
+      height_(image_height),
+      engine_(params, robot_id, image_width, image_height),
+      matcher_(params.lv, image_width, image_height) {
+    pending_.reserve(fleet.max_pending);
+    similar_.resize(kMaxSimilarViews);
+    peers_.reserve(fleet.max_peers);
+}
+
+FleetMember::~FleetMember() = default;
+
+bool FleetMember::merged_with(std::uint16_t robot) const {
+    for (const auto& p : peers_)
+        if (p->robot == robot) return p->merged;
+    return false;
+}
+
+std::uint32_t FleetMember::rejected_matches() const {
+    std::uint32_t n = 0;
+    for (const auto& p : peers_) n += p->evidence.inconsistent();
+    return n;
+}
+
+FleetMember::Peer* FleetMember::peer(std::uint16_t robot, bool create) {
+    if (robot == id()) return nullptr;
+    for (auto& p : peers_)
+        if (p->robot == robot) return p.get();
+    if (!create) return nullptr;
+    if (peers_.size() >= fleet_.max_peers) {
+        ++counters_.peers_refused;
+        return nullptr;
+    }
+    // A peer's replica is sized like our own map, once, when it is first heard.
+    peers_.push_back(std::make_unique<Peer>(robot, params_, fleet_.evidence));
+    return peers_.back().get();
+}
+
+FrameResult FleetMember::process(const ImageView& image, double t, const Odometry* wheel) {
+    const FrameResult r = engine_.process(image, t, wheel);
+    ++frame_;
+    t_ = t;
+    for (auto& p : peers_)
+        if (!p->merged) gather_evidence(*p, r);
+    retry_pending(kRetriesPerFrame);
+    return r;
+}
+
+std::uint64_t FleetMember::idle() {
+    retry_pending(kRetriesPerFrame);
+    return engine_.map().experiences().relax_bounded(params_.em.exp_loops);
+}
+
+void FleetMember::publish(std::vector<Delta>& out) {
+    collect_deltas(engine_.map(), id(), cursor_, out);
+    for (const MergeDelta& m : unpublished_merges_) {
+        Delta d;
+        d.kind = DeltaKind::Merge;
+        d.merge = m;
+        out.push_back(d);
+    }
+    unpublished_merges_.clear();
+}
+
+void FleetMember::receive(const Delta& d) {
+    const std::uint16_t origin = d.id().robot;
+    if (origin == id()) return;
+    Peer* p = peer(origin, true);
+    if (p == nullptr) return;
+    if (d.kind == DeltaKind::Merge) {
+        handle_merge_event(d.merge);
+        return;
+    }
+    const ApplyStatus s = apply(*p, d);
+    if (s == ApplyStatus::Missing) keep_pending(d);
+}
+
+const GlobalId* FleetMember::twin_of(GlobalId templ) const {
+    for (const Twin& t : twins_)
+        if (t.theirs == templ) return &t.ours;
+    return nullptr;
+}
+
+ApplyStatus FleetMember::apply(Peer& p, const Delta& d) {
+    ApplyStatus s;
+    if (!p.merged) {
+        s = apply_delta(*p.replica, d, identity_transform(params_.pc.pc_dim_xy, params_.pc.pc_dim_th));
+    } else if (d.kind == DeltaKind::Template && twin_of(d.templ.id) != nullptr) {
+        // A merge keeps our twin of the matched view; the peer's, sent
+        // again, is no new template.
+        s = ApplyStatus::Duplicate;
+    } else if (d.kind == DeltaKind::Experience && twin_of(d.experience.template_id) != nullptr) {
+        // An experience of the peer's twin is an experience of ours.
+        Delta moved = d;
+        moved.experience.template_id = *twin_of(d.experience.template_id);
+        s = apply_delta(engine_.map(), moved, p.to_own);
+    } else {
+        s = apply_delta(engine_.map(), d, p.to_own);
+    }
+    switch (s) {
+        case ApplyStatus::Applied: ++counters_.applied; break;
+        case ApplyStatus::Duplicate: ++counters_.duplicates; break;
+        case ApplyStatus::Missing: break;
+        case ApplyStatus::Full: ++counters_.full; break;
+        case ApplyStatus::Invalid: ++counters_.invalid; break;
+    }
+    return s;
+}
+
+void FleetMember::keep_pending(const Delta& d) {
+    // Only experiences and links wait: a template refers to nothing, and a
+    // template delta's pixels would not outlive this call.
+    if (d.kind != DeltaKind::Experience && d.kind != DeltaKind::Link) return;
+    if (pending_.size() >= fleet_.max_pending) {
+        ++counters_.pending_dropped;
+        return;
+    }
+    pending_.push_back(d);
+    ++counters_.pending;
+}
+
+void FleetMember::retry_pending(std::size_t budget) {
+    // Round robin from where the last budgeted retry stopped.
+    for (std::size_t tried = 0; tried < budget && !pending_.empty(); ++tried) {
+        if (retry_cursor_ >= pending_.size()) retry_cursor_ = 0;
+        const Delta d = pending_[retry_cursor_];
+        Peer* p = peer(d.id().robot, false);
+        const ApplyStatus s = p == nullptr ? ApplyStatus::Invalid : apply(*p, d);
+        if (s == ApplyStatus::Missing) {
+            ++retry_cursor_;
+        } else {
+            pending_[retry_cursor_] = pending_.back();
+            pending_.pop_back();
+        }
+    }
+}
+
+bool FleetMember::view_is_ambiguous(const SharedMap& map, float threshold, double spread) {
+    if (spread <= 0.0) return false;
+    const LocalView& view = engine_.robot().local_view();
+    const std::uint32_t n = view.matches_within(view.current(), view.current_mean(), map.templates(), threshold,
+                                                similar_.data(), static_cast<std::uint32_t>(similar_.size()));
+    if (n > similar_.size()) return true;
+    const ExperienceMap& em = map.experiences();
+    const Experience* first = nullptr;
+    for (std::uint32_t k = 0; k < n; ++k)
+        for (std::uint32_t e = map.templates().info(similar_[k]).first_experience; e != kNone;
+             e = em.experience(e).next_same_template) {
+            const Experience& x = em.experience(e);
+            if (first == nullptr) first = &x;
+            else if (std::hypot(x.x - first->x, x.y - first->y) > spread) return true;
+        }
+    return false;
+}
+
+void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
+    const Robot& own = engine_.robot();
+    const SharedMap& mine = engine_.map();
+    const SharedMap& theirs = *p.replica;
+    const double spread = p.evidence.params().ambiguous_spread;
+    if (p.confirming) {
+        p.confirm_travel += std::fabs(r.odometry.vtrans * r.dt);
+        // The peer's map grew meanwhile: a view of the run that it has now
+        // seen at another place was no evidence after all.
+        for (const MergeCandidate& c : p.run)
+            if (template_is_ambiguous(theirs, c.peer_template, spread)) {
+                cancel_candidate(p);
+                break;
+            }
+    }
+    const ViewMatch m = own.local_view().match(theirs.templates());
+    const std::uint32_t own_template = r.view.index;
+    const float threshold = static_cast<float>(params_.lv.vt_match_threshold);
+    const bool usable = m.index != kNone && m.error <= threshold && r.experience != kNone &&
+                        own_template != kNone &&
+                        mine.experiences().experience(r.experience).template_index == own_template &&
+                        theirs.templates().info(m.index).first_experience != kNone &&
+                        !template_is_ambiguous(theirs, m.index, spread) &&
+                        !template_is_ambiguous(mine, own_template, spread) &&
+                        // In a world of repeated places the view matches several templates
+                        // learned at different places, none of them ambiguous alone while
+                        // the maps are young: no evidence either.
+                        !view_is_ambiguous(theirs, threshold, spread) && !view_is_ambiguous(mine, threshold, spread);
+    if (!usable) {
+        p.evidence.miss(frame_);
+    } else {
+        MergeCandidate c;
+        c.frame = frame_;
+        c.peer_template = m.index;
+        c.own_template = own_template;
+        c.own_experience = theirs.templates().info(m.index).first_experience;  // the peer's experience of it
+        c.error = m.error;
+        // The peer's view minus our template's heading: both are measured
+        // against our current view.
+        c.relative_heading = r.view.relative_heading - m.relative_heading;
+        c.transform = compute_transform(mine, own_template, theirs, m.index, c.own_experience,
+                                        params_.pc.pc_dim_xy, params_.pc.pc_dim_th, c.relative_heading);
+        if (p.confirming && !p.evidence.agree(p.candidate.transform, c.transform)) cancel_candidate(p);
+        if (p.evidence.add(c) && !p.confirming) {
+            // Enough evidence: now it must stand while we travel on.
+            p.confirming = true;
+            p.confirm_travel = 0.0;
+            p.candidate = p.evidence.latest();
+            p.run.clear();
+            for (std::size_t i = 0; i < p.evidence.count(); ++i) p.run.push_back(p.evidence.at(i));
+        }
+    }
+    if (!p.confirming || p.confirm_travel < fleet_.confirm_m) return;
+    const MergeCandidate e = p.candidate;
+    // This robot never rolls its pose cells, so f need not be whole cells:
+    // fitted to g, a peer's experiences stay as near their pose cells as ours.
+    MergeTransform t = e.transform;
+    const TemplateStore::Info& ours = mine.templates().info(e.own_template);
+    const TemplateStore::Info& peers = theirs.templates().info(e.peer_template);
+    fit_f_to_g(t, static_cast<double>(ours.pc_x) - peers.pc_x, static_cast<double>(ours.pc_y) - peers.pc_y);
+    p.confirming = false;
+    merge_peer(p, e.own_template, ours.first_experience, e.peer_template, e.own_experience, t, id(),
+               static_cast<std::uint32_t>(p.run.size()));
+}
+
+void FleetMember::cancel_candidate(Peer& p) {
+    p.confirming = false;
+    p.run.clear();
+    p.evidence.reset();
+    ++counters_.merges_cancelled;
+}
+
+bool FleetMember::merge_peer(Peer& p, std::uint32_t own_template, std::uint32_t own_experience,
+                             std::uint32_t peer_template, std::uint32_t peer_experience, const MergeTransform& t,
+                             std::uint16_t via, std::uint32_t evidence) {
+    SharedMap& mine = engine_.map();
+    const SharedMap& theirs = *p.replica;
+    // Every place both saw, matched consistently with t, joins the maps too
+    // (as in the offline merge); found before the merge, in the peer's indices.
+    std::vector<MergeCandidate> joins;
+    std::uint32_t agreeing = 0, disagreeing = 0;
+    for (std::uint32_t x = 0; x < theirs.experiences().size(); ++x) {
+        MergeCandidate j;
+        if (!experience_candidate(matcher_, mine, theirs, x, params_, p.evidence.params().ambiguous_spread, j))
+            continue;
+        joins.push_back(j);
+        (p.evidence.agree(t, j.transform) ? agreeing : disagreeing)++;
+    }
+    const std::uint32_t first_new_link = mine.experiences().link_count();
+    MergeResult remap;
+    std::string error;
+    if (!merge_into(mine, theirs, own_template, peer_template, peer_experience, own_experience, t, remap, error)) {
+        ++counters_.full;
+        p.evidence.reset();
+        return false;
+    }
+    MergeCandidate used;
+    used.own_experience = peer_experience;
+    used.transform = t;
+    const std::uint32_t joined = (remap.join_link != kNone ? 1u : 0u) +
+                                 add_consistent_joins(mine, joins, p.evidence, used, remap);
+    rename_joins(first_new_link);
+    for (std::uint32_t j = 0; j < theirs.templates().size(); ++j) {
+        const std::uint32_t to = remap.template_map[j];
+        if (to != kNone && !(mine.templates().info(to).id == theirs.templates().info(j).id))
+            twins_.push_back(Twin{theirs.templates().info(j).id, mine.templates().info(to).id});
+    }
+
+    FleetMerge record;
+    record.peer = p.robot;
+    record.via = via;
+    record.frame = frame_;
+    record.t = t_;
+    record.evidence = evidence;
+    record.joins = joined;
+    record.overlap_agreeing = agreeing;
+    record.overlap_disagreeing = disagreeing;
+    record.transform = t;
+    const Experience& where = mine.experiences().experience(own_experience);
+    record.x = where.x;
+    record.y = where.y;
+    record.own_experience = where.id;
+    record.own_experience_t = where.t_created;
+    record.peer_experience = theirs.experiences().experience(peer_experience).id;
+    record.peer_experience_t = theirs.experiences().experience(peer_experience).t_created;
+    merges_.push_back(record);
+
+    MergeDelta event;
+    event.id = GlobalId{id(), next_merge_seq_++};
+    event.merged = p.robot;
+    event.transform = t;
+    event.merger_template = mine.templates().info(own_template).id;
+    event.merged_template = theirs.templates().info(peer_template).id;
+    event.merger_experience = where.id;
+    event.merged_experience = theirs.experiences().experience(peer_experience).id;
+    unpublished_merges_.push_back(event);
+
+    p.merged = true;
+    p.to_own = t;
+    p.replica.reset();
+    // What waited for this peer's experiences can go in now; so can merge
+    // events that placed robots relative to this one.
+    retry_pending(pending_.size());
+    retry_events();
+    return true;
+}
+
+void FleetMember::rename_joins(std::uint32_t first_link) {
+    // merge_into and add_consistent_joins number their joins as kMergeRobot's;
+    // in a fleet each robot's joins travel as its own links, so they are
+    // renumbered in this robot's link sequence (no two robots' joins collide).
+    ExperienceMap& em = engine_.map().experiences();
+    Robot::State s = engine_.robot().state();
+    for (std::uint32_t i = first_link; i < em.link_count(); ++i)
+        if (em.link(i).id.robot == kMergeRobot) em.link(i).id = GlobalId{id(), s.next_link_seq++};
+    engine_.robot().restore(s);
+}
+
+bool FleetMember::try_merge_event(const MergeDelta& m) {
+    const std::uint16_t merger = m.id.robot, merged = m.merged;
+    const SharedMap& mine = engine_.map();
+    // Which of the two robots we hold in our own frame decides the transform
+    // to the other: held_to_own takes the held robot's frames onto ours.
+    Peer* target = nullptr;
+    MergeTransform to_own;
+    GlobalId own_side_template, own_side_experience, other_template, other_experience;
+    auto held = [&](std::uint16_t robot) { return robot == id() || merged_with(robot); };
+    auto transform_of = [&](std::uint16_t robot) {
+        return robot == id() ? identity_transform(params_.pc.pc_dim_xy, params_.pc.pc_dim_th) : peer(robot, false)->to_own;
+    };
+    if (held(merged) && !held(merger)) {
+        // The merger put `merged` into its frame: ours is reached through merged.
+        target = peer(merger, true);
+        to_own = compose(transform_of(merged), inverse(m.transform));
+        own_side_template = m.merged_template;
+        own_side_experience = m.merged_experience;
+        other_template = m.merger_template;
+        other_experience = m.merger_experience;
+    } else if (held(merger) && !held(merged)) {
+        target = peer(merged, true);
+        to_own = compose(transform_of(merger), m.transform);
+        own_side_template = m.merger_template;
+        own_side_experience = m.merger_experience;
+        other_template = m.merged_template;
+        other_experience = m.merged_experience;
+    } else {
+        // Both held (nothing to do) or neither (not yet).
+        return held(merged) && held(merger);
+    }
+    if (target == nullptr) return true;  // beyond max_peers: give up on it
+    const SharedMap& theirs = *target->replica;
+    const std::uint32_t a_template = mine.templates().find(own_side_template);
+    const std::uint32_t a_experience = find_experience(mine.experiences(), own_side_experience);
+    const std::uint32_t b_template = theirs.templates().find(other_template);
+    const std::uint32_t b_experience = find_experience(theirs.experiences(), other_experience);
+    if (a_template == kNone || a_experience == kNone || b_template == kNone || b_experience == kNone) return false;
+    merge_peer(*target, a_template, a_experience, b_template, b_experience, to_own, merger, 0);
+    return true;
+}
+
+void FleetMember::handle_merge_event(const MergeDelta& m) {
+    if (try_merge_event(m)) return;
+    if (pending_events_.size() >= fleet_.max_pending) {
+        ++counters_.pending_dropped;
+        return;
+    }
+    for (const MergeDelta& e : pending_events_)
+        if (e.id == m.id) return;
+    pending_events_.push_back(m);
+}
+
+void FleetMember::retry_events() {
+    // A merge here may make other events usable, which may merge again: the
+    // recursion ends because each merge removes one robot from the unheld.
+    for (std::size_t i = 0; i < pending_events_.size();) {
+        const MergeDelta m = pending_events_[i];
+        pending_events_.erase(pending_events_.begin() + static_cast<long>(i));
+        if (!try_merge_event(m)) {
+            pending_events_.insert(pending_events_.begin() + static_cast<long>(i), m);
+            ++i;
+        } else {
+            i = 0;  // the list may have changed under us
+        }
+    }
+}
+
+}  // namespace ratslam

@@ -1,0 +1,405 @@
+// Simultaneous robots (core/fleet.hpp): the delta exchange, the transform
+// algebra a fleet needs (inverse, composition, f fitted to g), and two robots
+// mapping at the same time in the loop world, merging on the fly.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "loop_world.hpp"
+#include "ratslam/delta.hpp"
+#include "ratslam/engine.hpp"
+#include "ratslam/fleet.hpp"
+#include "ratslam/merge.hpp"
+
+namespace ratslam {
+namespace {
+
+using testing::Image;
+using testing::LoopWorld;
+using testing::Rng;
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr int kDimXy = 30, kDimTh = 36;
+
+double cell_gap(double a, double b, int n) {
+    double d = std::fmod(std::fabs(a - b), static_cast<double>(n));
+    return std::min(d, n - d);
+}
+
+MergeTransform random_transform(Rng& rng) {
+    MergeTransform t = identity_transform(kDimXy, kDimTh);
+    t.dx = rng.below(kDimXy);
+    t.dy = rng.below(kDimXy);
+    t.dth = rng.below(kDimTh);
+    t.fine_x = static_cast<float>(rng.uniform() - 0.5);
+    t.fine_y = static_cast<float>(rng.uniform() - 0.5);
+    t.fine_th = static_cast<float>(rng.uniform() - 0.5);
+    t.pivot_x = static_cast<float>(rng.uniform() * kDimXy);
+    t.pivot_y = static_cast<float>(rng.uniform() * kDimXy);
+    t.rot = (rng.uniform() * 2.0 - 1.0) * kPi;
+    t.tx = rng.uniform() * 20.0 - 10.0;
+    t.ty = rng.uniform() * 20.0 - 10.0;
+    return t;
+}
+
+// A cell within `r` cells of (x, y): offsets small enough that no wrap of the
+// torus makes "the short way round" ambiguous.
+CellPose near(Rng& rng, float x, float y, double r) {
+    return CellPose{static_cast<float>(std::fmod(x + (rng.uniform() * 2 - 1) * r + kDimXy, kDimXy)),
+                    static_cast<float>(std::fmod(y + (rng.uniform() * 2 - 1) * r + kDimXy, kDimXy)),
+                    static_cast<float>(rng.uniform() * kDimTh)};
+}
+
+void expect_same_cell(CellPose a, CellPose b, double tol) {
+    EXPECT_LT(cell_gap(a.x, b.x, kDimXy), tol) << a.x << " vs " << b.x;
+    EXPECT_LT(cell_gap(a.y, b.y, kDimXy), tol) << a.y << " vs " << b.y;
+    EXPECT_LT(cell_gap(a.th, b.th, kDimTh), tol) << a.th << " vs " << b.th;
+}
+
+void expect_same_pose(const MapPose& a, const MapPose& b, double tol) {
+    EXPECT_NEAR(a.x, b.x, tol);
+    EXPECT_NEAR(a.y, b.y, tol);
+    EXPECT_NEAR(wrap_angle(a.th - b.th), 0.0, tol);
+}
+
+TEST(MergeTransformAlgebra, InverseUndoesTheTransform) {
+    Rng rng(11);
+    for (int trial = 0; trial < 200; ++trial) {
+        const MergeTransform t = random_transform(rng);
+        const MergeTransform inv = inverse(t);
+        const CellPose c = near(rng, t.pivot_x, t.pivot_y, 6.0);
+        expect_same_cell(apply_f(inv, apply_f(t, c)), c, 1e-3);
+        const MapPose p{rng.uniform() * 10, rng.uniform() * 10, rng.uniform() * 6 - 3};
+        expect_same_pose(apply_g(inv, apply_g(t, p)), p, 1e-9);
+    }
+}
+
+TEST(MergeTransformAlgebra, ComposeIsTheSecondAfterTheFirst) {
+    Rng rng(12);
+    for (int trial = 0; trial < 200; ++trial) {
+        const MergeTransform first = random_transform(rng), second = random_transform(rng);
+        const MergeTransform both = compose(second, first);
+        // Near the first's pivot, and whose image is near the second's pivot
+        // (the composition is about the first's pivot; far points would wrap).
+        MergeTransform s2 = second;
+        const CellPose image = apply_f(first, CellPose{first.pivot_x, first.pivot_y, 0.0f});
+        s2.pivot_x = image.x;
+        s2.pivot_y = image.y;
+        const MergeTransform both2 = compose(s2, first);
+        const CellPose c = near(rng, first.pivot_x, first.pivot_y, 4.0);
+        expect_same_cell(apply_f(both2, c), apply_f(s2, apply_f(first, c)), 1e-3);
+        const MapPose p{rng.uniform() * 10, rng.uniform() * 10, rng.uniform() * 6 - 3};
+        expect_same_pose(apply_g(both, p), apply_g(second, apply_g(first, p)), 1e-9);
+    }
+}
+
+TEST(MergeTransformAlgebra, FittedFTurnsByExactlyGsRotation) {
+    MergeTransform t = identity_transform(kDimXy, kDimTh);
+    t.rot = 0.61;  // 34.95 degrees: 9.7 heading cells, not a whole number
+    t.pivot_x = 10.0f;
+    t.pivot_y = 12.0f;
+    fit_f_to_g(t, 3.4, -2.2);
+    const double cells = 0.61 * kDimTh / (2 * kPi);
+    EXPECT_NEAR(t.dth + t.fine_th, cells, 1e-5);
+    // The pivot goes by the unrounded shift; an offset from it turns by rot.
+    const CellPose p = apply_f(t, CellPose{10.0f, 12.0f, 5.0f});
+    EXPECT_NEAR(p.x, 13.4, 1e-4);
+    EXPECT_NEAR(p.y, 9.8, 1e-4);
+    EXPECT_NEAR(p.th, 5.0 + cells, 1e-4);
+    const CellPose q = apply_f(t, CellPose{12.0f, 12.0f, 0.0f});
+    EXPECT_NEAR(q.x - p.x, 2.0 * std::cos(0.61), 1e-4);
+    EXPECT_NEAR(q.y - p.y, 2.0 * std::sin(0.61), 1e-4);
+    // A whole-cell f (compute_transform's) would be off by 0.3 cells of turn.
+    EXPECT_GT(std::fabs(cells - std::round(cells)), 0.25);
+}
+
+void drive(Engine& e, const LoopWorld& world, int first, int count) {
+    for (int i = first; i < first + count; ++i) {
+        const Image img = world.frame(i);
+        const Odometry odo = world.odometry();
+        e.process(img.view(), i * world.dt, &odo);
+    }
+}
+
+TEST(Deltas, ReplayedInAnyOrderAndTwiceTheyBuildTheSameStructure) {
+    const LoopWorld world;
+    const Params p = LoopWorld::params();
+    Engine a(p, 3, world.width, world.height);
+    drive(a, world, 0, 60);  // more than one lap: loop closures too
+    ASSERT_GT(a.robot().counters().loop_closures, 0u);
+    std::vector<Delta> deltas;
+    DeltaCursor cursor;
+    collect_deltas(a.map(), 3, cursor, deltas);
+    EXPECT_EQ(deltas.size(), a.map().templates().size() + a.map().experiences().size() +
+                                 a.map().experiences().link_count());
+    // Nothing new: a second collection adds nothing.
+    const std::size_t n = deltas.size();
+    collect_deltas(a.map(), 3, cursor, deltas);
+    EXPECT_EQ(deltas.size(), n);
+
+    const MergeTransform id = identity_transform(kDimXy, kDimTh);
+    // Backwards: links first (missing their experiences), then experiences
+    // (missing their templates), then templates; retry until all are in.
+    SharedMap b(p);
+    std::vector<Delta> waiting(deltas.rbegin(), deltas.rend());
+    int missing = 0;
+    for (int round = 0; round < 4 && !waiting.empty(); ++round) {
+        std::vector<Delta> still;
+        for (const Delta& d : waiting) {
+            const ApplyStatus s = apply_delta(b, d, id);
+            if (s == ApplyStatus::Missing) {
+                ++missing;
+                still.push_back(d);
+            } else {
+                EXPECT_EQ(s, ApplyStatus::Applied);
+            }
+        }
+        waiting = still;
+    }
+    EXPECT_TRUE(waiting.empty());
+    EXPECT_GT(missing, 0) << "the reversed order must have tested dependencies";
+    EXPECT_EQ(structure_digest(b), structure_digest(a.map()));
+    EXPECT_EQ(b.templates().size(), a.map().templates().size());
+    EXPECT_EQ(b.experiences().link_count(), a.map().experiences().link_count());
+    // Everything again: all duplicates, nothing changes.
+    for (const Delta& d : deltas) EXPECT_EQ(apply_delta(b, d, id), ApplyStatus::Duplicate);
+    EXPECT_EQ(structure_digest(b), structure_digest(a.map()));
+
+    // In order, the experiences land where the links place them: the same
+    // poses as the origin's map before relaxation moved them.
+    SharedMap c(p);
+    for (const Delta& d : deltas) ASSERT_EQ(apply_delta(c, d, id), ApplyStatus::Applied);
+    EXPECT_EQ(structure_digest(c), structure_digest(a.map()));
+}
+
+TEST(Deltas, TheDigestSeesAMissingLinkOrExperience) {
+    const LoopWorld world;
+    const Params p = LoopWorld::params();
+    Engine a(p, 0, world.width, world.height);
+    drive(a, world, 0, 20);
+    std::vector<Delta> deltas;
+    DeltaCursor cursor;
+    collect_deltas(a.map(), 0, cursor, deltas);
+    const MergeTransform id = identity_transform(kDimXy, kDimTh);
+    SharedMap without_link(p), without_experience(p);
+    bool skipped_link = false, skipped_experience = false;
+    for (const Delta& d : deltas) {
+        if (d.kind == DeltaKind::Link && !skipped_link) {
+            skipped_link = true;
+        } else {
+            apply_delta(without_link, d, id);
+        }
+        if (d.kind == DeltaKind::Experience && d.experience.id.seq == 19 && !skipped_experience) {
+            skipped_experience = true;
+        } else {
+            apply_delta(without_experience, d, id);
+        }
+    }
+    ASSERT_TRUE(skipped_link && skipped_experience);
+    EXPECT_NE(structure_digest(without_link), structure_digest(a.map()));
+    EXPECT_NE(structure_digest(without_experience), structure_digest(a.map()));
+}
+
+TEST(Deltas, AWrongTemplateSizeIsInvalidAndAFullArenaSaysSo) {
+    Params p = LoopWorld::params();
+    p.lv.vt_max_templates = 1;
+    SharedMap m(p);
+    const std::vector<std::uint8_t> pixels(32 * 8, 7);
+    Delta d;
+    d.kind = DeltaKind::Template;
+    d.templ.id = GlobalId{1, 0};
+    d.templ.pixels = pixels.data();
+    d.templ.cells = 31;
+    const MergeTransform id = identity_transform(kDimXy, kDimTh);
+    EXPECT_EQ(apply_delta(m, d, id), ApplyStatus::Invalid);
+    d.templ.cells = 32 * 8;
+    EXPECT_EQ(apply_delta(m, d, id), ApplyStatus::Applied);
+    d.templ.id = GlobalId{1, 1};
+    EXPECT_EQ(apply_delta(m, d, id), ApplyStatus::Full);
+    EXPECT_EQ(m.templates().size(), 1u);
+}
+
+// Robot A drives places 0..(n-1) of the loop, robot B places 20.. at the same
+// time, each in its own frame; they exchange deltas after every frame. A
+// reaches B's start at its frame 20 and sees the places B learned.
+struct Fleet {
+    LoopWorld world;
+    Params params = LoopWorld::params();
+    FleetParams fleet;
+    std::unique_ptr<FleetMember> a, b;
+    std::unique_ptr<Engine> solo_a;  // A without peers, in lockstep
+    int merge_frame_a = -1;
+    bool solo_matched_at_merge = false;
+    static constexpr int kBStart = 20;
+
+    Fleet() {
+        fleet.confirm_m = 2.0;
+        a = std::make_unique<FleetMember>(params, 0, world.width, world.height, fleet);
+        b = std::make_unique<FleetMember>(params, 1, world.width, world.height, fleet);
+        solo_a = std::make_unique<Engine>(params, 0, world.width, world.height);
+    }
+    static void exchange(FleetMember& from, FleetMember& to) {
+        std::vector<Delta> out;
+        from.publish(out);
+        for (const Delta& d : out) to.receive(d);
+    }
+    void run(int frames) {
+        for (int i = 0; i < frames; ++i) {
+            const Odometry odo = world.odometry();
+            const Image fa = world.frame(i), fb = world.frame(kBStart + i);
+            a->process(fa.view(), i * world.dt, &odo);
+            solo_a->process(fa.view(), i * world.dt, &odo);
+            if (merge_frame_a < 0 && !a->merges().empty()) {
+                merge_frame_a = i;
+                solo_matched_at_merge = same_own_state();
+            }
+            exchange(*a, *b);
+            b->process(fb.view(), i * world.dt, &odo);
+            exchange(*b, *a);
+        }
+        // Both stand still a moment so the last deltas settle.
+        for (int k = 0; k < 20; ++k) {
+            a->idle();
+            b->idle();
+        }
+    }
+    // A's pose cells and its own experiences are exactly the solo robot's.
+    bool same_own_state() const {
+        const PoseCells& x = a->robot().pose_cells();
+        const PoseCells& y = solo_a->robot().pose_cells();
+        for (std::size_t c = 0; c < x.cell_count(); ++c)
+            if (x.activity()[c] != y.activity()[c]) return false;
+        const ExperienceMap& ea = a->map().experiences();
+        const ExperienceMap& es = solo_a->map().experiences();
+        for (std::uint32_t e = 0; e < es.size(); ++e)
+            if (!(ea.experience(e).id == es.experience(e).id) || ea.experience(e).x != es.experience(e).x ||
+                ea.experience(e).y != es.experience(e).y)
+                return false;
+        return true;
+    }
+};
+
+TEST(Fleet, TwoRobotsMappingAtOnceMergeOnTheFlyIntoOneStructure) {
+    Fleet f;
+    f.run(45);
+    ASSERT_TRUE(f.a->merged_with(1));
+    ASSERT_TRUE(f.b->merged_with(0));
+    ASSERT_EQ(f.a->merges().size(), 1u);
+    ASSERT_EQ(f.b->merges().size(), 1u);
+    // A saw B's places: its own evidence; B was placed by A's merge event.
+    EXPECT_EQ(f.a->merges()[0].via, 0u);
+    EXPECT_GE(f.a->merges()[0].evidence, 5u);
+    EXPECT_EQ(f.b->merges()[0].via, 0u);
+    EXPECT_GE(f.merge_frame_a, 20 + 4);
+    // Where the paths meet: the matched experiences are of the same place.
+    const FleetMerge& m = f.a->merges()[0];
+    EXPECT_EQ(m.own_experience.robot, 0u);
+    EXPECT_EQ(m.peer_experience.robot, 1u);
+    const int own_place = static_cast<int>(std::lround(m.own_experience_t / f.world.dt));
+    const int peer_place = Fleet::kBStart + static_cast<int>(std::lround(m.peer_experience_t / f.world.dt));
+    EXPECT_EQ(own_place, peer_place);
+    // The same structure on both robots, each in its own frame.
+    EXPECT_EQ(structure_digest(f.a->map()), structure_digest(f.b->map()));
+    EXPECT_EQ(f.a->map().experiences().size(), f.b->map().experiences().size());
+    // Every experience B made is in A's map and every one A made in B's; on
+    // B's places A relocalised on B's experiences instead of making twins.
+    std::uint32_t a_own = 0, b_in_a = 0;
+    const ExperienceMap& em = f.a->map().experiences();
+    for (std::uint32_t e = 0; e < em.size(); ++e) (em.experience(e).id.robot == 0 ? a_own : b_in_a)++;
+    EXPECT_EQ(b_in_a, f.b->robot().counters().experiences_created);
+    EXPECT_EQ(a_own, f.a->robot().counters().experiences_created);
+    EXPECT_LT(a_own, 45u) << "A made experiences of places B had already learned";
+}
+
+TEST(Fleet, MergingLeavesTheRobotsOwnPoseCellsAndFrameAlone) {
+    Fleet f;
+    f.run(45);
+    ASSERT_GE(f.merge_frame_a, 0);
+    EXPECT_TRUE(f.solo_matched_at_merge) << "A's pose cells or its own experiences moved in the merge";
+}
+
+TEST(Fleet, TheMergeRecoversTheTrueTransformBetweenTheRobotsFrames) {
+    Fleet f;
+    f.run(45);
+    ASSERT_TRUE(f.a->merged_with(1));
+    // B's frame is its start pose: place 20, heading 2 pi 20/50, at truth(20).
+    double x0 = 0.0, y0 = 0.0;
+    f.world.truth(Fleet::kBStart, x0, y0);
+    const double rot = 2.0 * kPi * Fleet::kBStart / f.world.places;
+    const MergeTransform& ab = f.a->merges()[0].transform;  // B -> A
+    // Within a place (0.5 m apart here) and a few degrees: the maps place
+    // experiences only as well as the pose cells and relaxation do.
+    EXPECT_NEAR(wrap_angle(ab.rot - rot), 0.0, 0.1);
+    EXPECT_NEAR(ab.tx, x0, 0.6);
+    EXPECT_NEAR(ab.ty, y0, 0.6);
+    const MergeTransform& ba = f.b->merges()[0].transform;  // A -> B: the inverse
+    const MapPose back = apply_g(ba, apply_g(ab, MapPose{1.0, 2.0, 0.3}));
+    EXPECT_NEAR(back.x, 1.0, 1e-9);
+    EXPECT_NEAR(back.y, 2.0, 1e-9);
+    // A's map, B's part included, against the truth in A's frame: no
+    // experience of either robot further off than the worst of A's own map
+    // made alone over the same frames, plus half a place.
+    auto worst_error = [&](const ExperienceMap& em) {
+        double worst = 0.0;
+        for (std::uint32_t e = 0; e < em.size(); ++e) {
+            const Experience& x = em.experience(e);
+            const int place =
+                (x.id.robot == 0 ? 0 : Fleet::kBStart) + static_cast<int>(std::lround(x.t_created / f.world.dt));
+            double tx = 0.0, ty = 0.0;
+            f.world.truth(place, tx, ty);
+            worst = std::max(worst, std::hypot(x.x - tx, x.y - ty));
+        }
+        return worst;
+    };
+    const double merged = worst_error(f.a->map().experiences()), alone = worst_error(f.solo_a->map().experiences());
+    RecordProperty("worst_merged_m", std::to_string(merged));
+    RecordProperty("worst_alone_m", std::to_string(alone));
+    EXPECT_LT(merged, alone + 0.25) << "merged " << merged << " m, A alone " << alone << " m";
+}
+
+TEST(Fleet, DeltasDeliveredAgainOrLateChangeNothing) {
+    Fleet f;
+    f.run(45);
+    ASSERT_TRUE(f.a->merged_with(1));
+    const std::uint64_t digest = structure_digest(f.a->map());
+    // Everything B ever made, again, from a fresh cursor over B's map.
+    std::vector<Delta> all;
+    DeltaCursor from_start;
+    collect_deltas(f.b->map(), 1, from_start, all);
+    ASSERT_GT(all.size(), 40u);
+    const std::uint64_t duplicates = f.a->counters().duplicates;
+    for (const Delta& d : all) f.a->receive(d);
+    f.a->idle();
+    EXPECT_EQ(structure_digest(f.a->map()), digest);
+    EXPECT_EQ(f.a->counters().duplicates, duplicates + all.size());
+}
+
+TEST(Fleet, ASingleMatchNeverMerges) {
+    // B learns one of A's places among views of its own: one match, no run.
+    LoopWorld world;
+    const Params params = LoopWorld::params();
+    FleetParams fleet;
+    fleet.confirm_m = 0.0;
+    FleetMember a(params, 0, world.width, world.height, fleet), b(params, 1, world.width, world.height, fleet);
+    LoopWorld other;
+    for (int k = 0; k < other.places; ++k) other.views[static_cast<std::size_t>(k)] = testing::random_image(32, 8, 5000 + k);
+    const Odometry odo = world.odometry();
+    for (int i = 0; i < 40; ++i) {
+        const Image fa = world.frame(i);
+        a.process(fa.view(), i * world.dt, &odo);
+        std::vector<Delta> out;
+        a.publish(out);
+        for (const Delta& d : out) b.receive(d);
+        // B sees A's place 5 once, at its frame 30; elsewhere its own world.
+        const Image fb = i == 30 ? world.frame(5) : other.frame(i);
+        b.process(fb.view(), i * world.dt, &odo);
+    }
+    EXPECT_FALSE(b.merged_with(0));
+    EXPECT_TRUE(b.merges().empty());
+}
+
+}  // namespace
+}  // namespace ratslam

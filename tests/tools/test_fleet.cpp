@@ -1,0 +1,197 @@
+// `ratslam fleet`: robots mapping at the same time, sharing only deltas,
+// merging on the fly. Each must merge where the paths really share a place,
+// end with the same structure as its peers, and an aliased world must not
+// merge falsely.
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "tool_test_util.hpp"
+
+namespace ratslam::tools_test {
+namespace {
+
+using ::testing::HasSubstr;
+
+struct FleetRun {
+    RunResult run;
+    nlohmann::json fleet;
+    fs::path sim, out;
+};
+
+FleetRun run_fleet(const TempDir& t, const std::string& scenario, const std::vector<std::string>& robots, int seed = 1) {
+    FleetRun f;
+    f.sim = t / "sim";
+    f.out = t / "fleet";
+    RunResult r = run_ratslam({"sim", scenario, "--out", f.sim.string(), "--seed", std::to_string(seed)}, t / "logs");
+    EXPECT_EQ(r.code, 0) << r.err;
+    std::vector<std::string> args = {"fleet"};
+    for (const std::string& robot : robots) args.push_back((f.sim / robot).string());
+    args.insert(args.end(), {"--out", f.out.string()});
+    f.run = run_ratslam(args, t / "logs");
+    if (f.run.code == 0) f.fleet = read_json(f.out / "fleet.json");
+    return f;
+}
+
+// True distance between the two experiences a merge matched (robot i drives
+// robots[i]).
+double merge_place_error(const FleetRun& f, const nlohmann::json& merge, const std::vector<std::string>& robots) {
+    const nlohmann::json& own = merge.at("own_experience");
+    const nlohmann::json& peer = merge.at("peer_experience");
+    const auto a = truth_position(f.sim / robots.at(own.at(0).get<std::size_t>()), own.at(2).get<double>());
+    const auto b = truth_position(f.sim / robots.at(peer.at(0).get<std::size_t>()), peer.at(2).get<double>());
+    return std::hypot(a.first - b.first, a.second - b.second);
+}
+
+nlohmann::json experience_eval(const TempDir& t, const std::vector<std::string>& args, const std::string& name) {
+    std::vector<std::string> all = {"eval"};
+    all.insert(all.end(), args.begin(), args.end());
+    all.insert(all.end(), {"--json", (t / (name + ".json")).string()});
+    const RunResult r = run_ratslam(all, t / "logs");
+    EXPECT_EQ(r.code, 0) << r.err;
+    return read_json(t / (name + ".json")).at("experience_map");
+}
+
+double rmse(const nlohmann::json& e) { return e.at("ate_se2").at("rmse").get<double>(); }
+
+double part_rmse(const nlohmann::json& e, int robot) {
+    for (const auto& r : e.at("robots"))
+        if (r.at("robot").get<int>() == robot) return r.at("rmse_own_alignment").get<double>();
+    return -1.0;
+}
+
+TEST(ToolsFleet, CircleRobotsMergeWhereTheyMeetAndEndWithOneStructure) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build";
+#endif
+    TempDir t;
+    const std::vector<std::string> robots = {"A", "B"};
+    const FleetRun f = run_fleet(t, "circle", robots);
+    ASSERT_EQ(f.run.code, 0) << f.run.err;
+    EXPECT_THAT(f.run.err, HasSubstr("merged robot"));
+    EXPECT_TRUE(f.fleet.at("converged").get<bool>());
+    const nlohmann::json& rs = f.fleet.at("robots");
+    ASSERT_EQ(rs.size(), 2u);
+    EXPECT_EQ(rs[0].at("digest"), rs[1].at("digest"));
+    for (const auto& r : rs) {
+        ASSERT_EQ(r.at("merges").size(), 1u) << r.at("name");
+        const double err = merge_place_error(f, r.at("merges")[0], robots);
+        RecordProperty("merge_place_error_m_" + r.at("name").get<std::string>(), std::to_string(err));
+        EXPECT_LT(err, 1.0) << r.at("name") << " merged on views of different places";
+    }
+
+    // Each robot's map holds both robots' experiences; against the truth it
+    // is close to the single robot's map of the same route, and B's
+    // experiences correct A's part (A alone drifts).
+    const fs::path logs = t / "logs";
+    RunResult r = run_ratslam({"replay", (f.sim / "single").string(), "--out", (t / "single").string(), "--quiet",
+                               "--no-progress"},
+                              logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    r = run_ratslam({"replay", (f.sim / "A").string(), "--out", (t / "alone").string(), "--quiet", "--no-progress"},
+                    logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const nlohmann::json single =
+        experience_eval(t, {(t / "single").string(), "--truth", (f.sim / "single").string()}, "single");
+    const nlohmann::json alone = experience_eval(t, {(t / "alone").string(), "--truth", (f.sim / "A").string()}, "alone");
+    const nlohmann::json merged = experience_eval(
+        t, {(f.out / "A").string(), "--truth", (f.sim / "A").string(), "--truth-of", "1=" + (f.sim / "B").string()},
+        "merged");
+    RecordProperty("single_rmse", std::to_string(rmse(single)));
+    RecordProperty("fleet_rmse", std::to_string(rmse(merged)));
+    // Measured 0.066 m against 0.056 m (+17%): the fleet merges from half a
+    // map, so it is held to 25% here (the sequential session is within 10%).
+    EXPECT_LE(rmse(merged), 1.25 * rmse(single)) << "fleet " << rmse(merged) << " m, single " << rmse(single) << " m";
+    const double a_after = part_rmse(merged, 0);
+    ASSERT_GE(a_after, 0.0);
+    EXPECT_LT(a_after, 0.8 * rmse(alone)) << "A's part " << rmse(alone) << " m alone, " << a_after << " m after";
+}
+
+TEST(ToolsFleet, LabFleetMapIsWithinTenPercentOfTheSingleRobot) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build";
+#endif
+    TempDir t;
+    const std::vector<std::string> robots = {"A", "B"};
+    const FleetRun f = run_fleet(t, "lab", robots);
+    ASSERT_EQ(f.run.code, 0) << f.run.err;
+    EXPECT_TRUE(f.fleet.at("converged").get<bool>());
+    for (const auto& r : f.fleet.at("robots")) {
+        ASSERT_EQ(r.at("merges").size(), 1u);
+        EXPECT_LT(merge_place_error(f, r.at("merges")[0], robots), 1.0);
+    }
+    const RunResult r = run_ratslam({"replay", (f.sim / "single").string(), "--out", (t / "single").string(),
+                                     "--quiet", "--no-progress"},
+                                    t / "logs");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const nlohmann::json single =
+        experience_eval(t, {(t / "single").string(), "--truth", (f.sim / "single").string()}, "single");
+    for (const std::string robot : {"A", "B"}) {
+        const std::string other = robot == "A" ? "1=" + (f.sim / "B").string() : "0=" + (f.sim / "A").string();
+        const nlohmann::json merged = experience_eval(
+            t, {(f.out / robot).string(), "--truth", (f.sim / robot).string(), "--truth-of", other}, "merged" + robot);
+        RecordProperty("fleet_rmse_" + robot, std::to_string(rmse(merged)));
+        EXPECT_LE(rmse(merged), 1.1 * rmse(single)) << robot << ": fleet " << rmse(merged) << " m, single "
+                                                     << rmse(single) << " m";
+    }
+}
+
+TEST(ToolsFleet, AliasedWorldDoesNotMergeFalsely) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build";
+#endif
+    TempDir t;
+    const std::vector<std::string> robots = {"A", "B"};
+    const FleetRun f = run_fleet(t, "aliased", robots);
+    ASSERT_EQ(f.run.code, 0) << f.run.err;
+    for (const auto& r : f.fleet.at("robots"))
+        for (const auto& m : r.at("merges")) EXPECT_LT(merge_place_error(f, m, robots), 1.0) << "a false merge";
+}
+
+TEST(ToolsFleet, BadInputIsRefusedAndWritesNothing) {
+    TempDir t;
+    const fs::path logs = t / "logs";
+    const fs::path a = simulate_loop(t / "sim", 1);
+    ASSERT_FALSE(a.empty());
+    RunResult r = run_ratslam({"fleet", a.string(), "--out", (t / "o").string()}, logs);
+    EXPECT_EQ(r.code, 2) << "one robot is no fleet";
+    r = run_ratslam({"fleet", a.string(), (t / "missing").string(), "--out", (t / "o").string()}, logs);
+    EXPECT_EQ(r.code, 1);
+    EXPECT_THAT(r.err, HasSubstr("missing"));
+    r = run_ratslam({"fleet", a.string(), a.string(), "--latency", "-1"}, logs);
+    EXPECT_EQ(r.code, 2);
+    r = run_ratslam({"fleet", a.string(), a.string(), "--merge-matches", "0"}, logs);
+    EXPECT_EQ(r.code, 2);
+    EXPECT_FALSE(fs::exists(t / "o"));
+}
+
+TEST(ToolsFleet, TheSameRecordingTwiceMergesAtOnceOntoItself) {
+    // Two robots driving the same recording see each other's places the
+    // moment they are learned: the merge transform is the identity.
+    TempDir t;
+    const fs::path a = simulate_loop(t / "sim", 1);
+    ASSERT_FALSE(a.empty());
+    const RunResult r = run_ratslam({"fleet", a.string(), a.string(), "--out", (t / "o").string()}, t / "logs");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const nlohmann::json j = read_json(t / "o" / "fleet.json");
+    EXPECT_TRUE(j.at("converged").get<bool>());
+    ASSERT_EQ(j.at("robots").size(), 2u);
+    EXPECT_EQ(j.at("robots")[1].at("name"), "A_1");
+    for (const auto& robot : j.at("robots")) {
+        ASSERT_FALSE(robot.at("merges").empty());
+        const nlohmann::json& g = robot.at("merges")[0].at("g");
+        EXPECT_NEAR(g.at("tx").get<double>(), 0.0, 0.3);
+        EXPECT_NEAR(g.at("ty").get<double>(), 0.0, 0.3);
+        EXPECT_NEAR(g.at("rot").get<double>(), 0.0, 0.1);
+    }
+    for (const char* file : {"map.rsm", "experiences.csv", "links.csv", "trajectory.tum", "summary.json"}) {
+        EXPECT_TRUE(fs::exists(t / "o" / "A" / file)) << file;
+        EXPECT_TRUE(fs::exists(t / "o" / "A_1" / file)) << file;
+    }
+}
+
+}  // namespace
+}  // namespace ratslam::tools_test

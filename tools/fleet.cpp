@@ -1,0 +1,443 @@
+#include "fleet.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <deque>
+#include <filesystem>
+#include <memory>
+#include <sstream>
+
+#include "ratslam/map_file.hpp"
+#include "ratslam_io/config.hpp"
+#include "ratslam_io/files.hpp"
+#include "ratslam_io/frame_source.hpp"
+#include "replay.hpp"
+#include <nlohmann/json.hpp>
+
+namespace ratslam::tools {
+
+namespace {
+
+constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+
+// One robot of the run: its recording, its engine, what it has been through.
+struct Player {
+    std::string name;
+    std::unique_ptr<io::FrameSource> source;
+    std::unique_ptr<FleetMember> member;
+    io::Frame frame;     // the next frame, when `has_frame`
+    bool has_frame = false;
+    std::vector<double> times;
+    std::vector<RelativePose> poses;
+    std::vector<ClosureRecord> closures;
+    std::size_t merges_reported = 0;
+};
+
+// A published delta on its way: it owns its template's pixels, since the
+// sender's map may change before the delta is delivered.
+struct Message {
+    Delta delta;
+    std::vector<std::uint8_t> pixels;
+    std::size_t from = 0;
+    double deliver_at = 0.0;
+};
+
+std::size_t delta_size(const Delta& d) {
+    // What the exchange carries before compression: ids and fields, and a
+    // template's pixels. An estimate for the summary, not the wire format.
+    switch (d.kind) {
+        case DeltaKind::Template: return 6 + 16 + d.templ.cells;
+        case DeltaKind::Experience: return 6 + 6 + 24 + 12 + 8;
+        case DeltaKind::Link: return 6 + 12 + 32;
+        case DeltaKind::Merge: return 6 + 2 + 40 + 24;
+    }
+    return 0;
+}
+
+std::string name_of(const std::string& dataset) {
+    std::filesystem::path p(dataset);
+    if (p.filename().empty()) p = p.parent_path();
+    return p.filename().string();
+}
+
+bool advance(Player& p, std::string& error) {
+    p.has_frame = p.source->next(p.frame, error);
+    return p.has_frame || error.empty();
+}
+
+void deliver(Message& m, std::vector<Player>& players) {
+    if (m.delta.kind == DeltaKind::Template) m.delta.templ.pixels = m.pixels.data();
+    for (std::size_t r = 0; r < players.size(); ++r)
+        if (r != m.from) players[r].member->receive(m.delta);
+}
+
+// Queues what `p` published since it last did.
+void send(Player& p, std::size_t from, double deliver_at, std::deque<Message>& in_flight,
+          std::vector<Delta>& published, FleetSummary& s) {
+    published.clear();
+    p.member->publish(published);
+    for (const Delta& d : published) {
+        Message m;
+        m.delta = d;
+        if (d.kind == DeltaKind::Template) m.pixels.assign(d.templ.pixels, d.templ.pixels + d.templ.cells);
+        m.from = from;
+        m.deliver_at = deliver_at;
+        in_flight.push_back(std::move(m));
+        ++s.deltas;
+        s.delta_bytes += delta_size(d);
+    }
+}
+
+void report_merges(Player& p, bool quiet) {
+    const std::vector<FleetMerge>& merges = p.member->merges();
+    for (; p.merges_reported < merges.size(); ++p.merges_reported) {
+        const FleetMerge& m = merges[p.merges_reported];
+        if (quiet) continue;
+        std::fprintf(stderr,
+                     "ratslam fleet: robot %u (%s) merged robot %u at its frame %llu (t %.2f s, at %.2f,%.2f): %s; "
+                     "%u joins; overlap %u places agree, %u disagree; g = (%.3f m, %.3f m, %.1f deg)\n",
+                     p.member->id(), p.name.c_str(), m.peer, static_cast<unsigned long long>(m.frame), m.t, m.x, m.y,
+                     m.via == p.member->id() ? ("own evidence, " + std::to_string(m.evidence) + " matches").c_str()
+                                             : ("robot " + std::to_string(m.via) + "'s merge event").c_str(),
+                     m.joins, m.overlap_agreeing, m.overlap_disagreeing, m.transform.tx, m.transform.ty, m.transform.rot * kRadToDeg);
+    }
+}
+
+nlohmann::ordered_json robot_json(const FleetRobotSummary& r) {
+        nlohmann::ordered_json jr;
+        jr["name"] = r.name;
+        jr["robot_id"] = r.id;
+        jr["frames"] = r.frames;
+        jr["templates"] = r.templates;
+        jr["experiences"] = r.experiences;
+        jr["links"] = r.links;
+        jr["loop_closures"] = r.loop_closures;
+        jr["rejected_matches"] = r.rejected_matches;
+        char digest[20];
+        std::snprintf(digest, sizeof digest, "%016llx", static_cast<unsigned long long>(r.digest));
+        jr["digest"] = digest;
+        jr["deltas"] = {{"applied", r.counters.applied},       {"duplicates", r.counters.duplicates},
+                        {"pending", r.counters.pending},       {"pending_dropped", r.counters.pending_dropped},
+                        {"full", r.counters.full},             {"invalid", r.counters.invalid},
+                        {"merges_cancelled", r.counters.merges_cancelled},
+                        {"peers_refused", r.counters.peers_refused}};
+        nlohmann::ordered_json merges = nlohmann::ordered_json::array();
+        for (const FleetMerge& m : r.merges)
+            merges.push_back({{"peer", m.peer},
+                              {"via", m.via},
+                              {"frame", m.frame},
+                              {"t", m.t},
+                              {"x", m.x},
+                              {"y", m.y},
+                              {"own_experience", {m.own_experience.robot, m.own_experience.seq, m.own_experience_t}},
+                              {"peer_experience", {m.peer_experience.robot, m.peer_experience.seq, m.peer_experience_t}},
+                              {"evidence", m.evidence},
+                              {"joins", m.joins},
+                              {"overlap", {{"agreeing", m.overlap_agreeing}, {"disagreeing", m.overlap_disagreeing}}},
+                              {"g", {{"tx", m.transform.tx}, {"ty", m.transform.ty}, {"rot", m.transform.rot}}},
+                              {"f", {m.transform.dx, m.transform.dy, m.transform.dth}}});
+        jr["merges"] = merges;
+        return jr;
+}
+
+nlohmann::ordered_json summary_json(const FleetSummary& s, double latency) {
+    nlohmann::ordered_json j;
+    j["robots"] = nlohmann::ordered_json::array();
+    for (const FleetRobotSummary& r : s.robots) j["robots"].push_back(robot_json(r));
+    j["latency_s"] = latency;
+    j["deltas"] = s.deltas;
+    j["delta_bytes"] = s.delta_bytes;
+    j["converged"] = s.converged;
+    j["wall_s"] = s.wall_s;
+    return j;
+}
+
+bool write_outputs(const FleetOptions& o, const Params& params, const std::vector<Player>& players,
+                   const FleetSummary& s, int width, int height) {
+    std::string error;
+    std::ostringstream effective;
+    io::save_config_toml(params, effective);
+    for (std::size_t i = 0; i < players.size(); ++i) {
+        const Player& p = players[i];
+        const std::filesystem::path dir = std::filesystem::path(o.out_dir) / p.name;
+        if (!io::make_directories(dir.string(), error)) {
+            std::fprintf(stderr, "ratslam fleet: %s\n", error.c_str());
+            return false;
+        }
+        const SharedMap& map = p.member->map();
+        const std::vector<std::uint8_t> bytes = encode_map(p.member->robot(), width, height);
+        const std::pair<const char*, std::string> files[] = {
+            {"experiences.csv", experiences_csv(map)},
+            {"links.csv", links_csv(map)},
+            {"trajectory.tum", trajectory_tum(map, p.times, p.poses)},
+            {"loop_closures.csv", closures_csv(map, p.closures)},
+            {"summary.json", robot_json(s.robots[i]).dump(2) + "\n"},
+            {"config.toml", effective.str()},
+            {"map.rsm", std::string(bytes.begin(), bytes.end())},
+        };
+        for (const auto& [name, contents] : files)
+            if (!io::write_file_atomic((dir / name).string(), contents, error)) {
+                std::fprintf(stderr, "ratslam fleet: %s\n", error.c_str());
+                return false;
+            }
+    }
+    const std::string json = summary_json(s, o.latency_s).dump(2) + "\n";
+    if (!io::write_file_atomic((std::filesystem::path(o.out_dir) / "fleet.json").string(), json, error)) {
+        std::fprintf(stderr, "ratslam fleet: %s\n", error.c_str());
+        return false;
+    }
+    return true;
+}
+
+void print_summary(const FleetSummary& s) {
+    std::printf("%-10s %3s %7s %9s %11s %6s %8s  %-16s %s\n", "robot", "id", "frames", "templates", "experiences",
+                "links", "closures", "digest", "merged");
+    for (const FleetRobotSummary& r : s.robots) {
+        std::string merged;
+        for (const FleetMerge& m : r.merges)
+            merged += (merged.empty() ? "" : ", ") + std::to_string(m.peer) + "@" + std::to_string(m.frame) +
+                      (m.via == r.id ? "" : " via " + std::to_string(m.via));
+        std::printf("%-10s %3u %7zu %9u %11u %6u %8u  %016llx %s\n", r.name.c_str(), r.id, r.frames, r.templates,
+                    r.experiences, r.links, r.loop_closures, static_cast<unsigned long long>(r.digest),
+                    merged.empty() ? "-" : merged.c_str());
+    }
+    std::printf("deltas             %llu (%.1f kB before compression)\n", static_cast<unsigned long long>(s.deltas),
+                static_cast<double>(s.delta_bytes) / 1000.0);
+    std::printf("shared structure   %s\n", s.converged ? "identical on every robot (same digest)"
+                                                       : "not the same on every robot (see the digests)");
+    std::printf("wall time          %.3f s\n", s.wall_s);
+}
+
+void usage(std::FILE* f) {
+    std::fputs(
+        "usage: ratslam fleet DATASET DATASET... [--config FILE] [--out DIR] [--merge-matches N]\n"
+        "                     [--latency S] [--quiet]\n"
+        "  Plays the robots' recordings at the same time (interleaved by timestamp), robot i\n"
+        "  (id i, from 0) playing the i-th DATASET with its own engine. They share only the\n"
+        "  deltas they publish (templates, experiences, links, merge events); each merges a\n"
+        "  peer into its own frame on a run of consistent matches, or on a peer's merge event.\n"
+        "  --config  TOML or OpenRatSLAM INI; default the first DATASET's config.ini\n"
+        "  --out     per robot DIR/NAME/{map.rsm,experiences.csv,links.csv,trajectory.tum,config.toml}\n"
+        "            and DIR/fleet.json (merges, digests, counters)\n"
+        "  --merge-matches N  distinct consistent matches needed to merge (default 5)\n"
+        "  --confirm-m M      metres a run of evidence must stand before the merge (default 4)\n"
+        "  --latency S        seconds a delta takes to reach the peers (default 0)\n"
+        "  --settle-frames N  frames' worth of relaxation every robot does once all\n"
+        "                     recordings are over (default 50); a robot whose recording\n"
+        "                     ended earlier relaxes as each peer's frame comes in\n",
+        f);
+}
+
+}  // namespace
+
+int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
+    if (o.datasets.size() < 2) {
+        std::fprintf(stderr, "ratslam fleet: give at least two datasets\n");
+        return 2;
+    }
+    Params params;
+    io::GeneralConfig general;
+    std::string config_path, error;
+    if (!resolve_config(o.config, o.datasets.front(), params, general, config_path)) return 1;
+
+    std::vector<Player> players(o.datasets.size());
+    for (std::size_t i = 0; i < o.datasets.size(); ++i) {
+        Player& p = players[i];
+        p.name = name_of(o.datasets[i]);
+        for (std::size_t k = 0; k < i; ++k)
+            if (players[k].name == p.name) p.name += "_" + std::to_string(i);
+        p.source = io::open_frame_source(o.datasets[i], io::BagTopics{"", "", general.topic_root}, error);
+        if (!p.source) {
+            std::fprintf(stderr, "ratslam fleet: %s\n", error.c_str());
+            return 1;
+        }
+        if (!p.source->has_odometry()) {
+            std::fprintf(stderr, "ratslam fleet: %s: no odometry (fleet runs need wheel odometry)\n",
+                         o.datasets[i].c_str());
+            return 1;
+        }
+        if (p.source->width() != players[0].source->width() || p.source->height() != players[0].source->height()) {
+            std::fprintf(stderr, "ratslam fleet: %s: images are %dx%d, the first dataset's %dx%d\n",
+                         o.datasets[i].c_str(), p.source->width(), p.source->height(), players[0].source->width(),
+                         players[0].source->height());
+            return 1;
+        }
+    }
+    const int width = players[0].source->width(), height = players[0].source->height();
+    if (const ParamError pe = validate(params, width, height)) {
+        std::fprintf(stderr, "ratslam fleet: %s: key '%s' %s (images are %dx%d)\n",
+                     config_path.empty() ? "default configuration" : config_path.c_str(), pe.key, pe.message, width,
+                     height);
+        return 1;
+    }
+    FleetParams fleet = o.fleet;
+    fleet.max_peers = std::max<std::uint32_t>(fleet.max_peers, static_cast<std::uint32_t>(players.size() - 1));
+    for (std::size_t i = 0; i < players.size(); ++i) {
+        Player& p = players[i];
+        p.member = std::make_unique<FleetMember>(params, static_cast<std::uint16_t>(i), width, height, fleet);
+        p.times.reserve(p.source->size());
+        p.poses.reserve(p.source->size());
+        if (!advance(p, error)) {
+            std::fprintf(stderr, "ratslam fleet: %s\n", error.c_str());
+            return 1;
+        }
+    }
+
+    FleetSummary s;
+    std::deque<Message> in_flight;
+    std::vector<Delta> published;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (;;) {
+        // The robot whose next frame comes first (the lowest id on a tie).
+        Player* next = nullptr;
+        for (Player& p : players)
+            if (p.has_frame && (next == nullptr || p.frame.t < next->frame.t)) next = &p;
+        if (next == nullptr) break;
+        const double now = next->frame.t;
+        // Deliver what has arrived by now, in the order it was sent.
+        while (!in_flight.empty() && in_flight.front().deliver_at <= now) {
+            deliver(in_flight.front(), players);
+            in_flight.pop_front();
+        }
+        const io::Frame& f = next->frame;
+        const ImageView view{f.pixels.data(), f.width, f.height, f.width};
+        const Odometry wheel{f.vtrans, f.vrot};
+        const FrameResult r = next->member->process(view, f.t, &wheel);
+        next->times.push_back(f.t);
+        next->poses.push_back(next->member->robot().relative_pose());
+        if (r.loop_closure)
+            next->closures.push_back(ClosureRecord{f.t, f.index, r.closure_from, r.experience});
+        report_merges(*next, o.quiet);
+
+        // Every robot publishes: the one that moved, and any that merged
+        // on a delivered merge event.
+        for (std::size_t from = 0; from < players.size(); ++from)
+            send(players[from], from, now + o.latency_s, in_flight, published, s);
+        if (!advance(*next, error)) {
+            std::fprintf(stderr, "ratslam fleet: %s: %s\n", next->name.c_str(), error.c_str());
+            return 1;
+        }
+        // A robot whose recording is over is still on: its map relaxes as
+        // the others' deltas come in.
+        for (Player& p : players)
+            if (!p.has_frame && &p != next) p.member->idle();
+    }
+    // The recordings are over; what is still in flight arrives, and what
+    // that makes the robots publish (joins of a merge) in turn.
+    while (!in_flight.empty()) {
+        Message m = std::move(in_flight.front());
+        in_flight.pop_front();
+        deliver(m, players);
+        for (std::size_t from = 0; from < players.size(); ++from)
+            send(players[from], from, m.deliver_at, in_flight, published, s);
+    }
+    // Then every robot stands still for a while, as at the end of a run.
+    for (int k = 0; k < o.settle_frames; ++k)
+        for (Player& p : players) p.member->idle();
+    s.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+    for (Player& p : players) {
+        report_merges(p, o.quiet);
+        FleetRobotSummary r;
+        r.name = p.name;
+        r.id = p.member->id();
+        r.frames = p.times.size();
+        r.templates = p.member->map().templates().size();
+        r.experiences = p.member->map().experiences().size();
+        r.links = p.member->map().experiences().link_count();
+        r.loop_closures = static_cast<std::uint32_t>(p.closures.size());
+        r.merges = p.member->merges();
+        r.counters = p.member->counters();
+        r.rejected_matches = p.member->rejected_matches();
+        r.digest = structure_digest(p.member->map());
+        s.robots.push_back(r);
+    }
+    s.converged = true;
+    for (const FleetRobotSummary& r : s.robots) s.converged = s.converged && r.digest == s.robots.front().digest;
+
+    if (!o.out_dir.empty() && !write_outputs(o, params, players, s, width, height)) return 1;
+    if (!o.quiet) print_summary(s);
+    if (summary_out != nullptr) *summary_out = s;
+    return 0;
+}
+
+int fleet_main(int argc, char** argv) {
+    FleetOptions o;
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        auto value = [&](const char* name) -> const char* {
+            if (i + 1 >= argc) {
+                std::fprintf(stderr, "ratslam fleet: %s needs a value\n", name);
+                return nullptr;
+            }
+            return argv[++i];
+        };
+        if (a == "-h" || a == "--help") {
+            usage(stdout);
+            return 0;
+        } else if (a == "--config" || a == "--out") {
+            const char* v = value(a.c_str());
+            if (v == nullptr) return 2;
+            (a == "--config" ? o.config : o.out_dir) = v;
+        } else if (a == "--merge-matches") {
+            const char* v = value("--merge-matches");
+            if (v == nullptr) return 2;
+            char* end = nullptr;
+            const long k = std::strtol(v, &end, 10);
+            if (end == v || *end != '\0' || k < 1 || k > 1000) {
+                std::fprintf(stderr, "ratslam fleet: --merge-matches expects 1..1000, got '%s'\n", v);
+                return 2;
+            }
+            o.fleet.evidence.min_matches = static_cast<int>(k);
+        } else if (a == "--latency") {
+            const char* v = value("--latency");
+            if (v == nullptr) return 2;
+            char* end = nullptr;
+            const double s = std::strtod(v, &end);
+            if (end == v || *end != '\0' || !(s >= 0.0) || s > 3600.0) {
+                std::fprintf(stderr, "ratslam fleet: --latency expects seconds in 0..3600, got '%s'\n", v);
+                return 2;
+            }
+            o.latency_s = s;
+        } else if (a == "--confirm-m") {
+            const char* v = value("--confirm-m");
+            if (v == nullptr) return 2;
+            char* end = nullptr;
+            const double m = std::strtod(v, &end);
+            if (end == v || *end != '\0' || !(m >= 0.0) || m > 1000.0) {
+                std::fprintf(stderr, "ratslam fleet: --confirm-m expects metres in 0..1000, got '%s'\n", v);
+                return 2;
+            }
+            o.fleet.confirm_m = m;
+        } else if (a == "--settle-frames") {
+            const char* v = value("--settle-frames");
+            if (v == nullptr) return 2;
+            char* end = nullptr;
+            const long k = std::strtol(v, &end, 10);
+            if (end == v || *end != '\0' || k < 0 || k > 100000) {
+                std::fprintf(stderr, "ratslam fleet: --settle-frames expects 0..100000, got '%s'\n", v);
+                return 2;
+            }
+            o.settle_frames = static_cast<int>(k);
+        } else if (a == "--quiet") {
+            o.quiet = true;
+        } else if (!a.empty() && a[0] == '-') {
+            std::fprintf(stderr, "ratslam fleet: unknown option '%s'\n", a.c_str());
+            usage(stderr);
+            return 2;
+        } else {
+            o.datasets.push_back(a);
+        }
+    }
+    if (o.datasets.size() < 2) {
+        usage(stderr);
+        return 2;
+    }
+    return run_fleet(o);
+}
+
+}  // namespace ratslam::tools

@@ -1,0 +1,46 @@
+// `ratslam fleet`: several robots' recordings played at the same time in one
+// process, each robot with its own engine (FleetMember), sharing only through
+// the deltas they publish: the exchange the peer-to-peer network carries.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "ratslam/fleet.hpp"
+
+namespace ratslam::tools {
+
+struct FleetOptions {
+    std::vector<std::string> datasets;  // robot i (id i) plays datasets[i]
+    std::string config;                 // empty: the first dataset's config.ini, else defaults
+    std::string out_dir;                // empty: write nothing but the summary
+    FleetParams fleet;
+    double latency_s = 0.0;             // a delta reaches the peers this long after it was made
+    int settle_frames = 50;             // relaxation rounds after the recordings end
+    bool quiet = false;
+};
+
+struct FleetRobotSummary {
+    std::string name;                   // the dataset's directory name
+    std::uint16_t id = 0;
+    std::size_t frames = 0;
+    std::uint32_t templates = 0, experiences = 0, links = 0, loop_closures = 0;
+    std::vector<FleetMerge> merges;
+    FleetCounters counters;
+    std::uint32_t rejected_matches = 0;
+    std::uint64_t digest = 0;           // structure_digest of its final map
+};
+
+struct FleetSummary {
+    std::vector<FleetRobotSummary> robots;
+    std::uint64_t deltas = 0, delta_bytes = 0;  // published (template pixels counted raw)
+    bool converged = false;                     // every robot holds the same structure
+    double wall_s = 0.0;
+};
+
+// Returns the process exit code (0 ok, 1 bad input, 2 bad use).
+int run_fleet(const FleetOptions& options, FleetSummary* summary = nullptr);
+int fleet_main(int argc, char** argv);
+
+}  // namespace ratslam::tools
