@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "fleet.hpp"
 #include "merge_maps.hpp"
 #include "ratslam_eval/cli.hpp"
 #include "ratslam_eval/evaluate.hpp"
@@ -30,8 +31,8 @@ void usage(std::FILE* f) {
         "usage: ratslam demo [--scenario NAME] [--robot NAME] [--out DIR] [--seed N]\n"
         "  Brain-to-brain mapping on a simulated scenario (default: lab): robots A and B map\n"
         "  their parts; B maps on from A's map and merges where it sees A's places (sequential\n"
-        "  session), and A's and B's own maps are merged offline; both merged maps are\n"
-        "  evaluated against the ground truth beside the single robot that drives the whole\n"
+        "  session), A's and B's own maps are merged offline, and A and B map at the same\n"
+        "  time sharing deltas (fleet); the merged maps are evaluated against the ground truth beside the single robot that drives the whole\n"
         "  route, and plotted. With --robot NAME (or a scenario without robots A and B), one\n"
         "  recording is mapped, evaluated and plotted instead. Everything lands in DIR\n"
         "  (default: out/demo).\n",
@@ -103,11 +104,29 @@ int brain_to_brain(const std::filesystem::path& root, const std::string& scenari
         rc != 0)
         return rc;
 
+    step("fleet: A and B map at the same time, sharing deltas, and merge on the fly");
+    FleetOptions fo;
+    fo.datasets = {a, b};
+    fo.out_dir = (root / "fleet").string();
+    fo.quiet = true;
+    FleetSummary fleet;
+    if (int rc = run_fleet(fo, &fleet); rc != 0) return rc;
+    for (const FleetRobotSummary& r : fleet.robots)
+        for (const FleetMerge& m : r.merges)
+            std::printf("robot %s merged robot %u at its frame %llu (t %.2f s) on %s; %u of the peer's places agree, "
+                        "%u disagree\n",
+                        r.name.c_str(), m.peer, static_cast<unsigned long long>(m.frame), m.t,
+                        m.via == r.id ? "its own evidence" : "its peer's merge event", m.overlap_agreeing,
+                        m.overlap_disagreeing);
+    std::printf("both robots hold %s structure\n", fleet.converged ? "the same" : "a different");
+    const std::string fleet_a = (root / "fleet" / "A").string();
+
     step("evaluate: every experience against its robot's ground truth, one alignment per map");
     const eval::ExperienceEval e_single = evaluate_map(map_single, single, {});
     const eval::ExperienceEval e_a = evaluate_map(map_a, a, {});
     const eval::ExperienceEval e_seq = evaluate_map(seq, b, {{0, a}});
     const eval::ExperienceEval e_off = evaluate_map(off, a, {{1, b}});
+    const eval::ExperienceEval e_fleet = evaluate_map(fleet_a, a, {{1, b}});
     const double s = e_single.ate_se2.position.rmse;
     std::printf("  %-34s %12s %10s %12s\n", "map", "experiences", "rmse (m)", "vs single");
     auto row = [&](const char* name, const eval::ExperienceEval& e) {
@@ -117,8 +136,9 @@ int brain_to_brain(const std::filesystem::path& root, const std::string& scenari
     row("single robot, whole route", e_single);
     row("A and B, sequential session", e_seq);
     row("A and B, offline merge", e_off);
-    std::printf("  robot A's part, aligned alone: %.3f m in A's map, %.3f m sequential, %.3f m offline\n",
-                e_a.ate_se2.position.rmse, own_part(e_seq, 0), own_part(e_off, 0));
+    row("A and B at the same time (fleet)", e_fleet);
+    std::printf("  robot A's part, aligned alone: %.3f m in A's map, %.3f m sequential, %.3f m offline, %.3f m fleet\n",
+                e_a.ate_se2.position.rmse, own_part(e_seq, 0), own_part(e_off, 0), own_part(e_fleet, 0));
 
     step("plot");
     if (int rc = plot(map_single, (root / "map-single.png").string(),
@@ -131,6 +151,10 @@ int brain_to_brain(const std::filesystem::path& root, const std::string& scenari
         return rc;
     if (int rc = plot(off, (root / "map-AB-offline.png").string(),
                       "Brain-to-brain: " + scenario + ", A's and B's maps merged offline");
+        rc != 0)
+        return rc;
+    if (int rc = plot(fleet_a, (root / "map-AB-fleet.png").string(),
+                      "Brain-to-brain: " + scenario + ", A and B at the same time (A's map)");
         rc != 0)
         return rc;
     step("done: " + root.string());

@@ -179,14 +179,16 @@ TEST(ToolsDemo, TheMainJobMapsMergesEvaluatesAndPlotsBrainToBrain) {
     ASSERT_EQ(r.code, 0) << r.err;
     EXPECT_THAT(r.out, HasSubstr("B merged into A's map at its frame"));
     EXPECT_THAT(r.out, HasSubstr("merged robot 1's map into robot 0's"));
-    for (const char* row : {"single robot, whole route", "A and B, sequential session", "A and B, offline merge"})
+    EXPECT_THAT(r.out, HasSubstr("both robots hold the same structure"));
+    for (const char* row : {"single robot, whole route", "A and B, sequential session", "A and B, offline merge",
+                            "A and B at the same time (fleet)"})
         EXPECT_THAT(r.out, HasSubstr(row));
-    for (const char* png : {"map-single.png", "map-AB-sequential.png", "map-AB-offline.png"}) {
+    for (const char* png : {"map-single.png", "map-AB-sequential.png", "map-AB-offline.png", "map-AB-fleet.png"}) {
         EXPECT_TRUE(fs::is_regular_file(out / png)) << png;
         EXPECT_GT(fs::file_size(out / png), 1000u) << png;
     }
     // Both merged maps hold both robots' experiences.
-    for (const char* dir : {"map-AB-sequential", "map-AB-offline"}) {
+    for (const char* dir : {"map-AB-sequential", "map-AB-offline", "fleet/A", "fleet/B"}) {
         std::set<std::string> robots;
         const std::vector<std::string> lines = read_lines(out / dir / "experiences.csv");
         for (std::size_t i = 1; i < lines.size(); ++i) {
