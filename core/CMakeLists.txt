@@ -8,6 +8,8 @@ add_library(ratslam_core STATIC
   src/merge_evidence.cpp
   src/params.cpp
   src/pose_cells.cpp
-  src/visual_odometry.cpp)
+  src/visual_odometry.cpp
+  src/worker_pool.cpp)
 target_include_directories(ratslam_core PUBLIC include)
-target_link_libraries(ratslam_core PRIVATE ratslam_flags)
+find_package(Threads REQUIRED)
+target_link_libraries(ratslam_core PUBLIC Threads::Threads PRIVATE ratslam_flags)

@@ -4,6 +4,9 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <thread>
+
+#include "ratslam/worker_pool.hpp"
 
 namespace ratslam {
 
@@ -14,6 +17,12 @@ constexpr float kPi = 3.14159265358979323846f;
 // OpenRatSLAM skips stored templates whose mean differs from the current one
 // by more than the match threshold plus this margin.
 constexpr float kMeanFilterMargin = 0.005f;
+
+// vt_match_threads as a thread count: 0 = one per core, within [1, 64].
+unsigned resolve_threads(int threads) {
+    if (threads == 0) threads = static_cast<int>(std::min(std::thread::hardware_concurrency(), 64u));
+    return static_cast<unsigned>(std::clamp(threads, 1, kMaxMatchThreads));
+}
 
 int resolve_max(int max_value, int full) { return max_value < 0 ? full : std::min(max_value, full); }
 
@@ -60,7 +69,8 @@ LocalView::LocalView(const LocalViewParams& params, int image_width, int image_h
       panoramic_(params.vt_panoramic != 0),
       work_(static_cast<std::size_t>(tx_ * ty_)),
       patch_(static_cast<std::size_t>(tx_ * ty_)),
-      current_(static_cast<std::size_t>(tx_ * ty_)) {}
+      current_(static_cast<std::size_t>(tx_ * ty_)),
+      pool_(resolve_threads(params.vt_match_threads)) {}
 
 void LocalView::make_template(const ImageView& image) {
     // Block averages, leftovers at the right and bottom dropped (OpenRatSLAM).
@@ -191,30 +201,55 @@ bool LocalView::passes_mean_filter(float view_mean, float stored_mean) const {
 }
 
 template <typename Sad>
-ViewMatch LocalView::match_with(const std::uint8_t* view, float view_mean, const TemplateStore& store, Sad sad) const {
-    ViewMatch best;
-    const int width = panoramic_ ? tx_ : tx_ - 2 * p_.vt_shift_match;
-    const float norm = 255.0f * static_cast<float>(width * ty_);
-    std::uint32_t best_sad = 0xFFFFFFFFu;
-    int best_offset = 0;
+LocalView::RangeBest LocalView::match_range(const std::uint8_t* view, float view_mean, const TemplateStore& store,
+                                            std::uint32_t begin, std::uint32_t end,
+                                            std::atomic<std::uint32_t>* shared, Sad sad) const {
+    RangeBest best;
     const int offsets = offset_count();
-    for (std::uint32_t t = 0; t < store.size(); ++t) {
+    for (std::uint32_t t = begin; t < end; ++t) {
         if (!passes_mean_filter(view_mean, store.info(t).mean)) continue;
         const std::uint8_t* stored = store.pixels(t);
         for (int k = 0; k < offsets; ++k) {
             const int offset = offset_value(k);
             // Strictly better only: the first minimum wins, so early exit at
             // ">= best" gives the same answer as the exhaustive search.
-            const std::uint32_t total = sad_at(view, stored, offset, best_sad == 0 ? 0 : best_sad - 1, sad);
-            if (total < best_sad) {
-                best_sad = total;
+            std::uint32_t give_up_above = best.sad == 0 ? 0 : best.sad - 1;
+            // Another range's best so far: a SAD above it cannot win, one equal
+            // to it still can (an earlier range wins a tie), so the bound
+            // admits ties with it. Any value read is a complete SAD of some
+            // template, never below the overall minimum, so the template that
+            // wins overall is never cut short in its own range.
+            std::uint32_t others = 0xFFFFFFFFu;
+            if (shared != nullptr) {
+                others = shared->load(std::memory_order_relaxed);
+                if (others < give_up_above) give_up_above = others;
+            }
+            const std::uint32_t total = sad_at(view, stored, offset, give_up_above, sad);
+            // total <= give_up_above: it ran to the end (a complete SAD).
+            if (total < best.sad && total <= others) {
+                best.sad = total;
                 best.index = t;
-                best_offset = offset;
+                best.offset = offset;
+                if (shared != nullptr) {
+                    std::uint32_t seen = others;
+                    while (total < seen &&
+                           !shared->compare_exchange_weak(seen, total, std::memory_order_relaxed)) {
+                    }
+                }
             }
         }
     }
-    if (best.index == kNone) return best;
-    best.error = static_cast<float>(best_sad) / norm;
+    return best;
+}
+
+ViewMatch LocalView::finish(const RangeBest& range) const {
+    ViewMatch best;
+    if (range.index == kNone) return best;
+    const int width = panoramic_ ? tx_ : tx_ - 2 * p_.vt_shift_match;
+    const float norm = 255.0f * static_cast<float>(width * ty_);
+    best.index = range.index;
+    best.error = static_cast<float>(range.sad) / norm;
+    const int best_offset = range.offset;
     if (panoramic_) {
         // Columns run clockwise (left to right as seen), 360 degrees across the
         // width: a view turned left by a moves the scene right by a*X/2pi.
@@ -231,9 +266,82 @@ ViewMatch LocalView::match_with(const std::uint8_t* view, float view_mean, const
     return best;
 }
 
+namespace {
+
+// One parallel match: what every part reads, and a slot per part for its
+// range's best. Lives on the caller's stack for the duration of run().
+template <typename Sad, typename RangeBest>
+struct ParallelMatch {
+    ParallelMatch(const LocalView* l, const std::uint8_t* v, float mean, const TemplateStore* s, Sad k, unsigned n)
+        : lv(l), view(v), view_mean(mean), store(s), sad(k), parts(n) {}
+    const LocalView* lv;
+    const std::uint8_t* view;
+    float view_mean;
+    const TemplateStore* store;
+    Sad sad;
+    unsigned parts;
+    std::atomic<std::uint32_t> shared{0xFFFFFFFFu};
+    RangeBest results[kMaxMatchThreads];
+};
+
+// Part p of `parts` searches templates [n p / parts, n (p + 1) / parts):
+// fixed contiguous ranges in store order, which depend only on n and parts.
+std::uint32_t range_start(std::uint32_t n, unsigned part, unsigned parts) {
+    return static_cast<std::uint32_t>(static_cast<std::uint64_t>(n) * part / parts);
+}
+
+}  // namespace
+
+template <typename Sad>
+void LocalView::match_part(void* context, unsigned part) noexcept {
+    auto& job = *static_cast<ParallelMatch<Sad, RangeBest>*>(context);
+    const std::uint32_t n = job.store->size();
+    job.results[part] = job.lv->match_range(job.view, job.view_mean, *job.store, range_start(n, part, job.parts),
+                                            range_start(n, part + 1, job.parts), &job.shared, job.sad);
+}
+
+template <typename Sad>
+ViewMatch LocalView::match_with(const std::uint8_t* view, float view_mean, const TemplateStore& store, Sad sad) const {
+    WorkerPool* pool = pool_.get();
+    if (pool != nullptr && store.size() > 0) {
+        ParallelMatch<Sad, RangeBest> job(this, view, view_mean, &store, sad, pool->parts());
+        if (pool->run(&LocalView::match_part<Sad>, &job)) {
+            // Reduce in range order, strictly better only: the earliest range
+            // wins a tie, as the earliest template does in one thread.
+            RangeBest best;
+            for (unsigned p = 0; p < job.parts; ++p)
+                if (job.results[p].index != kNone && job.results[p].sad < best.sad) best = job.results[p];
+            return finish(best);
+        }
+        // Another thread is matching with this pool right now: one thread.
+    }
+    return finish(match_range(view, view_mean, store, 0, store.size(), nullptr, sad));
+}
+
 ViewMatch LocalView::match(const std::uint8_t* view, float view_mean, const TemplateStore& store) const {
     if (kernel_ == SadKernel::scalar) return match_with(view, view_mean, store, ScalarSad{});
     return match_with(view, view_mean, store, VectorSad{});
 }
+
+void LocalView::set_match_threads(int threads) {
+    const unsigned parts = resolve_threads(threads);
+    if (parts != pool_.parts()) pool_ = MatchPoolHandle(parts);
+}
+
+MatchPoolHandle::MatchPoolHandle(unsigned parts) {
+    if (parts > 1) pool_ = std::make_unique<WorkerPool>(parts);
+}
+MatchPoolHandle::MatchPoolHandle(const MatchPoolHandle& other) : MatchPoolHandle(other.parts()) {}
+MatchPoolHandle& MatchPoolHandle::operator=(const MatchPoolHandle& other) {
+    if (this != &other && parts() != other.parts()) {
+        pool_.reset();
+        if (other.parts() > 1) pool_ = std::make_unique<WorkerPool>(other.parts());
+    }
+    return *this;
+}
+MatchPoolHandle::MatchPoolHandle(MatchPoolHandle&& other) noexcept = default;
+MatchPoolHandle& MatchPoolHandle::operator=(MatchPoolHandle&& other) noexcept = default;
+MatchPoolHandle::~MatchPoolHandle() = default;
+unsigned MatchPoolHandle::parts() const { return pool_ ? pool_->parts() : 1u; }
 
 }  // namespace ratslam

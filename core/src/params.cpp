@@ -16,6 +16,8 @@ ParamError validate(const Params& p, int image_width, int image_height) {
     if (lv.vt_normalisation < 0) return {"vt_normalisation", "must not be negative"};
     if (lv.vt_patch_normalise < 0) return {"vt_patch_normalise", "must not be negative"};
     if (lv.vt_max_templates < 1) return {"vt_max_templates", "must be at least 1"};
+    if (lv.vt_match_threads < 0 || lv.vt_match_threads > kMaxMatchThreads)
+        return {"vt_match_threads", "must be between 0 and 64"};
     if (lv.vt_panoramic == 0 && 2 * lv.vt_shift_match >= lv.template_x_size)
         return {"vt_shift_match", "must be less than half of template_x_size (forward camera)"};
 

@@ -119,6 +119,10 @@ const ConfigKey kKeys[] = {
             "1 = panoramic camera: circular matching that yields a relative heading"),
     u32_key("vt_max_templates", kRatslam, &lv_field<&LV::vt_max_templates>, 1,
             "capacity of the template arena (see \"When an arena is full\")", kOurs),
+    int_key("vt_match_threads", kRatslam, &lv_field<&LV::vt_match_threads>, 0, kMaxMatchThreads,
+            "threads that match a frame against the templates, 0 = one per core; the result "
+            "does not depend on it (see \"Matching on several threads\")",
+            kOurs),
 
     // Pose cells.
     int_key("pc_dim_xy", kRatslam, &pc_field<&PC::pc_dim_xy>, 3, kIntMax,

@@ -8,7 +8,8 @@ ratslam_add_test(core_tests
   test_visual_odometry.cpp
   test_sad.cpp
   test_pose_cells_convolution.cpp
-  test_bounded_relaxation.cpp)
+  test_bounded_relaxation.cpp
+  test_match_threads.cpp)
 target_link_libraries(core_tests PRIVATE ratslam_core)
 
 # Replaces the global allocator to count allocations: its own executable.

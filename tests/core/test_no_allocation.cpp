@@ -32,11 +32,14 @@ namespace {
 using testing::Image;
 using testing::LoopWorld;
 
-void drive_without_allocating(bool visual_odometry) {
+void drive_without_allocating(bool visual_odometry, int match_threads = 1) {
     LoopWorld world;
     world.odo_scale = 1.05;
     world.vrot_bias = 0.04;
-    auto engine = std::make_unique<Engine>(LoopWorld::params(), 0, world.width, world.height);
+    Params params = LoopWorld::params();
+    params.lv.vt_match_threads = match_threads;
+    auto engine = std::make_unique<Engine>(params, 0, world.width, world.height);
+    ASSERT_EQ(engine->robot().local_view().match_threads(), static_cast<unsigned>(match_threads));
     std::vector<Image> frames;
     for (int i = 0; i < 3 * world.places; ++i) frames.push_back(world.frame(i));
     const Odometry odo = world.odometry();
@@ -56,6 +59,9 @@ void drive_without_allocating(bool visual_odometry) {
 
 TEST(NoAllocation, FrameLoopWithWheelOdometry) { drive_without_allocating(false); }
 TEST(NoAllocation, FrameLoopWithVisualOdometry) { drive_without_allocating(true); }
+// Matching on three threads: the workers, started with the engine, do not
+// allocate per frame either (the counter sees every thread's allocations).
+TEST(NoAllocation, FrameLoopMatchingOnThreeThreads) { drive_without_allocating(false, 3); }
 
 TEST(NoAllocation, CounterSeesAllocations) {
     // The counter itself works (so a zero above means something).

@@ -392,6 +392,8 @@ TEST(ConfigErrors, Ini) {
              "2: key 'vt_match_threshold': expected a number >= 0, got '-0.1'"},
             {"zero cell size", "[ratslam]\npc_cell_x_size = 0\n",
              "2: key 'pc_cell_x_size': expected a number > 0, got '0'"},
+            {"too many match threads", "[ratslam]\nvt_match_threads = 65\n",
+             "2: key 'vt_match_threads': expected an integer in [0, 64], got '65'"},
             {"panoramic flag", "[ratslam]\nvt_panoramic = 2\n",
              "2: key 'vt_panoramic': expected 0 or 1, got '2'"},
             {"correction", "[ratslam]\nexp_correction = 1.5\n",

@@ -7,7 +7,9 @@
 // (panoramic camera, which also yields a relative heading).
 #pragma once
 
+#include <atomic>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "ratslam/ids.hpp"
@@ -67,8 +69,30 @@ struct ViewMatch {
     float relative_heading = 0.0f;  // current heading minus the template's (panoramic), rad
 };
 
+class WorkerPool;
+
+// Owns the worker threads of a LocalView that matches on several threads. A
+// copy starts a pool of its own of the same size (so copies never share
+// threads); a moved-from handle has none (its LocalView matches on one thread).
+class MatchPoolHandle {
+public:
+    MatchPoolHandle() = default;
+    explicit MatchPoolHandle(unsigned parts);  // parts <= 1: no pool
+    MatchPoolHandle(const MatchPoolHandle& other);
+    MatchPoolHandle& operator=(const MatchPoolHandle& other);
+    MatchPoolHandle(MatchPoolHandle&& other) noexcept;
+    MatchPoolHandle& operator=(MatchPoolHandle&& other) noexcept;
+    ~MatchPoolHandle();
+    WorkerPool* get() const { return pool_.get(); }
+    unsigned parts() const;  // 1 without a pool
+
+private:
+    std::unique_ptr<WorkerPool> pool_;
+};
+
 // Turns frames into templates and matches them. All buffers are sized in the
-// constructor; make_template and match do not allocate.
+// constructor; make_template and match do not allocate. With
+// vt_match_threads != 1 the constructor also starts the matching threads.
 class LocalView {
 public:
     LocalView(const LocalViewParams& params, int image_width, int image_height);
@@ -97,11 +121,35 @@ public:
     void use_kernel(SadKernel kernel) { kernel_ = kernel; }
     SadKernel kernel() const { return kernel_; }
 
+    // Threads match uses (vt_match_threads resolved: 0 = one per core). The
+    // stored templates are split into that many fixed contiguous ranges, one
+    // per thread, and the ranges' best matches are reduced in range order,
+    // so the result is the one-thread result, bit for bit. Setting it starts
+    // or stops threads (not for the per-frame path).
+    unsigned match_threads() const { return pool_.parts(); }
+    void set_match_threads(int threads);
+
     int template_width() const { return tx_; }
     int template_height() const { return ty_; }
     bool panoramic() const { return panoramic_; }
 
 private:
+    // Best of the templates [begin, end): the lowest SAD, the first
+    // (template, offset) in search order among equals. `shared` (optional) is
+    // the lowest SAD any thread has found so far, used as an extra early-exit
+    // bound that still lets a tie with it through.
+    struct RangeBest {
+        std::uint32_t sad = 0xFFFFFFFFu;
+        std::uint32_t index = kNone;
+        int offset = 0;
+    };
+    template <typename Sad>
+    RangeBest match_range(const std::uint8_t* view, float view_mean, const TemplateStore& store,
+                          std::uint32_t begin, std::uint32_t end, std::atomic<std::uint32_t>* shared,
+                          Sad sad) const;
+    template <typename Sad>
+    static void match_part(void* context, unsigned part) noexcept;
+    ViewMatch finish(const RangeBest& best) const;
     bool passes_mean_filter(float view_mean, float stored_mean) const;
     template <typename Sad>
     std::uint32_t sad_at(const std::uint8_t* cur, const std::uint8_t* stored, int offset,
@@ -123,6 +171,7 @@ private:
     std::vector<std::uint8_t> current_;
     float current_mean_ = 0.0f;
     SadKernel kernel_ = SadKernel::vector;
+    MatchPoolHandle pool_;
 };
 
 }  // namespace ratslam

@@ -37,7 +37,16 @@ struct LocalViewParams {
     // no template is created: the frame is assigned its best match (see
     // docs/configuration.md, "When an arena is full").
     std::uint32_t vt_max_templates = 20000;
+    // Threads that match a frame against the stored templates: 1 = the
+    // calling thread only; N > 1 = the caller plus N - 1 workers started with
+    // the LocalView, each searching a fixed contiguous share of the store;
+    // 0 = one per core (std::thread::hardware_concurrency). The result is
+    // identical to one thread's, bit for bit (see docs/configuration.md).
+    int vt_match_threads = 1;
 };
+
+// Most threads vt_match_threads may ask for.
+inline constexpr int kMaxMatchThreads = 64;
 
 // Pose cell network ([ratslam] section).
 struct PoseCellParams {
