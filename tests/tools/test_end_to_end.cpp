@@ -80,6 +80,39 @@ TEST(ToolsEndToEnd, ReplayIsDeterministic) {
     }
 }
 
+// Matching on two threads (vt_match_threads = 2) changes nothing in the map:
+// the same files, byte for byte, as the default one thread.
+TEST(ToolsEndToEnd, ReplayOnTwoMatchingThreadsMakesTheSameMap) {
+    TempDir t;
+    const fs::path logs = t / "logs";
+    const fs::path dataset = simulate_loop(t / "sim", 1);
+    ASSERT_FALSE(dataset.empty());
+    const std::string ini = read_text(dataset / "config.ini");
+    const std::size_t section = ini.find("[ratslam]\n");
+    ASSERT_NE(section, std::string::npos) << ini;
+    std::string threaded = ini;
+    threaded.insert(section + std::string("[ratslam]\n").size(), "vt_match_threads=2\n");
+    write_text(t / "one.ini", ini);
+    write_text(t / "two.ini", threaded);
+    for (const char* run : {"one", "two"}) {
+        const RunResult r = run_ratslam({"replay", dataset.string(), "--config", (t / (std::string(run) + ".ini")).string(),
+                                         "--out", (t / run).string(), "--no-progress", "--quiet"},
+                                        logs);
+        ASSERT_EQ(r.code, 0) << r.err;
+    }
+    // The effective configuration records the setting.
+    EXPECT_NE(read_text(t / "two" / "config.toml").find("vt_match_threads = 2"), std::string::npos);
+    EXPECT_NE(read_text(t / "one" / "config.toml").find("vt_match_threads = 1"), std::string::npos);
+    for (const char* name : {"experiences.csv", "links.csv", "trajectory.tum", "loop_closures.csv", "map.rsm"}) {
+        const std::string a = read_text(t / "one" / name), b = read_text(t / "two" / name);
+        EXPECT_FALSE(a.empty()) << name;
+        EXPECT_TRUE(a == b) << name << " differs between one and two matching threads";
+    }
+    const nlohmann::json summary = read_json(t / "two" / "summary.json");
+    ASSERT_TRUE(summary.is_object());
+    EXPECT_GT(summary.at("loop_closures").get<unsigned>(), 0u);
+}
+
 // Heading of a TUM line's quaternion (a rotation about z).
 double tum_heading(const std::string& line, double* x, double* y) {
     std::istringstream in(line);
