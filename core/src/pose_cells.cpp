@@ -271,8 +271,13 @@ void PoseCells::find_active_box(const float* in, Span& x, Span& y, Span& th) {
 // only zeros and is +0, so the cells there are not computed: the passes read
 // a row of zeros instead, and the output is set to +0 at the end.
 void PoseCells::convolve_vector(const std::vector<float>& kernel, const float* in, float* out, bool whole_grid) {
-    Span x{0, nxy_}, y{0, nxy_}, th{0, nth_};
-    if (!whole_grid) find_active_box(in, x, y, th);
+    Box box{{0, nxy_}, {0, nxy_}, {0, nth_}};
+    if (!whole_grid) find_active_box(in, box.x, box.y, box.th);
+    convolve_box(kernel, in, out, box);
+}
+
+PoseCells::Box PoseCells::convolve_box(const std::vector<float>& kernel, const float* in, float* out, Box in_box) {
+    const Span x = in_box.x, y = in_box.y, th = in_box.th;
     const int width = static_cast<int>(kernel.size());
     Span x_out = x, y_out = y, th_out = th;
     widen_span(x_out.start, x_out.length, width, nxy_);
@@ -282,6 +287,7 @@ void PoseCells::convolve_vector(const std::vector<float>& kernel, const float* i
     convolve_y(kernel, tmp_a_.data(), tmp_b_.data(), x_out, y, y_out, th);
     convolve_th(kernel, tmp_b_.data(), out, x_out, y_out, th, th_out);
     zero_outside(out, x_out, y_out, th_out);
+    return Box{x_out, y_out, th_out};
 }
 
 void PoseCells::convolve_x(const std::vector<float>& kernel, const float* in, float* out, Span x_out, Span y,
@@ -375,10 +381,22 @@ void PoseCells::attract() {
 
     // Excitation: activity <- activity * W_exc (the result overwrites activity;
     // convolve only reads `in` in its first pass).
-    convolve(excite_kernel_, activity_.data(), activity_.data());
     // Inhibition: activity <- activity - activity * W_inh. The inhibition
     // lands in tmp_a_, which convolve's last pass is free to write.
-    convolve(inhibit_kernel_, activity_.data(), tmp_a_.data());
+    if (method_ == Convolution::vector_active_region) {
+        // The box is found once per step: the excited activity is +0 outside
+        // the activity's box widened by the excitation kernel, which is the
+        // box the inhibition then starts from. Where a cell in it is +0 all
+        // the same (an underflow), the sums there add zeros, as the reference
+        // does, so the result is the same bit for bit.
+        Box box;
+        find_active_box(activity_.data(), box.x, box.y, box.th);
+        box = convolve_box(excite_kernel_, activity_.data(), activity_.data(), box);
+        convolve_box(inhibit_kernel_, activity_.data(), tmp_a_.data(), box);
+    } else {
+        convolve(excite_kernel_, activity_.data(), activity_.data());
+        convolve(inhibit_kernel_, activity_.data(), tmp_a_.data());
+    }
     const float global = static_cast<float>(p_.pc_global_inhib);
     double total = 0.0;
     for (std::size_t i = 0; i < activity_.size(); ++i) {

@@ -79,6 +79,14 @@ private:
     void convolve(const std::vector<float>& kernel, const float* in, float* out);
     void convolve_scalar(const std::vector<float>& kernel, const float* in, float* out);
     void convolve_vector(const std::vector<float>& kernel, const float* in, float* out, bool whole_grid);
+    // The cells of `in` that may be non-zero (every other one is +0), one
+    // span per axis.
+    struct Box {
+        Span x, y, th;
+    };
+    // Convolves `in`, whose non-zero cells all lie in in_box, and returns the
+    // box outside which `out` is +0 (in_box widened by the kernel).
+    Box convolve_box(const std::vector<float>& kernel, const float* in, float* out, Box in_box);
     void find_active_box(const float* in, Span& x, Span& y, Span& th);
     void convolve_x(const std::vector<float>& kernel, const float* in, float* out, Span x_out, Span y, Span th);
     void convolve_y(const std::vector<float>& kernel, const float* in, float* out, Span x, Span y_in, Span y_out,
