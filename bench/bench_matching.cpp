@@ -69,5 +69,32 @@ BENCHMARK(BM_Match_Store)
     ->ArgNames({"templates", "close_means", "kernel"})
     ->Unit(benchmark::kMicrosecond);
 
+// The same matching spread over T threads (vt_match_threads; vector kernel).
+// The main thread's CPU time would hide the workers' share, so this one is
+// timed by the wall clock ("Time") and its "CPU" column is the whole
+// process's CPU time (all threads): CPU / Time is the cores kept busy.
+void BM_Match_Threads(benchmark::State& state) {
+    const auto count = static_cast<std::uint32_t>(state.range(0));
+    const bool close_means = state.range(1) != 0;
+    const TemplateStore& store = store_for(count, close_means);
+    LocalView lv = query();
+    lv.set_match_threads(static_cast<int>(state.range(2)));
+    ViewMatch m;
+    for (auto _ : state) {
+        m = lv.match(store);
+        benchmark::DoNotOptimize(m);
+    }
+    state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * count);
+    state.counters["templates"] = count;
+    state.counters["threads"] = lv.match_threads();
+    state.counters["best_error"] = m.error;
+}
+BENCHMARK(BM_Match_Threads)
+    ->ArgsProduct({{1000, 10000, 100000}, {1, 0}, {1, 2, 4}})
+    ->ArgNames({"templates", "close_means", "threads"})
+    ->UseRealTime()
+    ->MeasureProcessCPUTime()
+    ->Unit(benchmark::kMicrosecond);
+
 }  // namespace
 }  // namespace ratslam::bench

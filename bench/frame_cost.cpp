@@ -1,4 +1,4 @@
-// ratslam_frame_cost [warm_up_frames] [measured_frames] [stored_templates] [vector|scalar]
+// ratslam_frame_cost [warm_up_frames] [measured_frames] [stored_templates] [vector|scalar] [match_threads]
 //
 // Drives an Engine at the St Lucia configuration through the same panorama
 // as BM_Engine_Process: warm_up_frames (default 700) to build a map, then
@@ -13,6 +13,11 @@
 // them) but that match nothing, so every frame searches a store of that size.
 // The last argument picks the kernels: vector (default: SIMD SAD, pose-cell
 // convolution over the active region) or scalar (the reference kernels).
+// match_threads (default 1) is vt_match_threads; callgrind counts the
+// instructions of every thread, so the count with N threads against the one
+// with 1 is the extra work of splitting the search (valgrind runs the threads
+// one at a time, so how much the shared early-exit bound helps can vary a
+// little from run to run).
 #include <valgrind/callgrind.h>
 
 #include <algorithm>
@@ -32,9 +37,11 @@ int main(int argc, char** argv) {
     const std::uint64_t measured = argc > 2 ? std::strtoull(argv[2], nullptr, 10) : 200;
     const auto stored = static_cast<std::uint32_t>(argc > 3 ? std::strtoul(argv[3], nullptr, 10) : 0);
     const bool scalar = argc > 4 && std::strcmp(argv[4], "scalar") == 0;
+    const int threads = argc > 5 ? std::atoi(argv[5]) : 1;
 
     Params p = st_lucia_params();
     p.lv.vt_max_templates = std::max<std::uint32_t>(p.lv.vt_max_templates, stored + 1000);
+    p.lv.vt_match_threads = threads;
     const Panorama world(p.vo, 2007);
     auto engine = std::make_unique<Engine>(p, 0, kWidth, kHeight);
     if (scalar) {
@@ -54,6 +61,7 @@ int main(int argc, char** argv) {
     const RobotCounters& after = engine->robot().counters();
 
     std::printf("kernels %s\n", scalar ? "scalar" : sad_vector_isa());
+    std::printf("match_threads %u\n", engine->robot().local_view().match_threads());
     std::printf("warm_up_frames %llu\nmeasured_frames %llu\n", static_cast<unsigned long long>(warm_up),
                 static_cast<unsigned long long>(measured));
     std::printf("templates %u\nexperiences %u\nlinks %u\n", engine->map().templates().size(),
