@@ -214,9 +214,9 @@ LocalView::RangeBest LocalView::match_range(const std::uint8_t* view, float view
             // Strictly better only: the first minimum wins, so early exit at
             // ">= best" gives the same answer as the exhaustive search.
             std::uint32_t give_up_above = best.sad == 0 ? 0 : best.sad - 1;
-            // Another range's best so far: a SAD above it cannot win, one equal
-            // to it still can (an earlier range wins a tie), so the bound
-            // admits ties with it. Any value read is a complete SAD of some
+            // The best SAD any range (this one included) has completed so
+            // far: a SAD above it cannot win, one equal to it still can (an
+            // earlier range wins a tie), so the bound admits ties with it. Any value read is a complete SAD of some
             // template, never below the overall minimum, so the template that
             // wins overall is never cut short in its own range.
             std::uint32_t others = 0xFFFFFFFFu;

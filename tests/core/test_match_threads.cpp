@@ -301,6 +301,20 @@ TEST(MatchOnThreads, ConcurrentCallersOnOneLocalView) {
     EXPECT_EQ(wrong.load(), 0);
 }
 
+TEST(MatchOnThreads, ThreadCountIsValidated) {
+    Params p = testing::LoopWorld::params();
+    for (int ok : {0, 1, 2, 64}) {
+        p.lv.vt_match_threads = ok;
+        EXPECT_FALSE(validate(p, 0, 0)) << ok;
+    }
+    for (int bad : {-1, 65}) {
+        p.lv.vt_match_threads = bad;
+        const ParamError e = validate(p, 0, 0);
+        ASSERT_TRUE(e) << bad;
+        EXPECT_STREQ(e.key, "vt_match_threads");
+    }
+}
+
 // A whole drive (templates, pose cells, experience map, closures) with 3
 // matching threads gives the same map file, byte for byte, as with one.
 TEST(MatchOnThreads, DriveGivesTheSameMapFile) {
