@@ -2,7 +2,7 @@
 # sources (dataset, simulator) and its configuration reader need ratslam_io.
 find_package(tomlplusplus REQUIRED)
 
-add_library(ratslamd_lib STATIC daemon_config.cpp notify.cpp snapshots.cpp)
+add_library(ratslamd_lib STATIC daemon_config.cpp frame_loop.cpp notify.cpp snapshots.cpp)
 target_include_directories(ratslamd_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ratslamd_lib
   PUBLIC ratslam_core ratslam_io ratslam_drivers

@@ -1,16 +1,41 @@
 // The daemon's configuration file: one TOML file with a [daemon] table for the
-// daemon itself and the engine's [general]/[ratslam]/[visual_odometry] tables,
-// read by ratslam_io's parser exactly as everywhere else.
+// daemon itself, [encoders] and [compass] for the robot's odometry, and the
+// engine's [general]/[ratslam]/[visual_odometry] tables, read by ratslam_io's
+// parser exactly as everywhere else.
 #pragma once
 
 #include <cstdint>
 #include <string>
 
+#include "ratslam_drivers/can_encoders.hpp"
+#include "ratslam_drivers/compass.hpp"
+#include "ratslam_drivers/gpiod_edge_source.hpp"
+#include "ratslam_drivers/odometry.hpp"
 #include "ratslam_io/config.hpp"
 
 namespace ratslam::daemon {
 
 enum class SourceKind { kDataset, kSim, kCamera };
+
+enum class EncoderBackend { kNone, kGpiod, kCan };
+
+// [encoders]: the wheel encoders of a differential-drive robot (camera source only).
+struct EncodersConfig {
+    EncoderBackend backend = EncoderBackend::kNone;
+    drivers::WheelGeometry geometry;   // counts_per_revolution, wheel_radius_m, track_width_m, *_reversed
+    drivers::GpioEncoderConfig gpio;   // backend = "gpiod": gpio_chip, gpio_lines
+    drivers::CanEncoderConfig can;     // backend = "can": can_interface, can_*
+};
+
+// [compass]: an I2C magnetometer fused with the wheels' rotation (needs [encoders]).
+struct CompassConfig {
+    bool enabled = false;              // chip = "none" (default) | "hmc5883l" | "qmc5883l"
+    drivers::CompassChip chip = drivers::CompassChip::kHmc5883l;
+    std::string i2c_bus = "/dev/i2c-1";
+    drivers::HardIronOffsets hard_iron;  // hard_iron_x, hard_iron_y (gauss)
+    double fusion_gain_per_s = 0.2;      // HeadingFusion's gain; 0 = the wheels alone
+    bool z_down = false;                 // chip mounted upside down
+};
 
 struct DaemonConfig {
     std::string state_directory;       // required: snapshots live here
@@ -26,7 +51,12 @@ struct DaemonConfig {
     std::string camera_device = "/dev/video0";  // source = "camera"
     int camera_width = 640, camera_height = 480;
     std::string camera_format = "YUYV";         // "GREY", "YUYV" or "MJPG"
-    bool visual_odometry = false;      // ignore recorded odometry (a camera has none here)
+    // odometry = "visual": from the frames. "wheel": a recording's own odometry,
+    // or with a camera the [encoders] (and [compass]). Unset: "wheel", except
+    // with a camera and no encoders.
+    bool visual_odometry = false;
+    EncodersConfig encoders;
+    CompassConfig compass;
     io::Config engine;                 // [general], [ratslam], [visual_odometry]
 };
 

@@ -1,6 +1,6 @@
 // ratslamd: the on-robot RatSLAM daemon. One thread, one event loop: poll over
-// the frame source, a timerfd (status, watchdog, snapshots) and a signalfd
-// (SIGTERM/SIGINT). The map is snapshotted to the state directory and
+// the frame source, the wheel encoders (GPIO events or a CAN socket), a
+// timerfd (status, watchdog, snapshots) and a signalfd (SIGTERM/SIGINT). The map is snapshotted to the state directory and
 // restored from there at start, so a restart (crash, power loss, update)
 // carries on with the map it had.
 #include <poll.h>
@@ -19,6 +19,7 @@
 #include <string>
 
 #include "daemon_config.hpp"
+#include "frame_loop.hpp"
 #include "notify.hpp"
 #include "ratslam/engine.hpp"
 #include "ratslam/params.hpp"
@@ -136,6 +137,7 @@ public:
 
 private:
     bool open_configured_source(std::string& error);
+    bool open_odometry(std::string& error);
     bool open_engine(std::string& error);
     bool restore(std::string& error);
     bool resume_recording(std::uint64_t frames, std::string& error);
@@ -143,6 +145,7 @@ private:
     bool open_loop_fds(std::string& error);
     // false = leave the loop (`exit_code_` set)
     bool on_frame_ready();
+    void drain_odometry();
     void on_tick();
     void send_status();
     bool snapshot(const char* why);
@@ -153,25 +156,34 @@ private:
     std::string config_path_;
     Notifier notifier_;
     Source source_;
+    RobotOdometry robot_odometry_;
+    drivers::OdometrySource* wheel_ = nullptr;  // nullptr: visual odometry
     drivers::GreyFrame frame_;
     std::unique_ptr<Engine> engine_;
+    std::unique_ptr<FrameLoop> loop_;
     int signal_fd_ = -1, timer_fd_ = -1;
     double tick_s_ = 1.0;
     double last_snapshot_s_ = 0.0;
     std::uint64_t frames_at_snapshot_ = 0, frames_at_ping_ = 0;
     int exit_code_ = 0;
     bool disconnected_ = false;
+    bool odometry_failing_ = false;
 };
 
 bool Daemon::start() {
     std::string error;
     if (!notifier_.open_from_environment(error) || !io::make_directories(c_.state_directory, error) ||
-        !open_configured_source(error) || !open_engine(error) || !restore(error) || !open_loop_fds(error)) {
+        !open_configured_source(error) || !open_odometry(error) || !open_engine(error) || !restore(error) || !open_loop_fds(error)) {
         log_line(kError, "%s", error.c_str());
         return false;
     }
     notifier_.send("READY=1");
-    log_line(kInfo, "ready: %dx%d frames, state in %s", frame_.width, frame_.height, c_.state_directory.c_str());
+    const char* odometry = wheel_ == nullptr                    ? "visual odometry"
+                           : source_.playback != nullptr        ? "the recording's odometry"
+                           : robot_odometry_.compass_stats() ? "wheel encoders fused with the compass"
+                                                                : "wheel encoders";
+    log_line(kInfo, "ready: %dx%d frames, %s, state in %s", frame_.width, frame_.height, odometry,
+             c_.state_directory.c_str());
     return true;
 }
 
@@ -179,6 +191,22 @@ bool Daemon::open_configured_source(std::string& error) {
     if (open_source(c_, source_, error)) return true;
     error = config_path_ + ": key '" + source_key(c_.source) + "': " + error;
     return false;
+}
+
+// The encoders and the compass (a camera source); a recording brings its own odometry.
+bool Daemon::open_odometry(std::string& error) {
+    if (c_.visual_odometry) return true;
+    if (source_.playback != nullptr) {
+        wheel_ = &source_.playback->odometry();
+        return true;
+    }
+    std::string key;
+    if (!robot_odometry_.open(c_.encoders, c_.compass, drivers::real_sys(), key, error)) {
+        error = config_path_ + ": key '" + key + "': " + error;
+        return false;
+    }
+    wheel_ = robot_odometry_.source();
+    return true;
 }
 
 bool Daemon::open_engine(std::string& error) {
@@ -191,6 +219,7 @@ bool Daemon::open_engine(std::string& error) {
     // The capacities (vt_max_templates, exp_max_*) are allocated here, once.
     engine_ = std::make_unique<Engine>(c_.engine.params, c_.robot_id, w, h);
     frame_.allocate(w, h);
+    loop_ = std::make_unique<FrameLoop>(*source_.frames, wheel_, frame_, *engine_);
     return true;
 }
 
@@ -247,9 +276,10 @@ bool Daemon::open_loop_fds(std::string& error) {
 int Daemon::run() {
     for (;;) {
         const int source_fd = source_.frames->poll_fd();
-        pollfd fds[3] = {{signal_fd_, POLLIN, 0}, {timer_fd_, POLLIN, 0}, {source_fd, POLLIN, 0}};
+        const int odometry_fd = wheel_ != nullptr ? wheel_->poll_fd() : -1;
+        pollfd fds[4] = {{signal_fd_, POLLIN, 0}, {timer_fd_, POLLIN, 0}, {source_fd, POLLIN, 0}, {odometry_fd, POLLIN, 0}};
         // An unpaced replay (fd -1, ignored by poll) is always ready: just look at the others.
-        if (poll(fds, 3, source_fd < 0 ? 0 : -1) < 0 && errno != EINTR) {
+        if (poll(fds, 4, source_fd < 0 ? 0 : -1) < 0 && errno != EINTR) {
             log_line(kError, "poll: %s", std::strerror(errno));
             return 1;
         }
@@ -262,28 +292,28 @@ int Daemon::run() {
             }
         }
         if (fds[1].revents & POLLIN) on_tick();
+        // Encoder events and CAN frames are taken in as they come, so the kernel's queues never fill.
+        if (fds[3].revents & (POLLIN | POLLERR)) drain_odometry();
         if ((source_fd < 0 || (fds[2].revents & (POLLIN | POLLERR | POLLHUP))) && !on_frame_ready()) return exit_code_;
     }
 }
 
 bool Daemon::on_frame_ready() {
-    const drivers::ReadResult r = source_.frames->read(frame_);
-    if (r == drivers::ReadResult::kFrame) {
+    const StepResult r = loop_->step();
+    if (r == StepResult::kProcessed) {
         disconnected_ = false;
-        const ImageView view{frame_.pixels.data(), frame_.width, frame_.height, frame_.width};
-        const bool wheel = source_.playback != nullptr && !c_.visual_odometry;
-        const drivers::Motion m = wheel ? source_.playback->odometry().motion_until(frame_.t) : drivers::Motion{};
-        const Odometry odometry{m.vtrans, m.vrot};
-        engine_->process(view, frame_.t, wheel ? &odometry : nullptr);
+        if (loop_->odometry_failed() && !odometry_failing_)
+            log_line(kWarning, "wheel odometry: %s", wheel_->last_error().c_str());
+        odometry_failing_ = loop_->odometry_failed();
         return true;
     }
-    if (r == drivers::ReadResult::kNone) return true;
-    if (r == drivers::ReadResult::kDisconnected) {
+    if (r == StepResult::kNone) return true;
+    if (r == StepResult::kDisconnected) {
         if (!disconnected_) log_line(kWarning, "camera disconnected: %s", source_.frames->last_error().c_str());
         disconnected_ = true;
         return true;
     }
-    if (r == drivers::ReadResult::kEnd) {
+    if (r == StepResult::kEnd) {
         log_line(kInfo, "end of the recording after %" PRIu64 " frames", frames());
         exit_code_ = snapshot("end") ? 0 : 1;
     } else {
@@ -295,6 +325,14 @@ bool Daemon::on_frame_ready() {
     send_status();
     notifier_.send("STOPPING=1");
     return false;
+}
+
+// A failing encoder source is reported once per run of failures; the frames go
+// on with the counts it has.
+void Daemon::drain_odometry() {
+    const bool failed = !wheel_->drain();
+    if (failed && !odometry_failing_) log_line(kWarning, "wheel odometry: %s", wheel_->last_error().c_str());
+    odometry_failing_ = failed;
 }
 
 void Daemon::on_tick() {

@@ -12,6 +12,12 @@ std::string check(const DiffDriveParams& params) {
     return {};
 }
 
+DiffDriveParams diff_drive_params(const WheelGeometry& g) {
+    constexpr double kTwoPi = 6.283185307179586476925;
+    const double per_metre = g.counts_per_revolution / (kTwoPi * g.wheel_radius_m);
+    return {g.left_reversed ? -per_metre : per_metre, g.right_reversed ? -per_metre : per_metre, g.track_width_m};
+}
+
 Motion diff_drive_motion(const DiffDriveParams& params, std::int64_t dleft, std::int64_t dright,
                          double dt) {
     if (!(dt > 0.0)) return {};

@@ -2,6 +2,8 @@
 // beside it, and errors that name the file, the line and the key.
 #include <gtest/gtest.h>
 
+#include <array>
+
 #include "daemon_config.hpp"
 #include "daemon_harness.hpp"
 
@@ -82,6 +84,133 @@ TEST(DaemonConfig, RequiredKeysAreNamed) {
     EXPECT_NE(l.error.find("no [daemon] table"), std::string::npos) << l.error;
 }
 
+constexpr const char* kCamera = "[daemon]\nstate_directory = \"/s\"\nsource = \"camera\"\n";  // 3 lines
+
+TEST(DaemonConfig, ReadsTheEncoderAndCompassTables) {
+    TempDir dir;
+    const Loaded l = load(dir, std::string(kCamera) +
+                                   "[encoders]\nbackend = \"can\"\ncounts_per_revolution = 4096\nwheel_radius_m = 0.05\n"
+                                   "track_width_m = 0.3\nright_reversed = true\ncan_interface = \"vcan1\"\n"
+                                   "can_left_id = 0x1234\ncan_right_id = 0x1235\ncan_extended = true\n"
+                                   "can_left_offset = 0\ncan_right_offset = 4\ncan_width = 4\ncan_byte_order = \"big\"\n"
+                                   "can_signed = true\ncan_counter = \"delta\"\n"
+                                   "[compass]\nchip = \"qmc5883l\"\ni2c_bus = \"/dev/i2c-3\"\naddress = 0x0D\n"
+                                   "hard_iron_x = 0.1\nhard_iron_y = -0.25\nfusion_gain_per_s = 0.5\nz_down = true\n"
+                                   "[ratslam]\npc_dim_xy = 30\n");
+    ASSERT_TRUE(l.ok) << l.error;
+    const EncodersConfig& e = l.config.encoders;
+    EXPECT_FALSE(l.config.visual_odometry);
+    EXPECT_EQ(e.backend, EncoderBackend::kCan);
+    EXPECT_EQ(e.geometry.counts_per_revolution, 4096.0);
+    EXPECT_EQ(e.geometry.wheel_radius_m, 0.05);
+    EXPECT_EQ(e.geometry.track_width_m, 0.3);
+    EXPECT_FALSE(e.geometry.left_reversed);
+    EXPECT_TRUE(e.geometry.right_reversed);
+    EXPECT_EQ(e.can.interface, "vcan1");
+    EXPECT_EQ(e.can.left.id, 0x1234u);
+    EXPECT_EQ(e.can.right.id, 0x1235u);
+    EXPECT_EQ(e.can.right.offset, 4u);
+    for (const drivers::CanCounterField* f : {&e.can.left, &e.can.right}) {
+        EXPECT_TRUE(f->extended);
+        EXPECT_EQ(f->width, 4u);
+        EXPECT_TRUE(f->big_endian);
+        EXPECT_TRUE(f->is_signed);
+        EXPECT_TRUE(f->is_delta);
+    }
+    const CompassConfig& c = l.config.compass;
+    EXPECT_TRUE(c.enabled);
+    EXPECT_EQ(c.chip, drivers::CompassChip::kQmc5883l);
+    EXPECT_EQ(c.i2c_bus, "/dev/i2c-3");
+    EXPECT_EQ(c.hard_iron.x, 0.1);
+    EXPECT_EQ(c.hard_iron.y, -0.25);
+    EXPECT_EQ(c.fusion_gain_per_s, 0.5);
+    EXPECT_TRUE(c.z_down);
+    EXPECT_EQ(l.config.engine.params.pc.pc_dim_xy, 30);  // the engine parser skipped both tables
+}
+
+TEST(DaemonConfig, GpioEncodersWithTheirLines) {
+    TempDir dir;
+    const Loaded l = load(dir, std::string(kCamera) +
+                                   "[encoders]\nbackend = \"gpiod\"\ncounts_per_revolution = 1440\nwheel_radius_m = 0.035\n"
+                                   "track_width_m = 0.18\ngpio_chip = \"gpiochip4\"\ngpio_lines = [5, 6, 12, 13]\n");
+    ASSERT_TRUE(l.ok) << l.error;
+    EXPECT_EQ(l.config.encoders.backend, EncoderBackend::kGpiod);
+    EXPECT_EQ(l.config.encoders.gpio.chip, "gpiochip4");
+    EXPECT_EQ(l.config.encoders.gpio.offsets, (std::array<unsigned, 4>{5, 6, 12, 13}));
+    EXPECT_FALSE(l.config.compass.enabled);
+}
+
+// Line 5 of each case is the key at fault.
+TEST(DaemonConfig, InvalidEncoderAndCompassValuesAreRefusedWithTheirKey) {
+    TempDir dir;
+    const struct {
+        const char* table;
+        const char* line;
+        const char* key;
+    } cases[] = {{"encoders", "backend = \"spi\"", "backend"},
+                 {"encoders", "counts_per_revolution = 0", "counts_per_revolution"},
+                 {"encoders", "wheel_radius_m = -0.1", "wheel_radius_m"},
+                 {"encoders", "track_width_m = \"wide\"", "track_width_m"},
+                 {"encoders", "left_reversed = 1", "left_reversed"},
+                 {"encoders", "gpio_lines = [17, 18, 22]", "gpio_lines"},
+                 {"encoders", "gpio_lines = [17, 18, 22, -1]", "gpio_lines"},
+                 {"encoders", "can_width = 5", "can_width"},
+                 {"encoders", "can_left_offset = 8", "can_left_offset"},
+                 {"encoders", "can_byte_order = \"middle\"", "can_byte_order"},
+                 {"encoders", "can_counter = \"total\"", "can_counter"},
+                 {"encoders", "wheel_diameter = 0.1", "wheel_diameter"},
+                 {"compass", "chip = \"ak8975\"", "chip"},
+                 {"compass", "fusion_gain_per_s = -1", "fusion_gain_per_s"},
+                 {"compass", "hard_iron_x = \"east\"", "hard_iron_x"},
+                 {"compass", "z_down = \"yes\"", "z_down"},
+                 {"compass", "address = 0x100", "address"},
+                 {"compass", "declination = 2", "declination"}};
+    for (const auto& c : cases) {
+        const Loaded l = load(dir, std::string(kCamera) + "[" + c.table + "]\n" + c.line + "\n");
+        ASSERT_FALSE(l.ok) << c.line;
+        EXPECT_NE(l.error.find(std::string(":5: key '") + c.key + "'"), std::string::npos) << c.line << ": " << l.error;
+    }
+}
+
+TEST(DaemonConfig, RulesBetweenTheSourceTheOdometryAndTheTablesNameTheKey) {
+    TempDir dir;
+    const std::string wheels =
+        "[encoders]\nbackend = \"gpiod\"\ncounts_per_revolution = 1440\nwheel_radius_m = 0.035\ntrack_width_m = 0.18\n";
+    const std::string can =  // lines 4 to 8
+        "[encoders]\nbackend = \"can\"\ncounts_per_revolution = 1440\nwheel_radius_m = 0.035\ntrack_width_m = 0.18\n";
+    const struct {
+        std::string text;
+        const char* expected;
+    } cases[] = {
+        {"[daemon]\nstate_directory = \"/s\"\nsource = \"sim\"\n" + wheels, ":5: key 'backend': encoders are read with source = \"camera\" only"},
+        {std::string(kCamera) + "odometry = \"visual\"\n" + wheels, ":4: key 'odometry': \"visual\" while [encoders]"},
+        {std::string(kCamera) + "odometry = \"wheel\"\n", ":4: key 'odometry': \"wheel\" with a camera needs [encoders]"},
+        {std::string(kCamera) + "[compass]\nchip = \"hmc5883l\"\n", ":5: key 'chip': the compass corrects the wheels' rotation"},
+        {std::string(kCamera) + "[encoders]\nbackend = \"gpiod\"\ncounts_per_revolution = 1440\ntrack_width_m = 0.2\n",
+         ":4: key 'wheel_radius_m': required in table [encoders] with backend = \"gpiod\""},
+        {std::string(kCamera) + can, "key 'can_left_id': required in table [encoders] with backend = \"can\""},
+        {std::string(kCamera) + can + "can_left_id = 0x800\ncan_right_id = 1\n",
+         ":9: key 'can_left_id': id 2048 exceeds 11"},
+        {std::string(kCamera) + can + "can_left_id = 1\ncan_right_id = 2\ncan_right_offset = 6\ncan_width = 4\n",
+         ":11: key 'can_right_offset': offset 6 + can_width 4 exceeds the 8-byte payload"},
+        {std::string(kCamera) + wheels + "[compass]\nchip = \"qmc5883l\"\naddress = 0x1E\n",
+         ":11: key 'address': the QMC5883L answers at 0x0D only"},
+    };
+    for (const auto& c : cases) {
+        const Loaded l = load(dir, c.text);
+        ASSERT_FALSE(l.ok) << c.text;
+        EXPECT_NE(l.error.find(c.expected), std::string::npos) << c.text << "\n-> " << l.error;
+    }
+}
+
+TEST(DaemonConfig, ACameraWithoutEncodersMapsWithVisualOdometryUnlessToldOtherwise) {
+    TempDir dir;
+    const Loaded l = load(dir, kCamera);
+    ASSERT_TRUE(l.ok) << l.error;
+    EXPECT_TRUE(l.config.visual_odometry);
+    EXPECT_EQ(l.config.encoders.backend, EncoderBackend::kNone);
+}
+
 // The engine parser sees the file with the [daemon] table blanked, so its
 // errors still point at the right line.
 TEST(DaemonConfig, EngineKeyErrorsKeepTheirLineNumbers) {
@@ -153,6 +282,9 @@ TEST(DaemonConfig, TheExampleConfigurationLoads) {
     EXPECT_EQ(c.state_directory, "/var/lib/ratslamd");
     EXPECT_EQ(c.source, SourceKind::kCamera);
     EXPECT_EQ(c.snapshots_kept, 3);
+    EXPECT_FALSE(c.visual_odometry);
+    EXPECT_EQ(c.encoders.backend, EncoderBackend::kGpiod);
+    EXPECT_TRUE(c.compass.enabled);
 }
 
 }  // namespace

@@ -18,6 +18,19 @@ struct DiffDriveParams {
 // "DiffDriveParams: wheel_base must be positive" etc.; empty if usable.
 std::string check(const DiffDriveParams& params);
 
+// The wheels as a configuration describes them.
+struct WheelGeometry {
+    double counts_per_revolution = 0.0;  // counts per wheel turn as counted (x4-decoded for GPIO quadrature)
+    double wheel_radius_m = 0.0;
+    double track_width_m = 0.0;          // between the wheels' contact points
+    bool left_reversed = false;          // that encoder counts down when its wheel rolls forwards
+    bool right_reversed = false;
+};
+
+// Ticks per metre = counts_per_revolution / (2 pi wheel_radius_m), negated
+// for a reversed encoder; wheel_base = track_width_m.
+DiffDriveParams diff_drive_params(const WheelGeometry& geometry);
+
 // The motion that moves the left wheel by dleft and the right by dright counts
 // within dt seconds. A turn to the left (right wheel faster) is positive vrot.
 // dt <= 0 gives no motion.
