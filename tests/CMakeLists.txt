@@ -14,6 +14,8 @@ get_filename_component(RATSLAM_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" ABSO
 function(ratslam_add_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE ratslam_flags GTest::gtest GTest::gtest_main GTest::gmock)
+  # Helpers shared by the test directories (counting_allocator.hpp).
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_compile_definitions(${name} PRIVATE
     RATSLAM_SHARED_DIR="${RATSLAM_SHARED_DIR}"
     RATSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

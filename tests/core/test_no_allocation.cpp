@@ -2,35 +2,18 @@
 // engine is constructed, the per-frame path must not allocate.
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
 #include <memory>
-#include <new>
 
+#include "counting_allocator.hpp"
 #include "loop_world.hpp"
 #include "ratslam/engine.hpp"
-
-namespace {
-std::atomic<long> g_allocations{0};
-std::atomic<bool> g_counting{false};
-}  // namespace
-
-void* operator new(std::size_t size) {
-    if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-    if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-    throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace ratslam {
 namespace {
 
 using testing::Image;
 using testing::LoopWorld;
+using testing::allocations_in;
 
 void drive_without_allocating(bool visual_odometry) {
     LoopWorld world;
@@ -42,11 +25,9 @@ void drive_without_allocating(bool visual_odometry) {
     const Odometry odo = world.odometry();
     long during = 0;
     for (int i = 0; i < 3 * world.places; ++i) {
-        g_allocations = 0;
-        g_counting = true;
-        engine->process(frames[static_cast<std::size_t>(i)].view(), i * world.dt, visual_odometry ? nullptr : &odo);
-        g_counting = false;
-        during += g_allocations;
+        during += allocations_in([&] {
+            engine->process(frames[static_cast<std::size_t>(i)].view(), i * world.dt, visual_odometry ? nullptr : &odo);
+        });
     }
     EXPECT_EQ(during, 0) << "allocations in the frame loop";
     // It did real work: templates, experiences and closures were made.
@@ -59,11 +40,8 @@ TEST(NoAllocation, FrameLoopWithVisualOdometry) { drive_without_allocating(true)
 
 TEST(NoAllocation, CounterSeesAllocations) {
     // The counter itself works (so a zero above means something).
-    g_allocations = 0;
-    g_counting = true;
-    auto p = std::make_unique<int>(3);
-    g_counting = false;
-    EXPECT_EQ(g_allocations.load(), 1);
+    std::unique_ptr<int> p;
+    EXPECT_EQ(allocations_in([&] { p = std::make_unique<int>(3); }), 1);
     EXPECT_EQ(*p, 3);
 }
 

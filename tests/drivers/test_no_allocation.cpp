@@ -5,49 +5,19 @@
 #include <linux/can.h>
 #include <unistd.h>
 
-#include <atomic>
-#include <cstdlib>
 #include <filesystem>
-#include <new>
 
+#include "counting_allocator.hpp"
 #include "fake_v4l2.hpp"
 #include "ratslam_drivers/can_encoders.hpp"
 #include "ratslam_drivers/encoders.hpp"
 #include "ratslam_drivers/recorder.hpp"
 #include "ratslam_drivers/v4l2_camera.hpp"
 
-// GCC 12 inlines the replaced operator delete into std::allocator and then
-// sees free() on memory from "new"; here new is malloc, so they do match.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
-namespace {
-std::atomic<long> g_allocations{0};
-std::atomic<bool> g_counting{false};
-}  // namespace
-
-void* operator new(std::size_t size) {
-    if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-    if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-    throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-
 namespace ratslam::drivers {
 namespace {
 
-// Runs `body` with allocations counted; returns how many there were.
-template <typename F>
-long allocations_in(F&& body) {
-    g_allocations = 0;
-    g_counting = true;
-    body();
-    g_counting = false;
-    return g_allocations;
-}
+using ratslam::testing::allocations_in;
 
 TEST(NoAllocation, TheCounterSeesAnAllocation) {
     static int* volatile sink;  // volatile: the compiler may not drop the new/delete pair
