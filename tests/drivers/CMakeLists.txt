@@ -3,7 +3,8 @@ ratslam_add_test(drivers_tests
   test_compass.cpp
   test_encoders.cpp
   test_recorder.cpp
-  test_v4l2_camera.cpp)
+  test_v4l2_camera.cpp
+  test_wheel_odometry.cpp)
 target_link_libraries(drivers_tests PRIVATE ratslam_drivers)
 if(TURBOJPEG_LIBRARY)
   target_link_libraries(drivers_tests PRIVATE ${TURBOJPEG_LIBRARY})
