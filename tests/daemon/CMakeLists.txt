@@ -9,3 +9,9 @@ ratslam_add_test(daemon_tests
 target_link_libraries(daemon_tests PRIVATE ratslamd_lib ratslam_core ratslam_drivers_host)
 target_compile_definitions(daemon_tests PRIVATE RATSLAMD_EXE="$<TARGET_FILE:ratslamd>")
 add_dependencies(daemon_tests ratslamd)
+
+# Replaces the global allocator to count allocations in the daemon's frame
+# loop: its own executable.
+ratslam_add_test(daemon_alloc_tests daemon_harness.cpp test_frame_loop_no_allocation.cpp)
+target_link_libraries(daemon_alloc_tests PRIVATE ratslamd_lib ratslam_core ratslam_drivers_host)
+target_compile_definitions(daemon_alloc_tests PRIVATE RATSLAMD_EXE="$<TARGET_FILE:ratslamd>")
