@@ -146,6 +146,7 @@ private:
     // false = leave the loop (`exit_code_` set)
     bool on_frame_ready();
     void drain_odometry();
+    void report_full_arenas();
     void on_tick();
     void send_status();
     bool snapshot(const char* why);
@@ -168,6 +169,7 @@ private:
     int exit_code_ = 0;
     bool disconnected_ = false;
     bool odometry_failing_ = false;
+    bool templates_full_ = false, experiences_full_ = false, links_full_ = false;  // reported once
 };
 
 bool Daemon::start() {
@@ -305,6 +307,7 @@ bool Daemon::on_frame_ready() {
         if (loop_->odometry_failed() && !odometry_failing_)
             log_line(kWarning, "wheel odometry: %s", wheel_->last_error().c_str());
         odometry_failing_ = loop_->odometry_failed();
+        report_full_arenas();
         return true;
     }
     if (r == StepResult::kNone) return true;
@@ -325,6 +328,28 @@ bool Daemon::on_frame_ready() {
     send_status();
     notifier_.send("STOPPING=1");
     return false;
+}
+
+// An arena that fills is reported once (a warning); the run goes on with the
+// rules of docs/configuration.md ("When an arena is full") and the refusals
+// are counted in the status line and the map's counters.
+void Daemon::report_full_arenas() {
+    const RobotCounters& n = engine_->robot().counters();
+    const Params& p = c_.engine.params;
+    if (n.templates_refused > 0 && !templates_full_) {
+        templates_full_ = true;
+        log_line(kWarning, "template arena full (vt_max_templates = %u): new views take their best match",
+                 p.lv.vt_max_templates);
+    }
+    if (n.experiences_refused > 0 && !experiences_full_) {
+        experiences_full_ = true;
+        log_line(kWarning, "experience arena full (exp_max_experiences = %u): no new experiences",
+                 p.em.exp_max_experiences);
+    }
+    if (n.links_refused > 0 && !links_full_) {
+        links_full_ = true;
+        log_line(kWarning, "link arena full (exp_max_links = %u): no new links", p.em.exp_max_links);
+    }
 }
 
 // A failing encoder source is reported once per run of failures; the frames go
@@ -349,8 +374,11 @@ void Daemon::on_tick() {
 
 void Daemon::send_status() {
     char status[200];
-    std::snprintf(status, sizeof status, "STATUS=frames %" PRIu64 ", templates %u, experiences %u, dropped %" PRIu64,
-                  frames(), engine_->map().templates().size(), engine_->map().experiences().size(), dropped());
+    const RobotCounters& n = engine_->robot().counters();
+    std::snprintf(status, sizeof status,
+                  "STATUS=frames %" PRIu64 ", templates %u, experiences %u, dropped %" PRIu64 ", refused %u/%u/%u",
+                  frames(), engine_->map().templates().size(), engine_->map().experiences().size(), dropped(),
+                  n.templates_refused, n.experiences_refused, n.links_refused);
     notifier_.send(status);
 }
 

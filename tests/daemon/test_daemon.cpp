@@ -245,5 +245,51 @@ TEST(Daemon, CorruptSnapshotIsSetAsideAndThePreviousOneUsed) {
     EXPECT_EQ(read_text(state / names[0]), good_final);
 }
 
+// Arenas far too small for the recording: the daemon maps on to the end
+// (docs/configuration.md, "When an arena is full"), warns once per arena,
+// counts the refusals in its status and the map, and exits 0.
+TEST(Daemon, FullArenasAreReportedOnceAndTheRunGoesOn) {
+    TempDir dir;
+    write_text(dir / "c.toml", daemon_test::sim_config(dir / "state", 0, 60) +
+                                   "vt_max_templates = 25\nexp_max_experiences = 40\nexp_max_links = 45\n");
+    NotifySocket socket(dir / "notify");
+    DaemonProcess daemon(dir / "c.toml", dir / "stderr.txt", {{"NOTIFY_SOCKET", socket.path()}});
+    std::vector<std::string> seen;
+    drain(socket, daemon, seen);
+    const std::string err = read_text(dir / "stderr.txt");
+    ASSERT_EQ(daemon.wait(kHang), 0) << err;
+    ASSERT_GE(seen.size(), 2u);
+    const std::string last_status = seen[seen.size() - 2];
+    EXPECT_TRUE(starts_with(last_status, "STATUS=frames 1276, templates 25, experiences 40, dropped 0, refused "))
+        << last_status;
+    for (const char* warning : {"<4>ratslamd: template arena full (vt_max_templates = 25)",
+                                "<4>ratslamd: experience arena full (exp_max_experiences = 40)"}) {
+        const std::size_t at = err.find(warning);
+        EXPECT_NE(at, std::string::npos) << warning << "\n" << err;
+        EXPECT_EQ(err.find(warning, at + 1), std::string::npos) << "more than once: " << warning;
+    }
+    // The final snapshot holds the full arenas and the refusals.
+    const Snapshot snap = newest_snapshot(dir / "c.toml", dir / "state");
+    ASSERT_FALSE(snap.name.empty());
+    EXPECT_EQ(snap.info.frames, 1276u);
+    EXPECT_EQ(snap.info.templates, 25u);
+    EXPECT_EQ(snap.info.experiences, 40u);
+    DaemonConfig c;
+    std::string error;
+    ASSERT_TRUE(load_daemon_config((dir / "c.toml").string(), c, error)) << error;
+    const std::string bytes = read_text(dir / "state" / snap.name);
+    Engine engine(c.engine.params, c.robot_id, snap.info.image_width, snap.info.image_height);
+    ASSERT_TRUE(decode_map(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), engine.robot(),
+                           snap.info.image_width, snap.info.image_height, error))
+        << error;
+    const RobotCounters& n = engine.robot().counters();
+    EXPECT_GT(n.templates_refused, 0u);
+    EXPECT_GT(n.experiences_refused, 0u);
+    EXPECT_EQ(n.templates_created, 25u);
+    EXPECT_EQ(last_status, "STATUS=frames 1276, templates 25, experiences 40, dropped 0, refused " +
+                               std::to_string(n.templates_refused) + "/" + std::to_string(n.experiences_refused) +
+                               "/" + std::to_string(n.links_refused));
+}
+
 }  // namespace
 }  // namespace ratslam::daemon
