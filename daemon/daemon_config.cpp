@@ -370,12 +370,6 @@ bool check_together(const toml::table& root, const std::string& file, DaemonConf
                 }
             }
         }
-#ifndef RATSLAM_HAVE_GPIOD
-        if (e.backend == EncoderBackend::kGpiod) {
-            error = where_key(root, file, kEncoders, "backend") + "\"gpiod\": built without libgpiod";
-            return false;
-        }
-#endif
     } else if (c.source == SourceKind::kCamera && !c.visual_odometry) {
         if (odometry_given) {
             error = where_key(root, file, kTable, "odometry") +

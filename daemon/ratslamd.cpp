@@ -1,8 +1,8 @@
 // ratslamd: the on-robot RatSLAM daemon. One thread, one event loop: poll over
 // the frame source, the wheel encoders (GPIO events or a CAN socket), a
-// timerfd (status, watchdog, snapshots) and a signalfd (SIGTERM/SIGINT). The map is snapshotted to the state directory and
-// restored from there at start, so a restart (crash, power loss, update)
-// carries on with the map it had.
+// timerfd (status, watchdog, snapshots) and a signalfd (SIGTERM/SIGINT). The
+// map is snapshotted to the state directory and restored from there at start,
+// so a restart (crash, power loss, update) carries on with the map it had.
 #include <poll.h>
 #include <sys/signalfd.h>
 #include <sys/timerfd.h>
@@ -175,7 +175,8 @@ private:
 bool Daemon::start() {
     std::string error;
     if (!notifier_.open_from_environment(error) || !io::make_directories(c_.state_directory, error) ||
-        !open_configured_source(error) || !open_odometry(error) || !open_engine(error) || !restore(error) || !open_loop_fds(error)) {
+        !open_configured_source(error) || !open_odometry(error) || !open_engine(error) || !restore(error) ||
+        !open_loop_fds(error)) {
         log_line(kError, "%s", error.c_str());
         return false;
     }
@@ -279,7 +280,8 @@ int Daemon::run() {
     for (;;) {
         const int source_fd = source_.frames->poll_fd();
         const int odometry_fd = wheel_ != nullptr ? wheel_->poll_fd() : -1;
-        pollfd fds[4] = {{signal_fd_, POLLIN, 0}, {timer_fd_, POLLIN, 0}, {source_fd, POLLIN, 0}, {odometry_fd, POLLIN, 0}};
+        pollfd fds[4] = {
+            {signal_fd_, POLLIN, 0}, {timer_fd_, POLLIN, 0}, {source_fd, POLLIN, 0}, {odometry_fd, POLLIN, 0}};
         // An unpaced replay (fd -1, ignored by poll) is always ready: just look at the others.
         if (poll(fds, 4, source_fd < 0 ? 0 : -1) < 0 && errno != EINTR) {
             log_line(kError, "poll: %s", std::strerror(errno));
