@@ -78,12 +78,16 @@ FleetMember::Peer* FleetMember::peer(std::uint16_t robot, bool create) {
 
 FrameResult FleetMember::process(const ImageView& image, double t, const Odometry* wheel) {
     const FrameResult r = engine_.process(image, t, wheel);
-    ++frame_;
-    t_ = t;
+    observe(r);
+    return r;
+}
+
+void FleetMember::observe(const FrameResult& r) {
+    frame_ = engine_.robot().counters().frames;
+    t_ = engine_.robot().state().t_prev;
     for (auto& p : peers_)
         if (!p->merged) gather_evidence(*p, r);
     retry_pending(kRetriesPerFrame);
-    return r;
 }
 
 std::uint64_t FleetMember::idle() {

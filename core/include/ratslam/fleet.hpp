@@ -79,6 +79,10 @@ public:
     // One camera frame: the robot's own update, then the merge evidence
     // against every peer not merged yet (and the merge when it is enough).
     FrameResult process(const ImageView& image, double t, const Odometry* wheel);
+    // The same in two halves, for a caller that runs the engine itself (the
+    // daemon's frame loop): engine().process(...), then observe(its result).
+    void observe(const FrameResult& r);
+    Engine& engine() { return engine_; }
 
     // A moment without a camera frame (the robot stands still, or its
     // recording is over): the map still relaxes, as in a frame, so what peers
