@@ -11,6 +11,14 @@ option(RATSLAM_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(RATSLAM_BUILD_TOOLS "Build the host tools (needs OpenCV, toml++)" ON)
 option(RATSLAM_BUILD_TESTS "Build the tests" ON)
 option(RATSLAM_BUILD_BENCH "Build the benchmarks (needs Google Benchmark)" ON)
+# Robot-to-robot sharing over UDP (net/, needs libsodium and libzstd for the
+# target; off by default when cross-building, where they are not installed).
+if(CMAKE_CROSSCOMPILING)
+  set(RATSLAM_BUILD_NET_DEFAULT OFF)
+else()
+  set(RATSLAM_BUILD_NET_DEFAULT ON)
+endif()
+option(RATSLAM_BUILD_NET "Build net/ (peer-to-peer sharing over UDP)" ${RATSLAM_BUILD_NET_DEFAULT})
 
 # Compiler flags shared by every target of the project.
 add_library(ratslam_flags INTERFACE)
@@ -31,6 +39,9 @@ endif()
 
 add_subdirectory(core)
 add_subdirectory(drivers)
+if(RATSLAM_BUILD_NET)
+  add_subdirectory(net)
+endif()
 if(RATSLAM_BUILD_TOOLS)
   add_subdirectory(io)
   add_subdirectory(sim)

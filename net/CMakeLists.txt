@@ -1,0 +1,11 @@
+# Robot-to-robot sharing over UDP (docs/network.md): the wire codec, the
+# AEAD layer, reassembly and the socket-free protocol engine, plus a thin
+# UDP socket layer. Needs libsodium and libzstd.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+
+add_library(ratslam_net STATIC
+  src/wire.cpp)
+target_include_directories(ratslam_net PUBLIC include)
+target_link_libraries(ratslam_net PUBLIC ratslam_core PkgConfig::SODIUM PkgConfig::ZSTD PRIVATE ratslam_flags)

@@ -1,0 +1,3 @@
+ratslam_add_test(net_tests
+  test_wire.cpp)
+target_link_libraries(net_tests PRIVATE ratslam_net)
