@@ -1,3 +1,4 @@
 ratslam_add_test(net_tests
-  test_wire.cpp)
+  test_wire.cpp
+  test_crypto.cpp)
 target_link_libraries(net_tests PRIVATE ratslam_net)
