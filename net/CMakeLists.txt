@@ -8,6 +8,7 @@ pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 add_library(ratslam_net STATIC
   src/wire.cpp
   src/crypto.cpp
-  src/reassembly.cpp)
+  src/reassembly.cpp
+  src/node.cpp)
 target_include_directories(ratslam_net PUBLIC include)
 target_link_libraries(ratslam_net PUBLIC ratslam_core PkgConfig::SODIUM PkgConfig::ZSTD PRIVATE ratslam_flags)
