@@ -1,6 +1,7 @@
 #include "ratslam/net/node.hpp"
 
 #include <algorithm>
+#include <bit>
 
 namespace ratslam::net {
 
@@ -28,7 +29,7 @@ Node::Node(const NodeConfig& config, const Key& key)
       }()) {
     config_.max_origins = std::clamp<std::size_t>(config_.max_origins, 1, kMaxSummaryOrigins);
     config_.max_peers = std::max<std::size_t>(config_.max_peers, 1);
-    if (config_.max_pull == 0) config_.max_pull = 1;
+    if (config_.pull_windows == 0) config_.pull_windows = 1;
     origins_.resize(config_.max_origins);
     for (Origin& o : origins_) {
         o.templates.resize(config_.capacity[0]);
@@ -307,13 +308,13 @@ void Node::handle(MsgType type, std::span<const std::uint8_t> body, Peer& peer, 
             Pull p;
             const Error e = decode_pull(body, p);
             if (e != Error::Ok) return drop(e);
-            const std::uint32_t n = std::min(p.count, config_.max_pull);
-            Task t{p.origin, p.kind, p.first, p.first + n};
-            // A request overlapping a pending one replaces it; a full queue
+            ++counters_.pulls_received;
+            Task t{p.origin, p.kind, p.first, p.want};
+            // The same window again replaces the pending one; a full queue
             // drops the oldest (the peer pulls again if it still lacks it).
             for (int i = 0; i < peer.n_serve; ++i) {
                 Task& q = peer.serve[i];
-                if (q.origin == t.origin && q.kind == t.kind && q.end > t.next && t.end > q.next) {
+                if (q.origin == t.origin && q.kind == t.kind && q.first == t.first) {
                     q = t;
                     return;
                 }
@@ -342,27 +343,19 @@ void Node::on_summary(const Summary& s, Peer& peer, std::int64_t now) {
             }
             KindStore& ks = o->kinds[k];
             if (ks.last_pull >= 0 && now - ks.last_pull < config_.pull_interval_ms) continue;
-            // Pull the first two gaps only (what we lack, not what we hold beyond
-            // the high-water mark), at most max_pull deltas in all.
+            // One pull per 64-seq window from our high-water mark, naming
+            // exactly the seqs we lack (not those held beyond the mark).
             const std::uint32_t end = std::min(e.high_water[k], config_.capacity[k]);
-            std::uint32_t budget = config_.max_pull;
-            std::uint32_t seq = mine;
-            int gaps = 0;
-            while (seq < end && budget > 0 && peer.n_pulls < kTasks && gaps < 2) {
-                while (seq < end && ks.held[seq] != 0) ++seq;
-                if (seq >= end) break;
-                std::uint32_t gap_end = seq;
-                while (gap_end < end && ks.held[gap_end] == 0 && gap_end - seq < budget) ++gap_end;
-                Pull p;
-                p.origin = e.origin;
-                p.kind = static_cast<DeltaKind>(k + 1);
-                p.first = seq;
-                p.count = gap_end - seq;
-                peer.pulls[peer.n_pulls++] = p;
-                budget -= p.count;
-                seq = gap_end;
-                ++gaps;
-                ks.last_pull = now;
+            std::uint32_t first = mine;
+            for (std::uint32_t w = 0; w < config_.pull_windows && first < end && peer.n_pulls < kTasks; ++w) {
+                std::uint64_t want = 0;
+                for (std::uint32_t b = 0; b < 64 && first + b < end; ++b)
+                    if (ks.held[first + b] == 0) want |= std::uint64_t{1} << b;
+                if (want != 0) {
+                    peer.pulls[peer.n_pulls++] = Pull{e.origin, static_cast<DeltaKind>(k + 1), first, want};
+                    ks.last_pull = now;
+                }
+                first += 64;
             }
         }
     }
@@ -407,7 +400,12 @@ void Node::poll_impl(std::int64_t now, void* ctx, SendFn send) {
     if (!started_) {
         started_ = true;
         last_refill_ = now;
+        // The first summary at once; then every interval, at a phase taken
+        // from the (random) session id so that robots started together do
+        // not all announce, and pull, in the same instant.
         next_announce_ = now;
+        announce_phase_ = static_cast<std::int64_t>(config_.session % static_cast<std::uint64_t>(
+                                                        std::max<std::int64_t>(config_.announce_interval_ms, 1)));
     }
     if (now > last_refill_) {
         tokens_ = std::min(config_.burst_bytes,
@@ -423,6 +421,10 @@ void Node::poll_impl(std::int64_t now, void* ctx, SendFn send) {
     // 1. The summary, every announce interval.
     if (now >= next_announce_ && !out_of_tokens()) {
         next_announce_ = now + config_.announce_interval_ms;
+        if (announce_phase_ > 0) {
+            next_announce_ = now + announce_phase_;
+            announce_phase_ = 0;
+        }
         summary(tx_summary_);
         const std::size_t n = encode_summary(tx_summary_, tx_body_);
         if (n > 0 && send_message(MsgType::Summary, std::span<const std::uint8_t>(tx_body_.data(), n), nullptr, ctx,
@@ -461,15 +463,18 @@ void Node::poll_impl(std::int64_t now, void* ctx, SendFn send) {
             if (!p.used || p.n_serve == 0) continue;
             Task& t = p.serve[0];
             const Origin* o = find_origin(t.origin);
-            // Skip what we do not hold; send the next held one.
-            while (o != nullptr && t.next < t.end && !held(*o, t.kind, t.next)) ++t.next;
-            if (o != nullptr && t.next < t.end) {
+            // The lowest wanted seq we hold; those we do not hold are skipped.
+            while (o != nullptr && t.want != 0) {
+                const int bit = std::countr_zero(t.want);
+                t.want &= t.want - 1;
+                const std::uint32_t seq = t.first + static_cast<std::uint32_t>(bit);
+                if (!held(*o, t.kind, seq)) continue;
                 const Endpoint ep = p.endpoint;
-                if (send_delta(get(*o, t.kind, t.next), &ep, ctx, send)) ++counters_.pulls_served;
-                ++t.next;
+                if (send_delta(get(*o, t.kind, seq), &ep, ctx, send)) ++counters_.pulls_served;
                 progress = true;
+                break;
             }
-            if (o == nullptr || t.next >= t.end) {
+            if (o == nullptr || t.want == 0) {
                 for (int i = 1; i < p.n_serve; ++i) p.serve[i - 1] = p.serve[i];
                 --p.n_serve;
                 progress = true;

@@ -353,7 +353,7 @@ std::size_t encode_pull(const Pull& p, std::span<std::uint8_t> out) {
     w.u16(p.origin);
     w.u8(static_cast<std::uint8_t>(p.kind));
     w.u32(p.first);
-    w.u32(p.count);
+    w.u64(p.want);
     return w.ok() ? w.size() : 0;
 }
 
@@ -362,13 +362,13 @@ Error decode_pull(std::span<const std::uint8_t> body, Pull& out) {
     out.origin = r.u16();
     const std::uint8_t kind = r.u8();
     out.first = r.u32();
-    out.count = r.u32();
+    out.want = r.u64();
     if (!r.ok()) return Error::Truncated;
     if (r.remaining() != 0) return Error::Malformed;
     if (kind < 1 || kind > 4) return Error::Malformed;
     out.kind = static_cast<DeltaKind>(kind);
-    if (out.count == 0 || out.count > kMaxPullCount) return Error::Malformed;
-    if (out.first > 0xFFFFFFFFu - out.count) return Error::Malformed;
+    if (out.want == 0) return Error::Malformed;
+    if (out.first > 0xFFFFFFFFu - 64) return Error::Malformed;
     return Error::Ok;
 }
 

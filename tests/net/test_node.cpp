@@ -23,7 +23,11 @@ Key fleet_key() {
 NodeConfig small_config(std::uint16_t robot, std::uint64_t session) {
     NodeConfig c;
     c.robot = robot;
-    c.session = session;
+    // What random_session_id() would give, but reproducible: splitmix64.
+    std::uint64_t z = session + 0x9E3779B97F4A7C15ull;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    c.session = z ^ (z >> 31);
     c.template_cells = 600;
     c.capacity[0] = c.capacity[1] = c.capacity[2] = 256;
     c.capacity[3] = 16;
@@ -188,9 +192,9 @@ TEST(NetNode, DuplicateAndOutOfOrderDeltasChangeNothing) {
     Header h;
     h.type = MsgType::Pull;
     h.sender = 1;
-    h.session = 5;
+    h.session = small_config(1, 5).session;
     for (std::uint8_t kind = 1; kind <= 3; ++kind) {
-        encode_pull(Pull{9, static_cast<DeltaKind>(kind), 0, 10}, body);
+        encode_pull(Pull{9, static_cast<DeltaKind>(kind), 0, 0x3FF}, body);
         h.counter = kind;
         const std::size_t n = seal(k, h, body, dg);
         net.node(0).receive(std::span(dg).first(n), Endpoint{0, 1}, 10);

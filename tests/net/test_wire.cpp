@@ -178,15 +178,17 @@ TEST(NetWire, SummaryAndPullRoundTrip) {
     b[1] = 0xFF;
     EXPECT_EQ(decode_summary(std::span(b).first(n), t), Error::Oversized);
 
-    Pull p{7, DeltaKind::Link, 40, 25};
+    Pull p{7, DeltaKind::Link, 40, 0x8000000000000005ull};
     ASSERT_EQ(encode_pull(p, b), kPullSize);
     Pull q;
     ASSERT_EQ(decode_pull(std::span(b).first(kPullSize), q), Error::Ok);
     EXPECT_EQ(q.origin, 7);
     EXPECT_EQ(q.kind, DeltaKind::Link);
     EXPECT_EQ(q.first, 40u);
-    EXPECT_EQ(q.count, 25u);
+    EXPECT_EQ(q.want, 0x8000000000000005ull);
     EXPECT_EQ(decode_pull(std::span(b).first(kPullSize - 1), q), Error::Truncated);
     b[2] = 9;  // kind
+    EXPECT_EQ(decode_pull(std::span(b).first(kPullSize), q), Error::Malformed);
+    encode_pull(Pull{7, DeltaKind::Link, 40, 0}, b);  // wants nothing
     EXPECT_EQ(decode_pull(std::span(b).first(kPullSize), q), Error::Malformed);
 }

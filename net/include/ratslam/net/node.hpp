@@ -57,8 +57,8 @@ struct NodeConfig {
     std::size_t max_peers = 8;
     ReassemblyConfig reassembly;
     std::int64_t announce_interval_ms = 500;
-    std::int64_t pull_interval_ms = 250;  // per (origin, kind): no second pull sooner
-    std::uint32_t max_pull = 64;          // deltas asked for, or served, per pull
+    std::int64_t pull_interval_ms = 150;  // per (origin, kind): no second pull sooner
+    std::uint32_t pull_windows = 2;       // 64-seq windows pulled per (origin, kind) and interval
     std::int64_t peer_timeout_ms = 10000; // a silent peer's slot may be reused after this
     double rate_bytes_per_s = 100000.0;   // token bucket: long-run send rate
     double burst_bytes = 16384.0;         // and its depth
@@ -71,7 +71,7 @@ struct Counters {
     std::uint64_t own_ignored = 0;   // our own datagrams looped back
     std::uint64_t applied = 0;       // new deltas stored
     std::uint64_t duplicates = 0;    // deltas already held
-    std::uint64_t pulls_sent = 0, pulls_served = 0, summaries_sent = 0;
+    std::uint64_t pulls_sent = 0, pulls_received = 0, pulls_served = 0, summaries_sent = 0;
     std::uint64_t rate_limited = 0;  // polls that stopped for lack of tokens
     std::uint64_t drops(Error e) const { return dropped[static_cast<int>(e)]; }
     std::uint64_t total_drops() const {
@@ -150,10 +150,11 @@ private:
         std::vector<MergeDelta> merges;
         KindStore kinds[kKinds];
     };
-    struct Task {  // a range of deltas to send to a peer
+    struct Task {  // deltas to send to a peer: (origin, kind, first + bit)
         std::uint16_t origin = 0;
         DeltaKind kind = DeltaKind::Template;
-        std::uint32_t next = 0, end = 0;
+        std::uint32_t first = 0;
+        std::uint64_t want = 0;
     };
     static constexpr int kTasks = 16;
     struct Peer {
@@ -195,7 +196,7 @@ private:
     std::uint64_t counter_ = 0;
     std::uint32_t msg_id_ = 0;
     std::uint32_t broadcast_next_[kKinds] = {};
-    std::int64_t next_announce_ = 0;
+    std::int64_t next_announce_ = 0, announce_phase_ = 0;
     double tokens_ = 0.0;
     std::int64_t last_refill_ = 0;
     bool started_ = false;

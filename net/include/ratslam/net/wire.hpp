@@ -74,14 +74,15 @@ struct Summary {
     std::uint16_t count = 0;
     SummaryEntry entries[kMaxSummaryOrigins];
 };
+// "Send me the deltas (origin, kind, first + i) for each bit i set in want":
+// a window of 64 seqs, so one pull asks for every hole in it.
 struct Pull {
     std::uint16_t origin = 0;
     DeltaKind kind = DeltaKind::Template;
     std::uint32_t first = 0;
-    std::uint32_t count = 0;  // >= 1
+    std::uint64_t want = 0;  // != 0
 };
-inline constexpr std::size_t kPullSize = 11;
-inline constexpr std::size_t kMaxPullCount = 1u << 20;
+inline constexpr std::size_t kPullSize = 15;
 
 // zstd compression of 8-bit template pixels, with preallocated contexts. A
 // template must have exactly `cells` pixels; `cells` may not exceed `max_cells`,
