@@ -31,6 +31,16 @@ target_compile_options(ratslam_flags INTERFACE
 if(RATSLAM_WERROR)
   target_compile_options(ratslam_flags INTERFACE -Werror)
 endif()
+# libFuzzer targets of net/ (clang only): every target is instrumented for
+# coverage and AddressSanitizer; build only the fuzz targets (ratslam_fuzz).
+option(RATSLAM_FUZZ "Build the libFuzzer targets of net/ (needs clang)" OFF)
+if(RATSLAM_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "RATSLAM_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++)")
+  endif()
+  target_compile_options(ratslam_flags INTERFACE
+    -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
+endif()
 if(RATSLAM_SANITIZE)
   target_compile_options(ratslam_flags INTERFACE
     -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)

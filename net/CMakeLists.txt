@@ -12,3 +12,7 @@ add_library(ratslam_net STATIC
   src/node.cpp)
 target_include_directories(ratslam_net PUBLIC include)
 target_link_libraries(ratslam_net PUBLIC ratslam_core PkgConfig::SODIUM PkgConfig::ZSTD PRIVATE ratslam_flags)
+
+if(RATSLAM_FUZZ)
+  add_subdirectory(fuzz)
+endif()
