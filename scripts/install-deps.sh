@@ -16,8 +16,9 @@ packages=(
   # the message headers; they bring roscpp_serialization, rostime, cpp_common,
   # console_bridge, pluginlib and the lz4/bz2 libraries with them
   librosbag-storage-dev libsensor-msgs-dev libnav-msgs-dev
-  # net/: peer-to-peer sharing (AEAD, template compression); clang builds its fuzz targets
-  libsodium-dev libzstd-dev clang
+  # net/: peer-to-peer sharing (AEAD, template compression); clang and its libFuzzer
+  # runtime (only recommended by clang, so named) build its fuzz targets
+  libsodium-dev libzstd-dev clang libclang-rt-14-dev
   # cross-building the engine for the Raspberry Pi 3 and running its tests under qemu
   g++-aarch64-linux-gnu g++-arm-linux-gnueabihf qemu-user
 )
