@@ -9,7 +9,8 @@ add_library(ratslam_net STATIC
   src/wire.cpp
   src/crypto.cpp
   src/reassembly.cpp
-  src/node.cpp)
+  src/node.cpp
+  src/udp_socket.cpp)
 target_include_directories(ratslam_net PUBLIC include)
 target_link_libraries(ratslam_net PUBLIC ratslam_core PkgConfig::SODIUM PkgConfig::ZSTD PRIVATE ratslam_flags)
 
