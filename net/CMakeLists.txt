@@ -14,6 +14,13 @@ add_library(ratslam_net STATIC
 target_include_directories(ratslam_net PUBLIC include)
 target_link_libraries(ratslam_net PUBLIC ratslam_core PkgConfig::SODIUM PkgConfig::ZSTD PRIVATE ratslam_flags)
 
+# Bytes per second per robot at 10 frames/s on a simulated network (docs/network.md).
+if(RATSLAM_BUILD_BENCH AND NOT RATSLAM_FUZZ)
+  add_executable(ratslam_net_bandwidth bench/net_bandwidth.cpp)
+  target_include_directories(ratslam_net_bandwidth PRIVATE testing)
+  target_link_libraries(ratslam_net_bandwidth PRIVATE ratslam_net ratslam_flags)
+endif()
+
 if(RATSLAM_FUZZ)
   add_subdirectory(fuzz)
 endif()

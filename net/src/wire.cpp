@@ -73,7 +73,12 @@ Error decode_header(std::span<const std::uint8_t> datagram, Header& h) {
 // ---- templates ----------------------------------------------------------
 
 TemplateCodec::TemplateCodec(std::uint32_t cells, std::uint32_t max_cells, int level)
-    : cctx_(ZSTD_createCCtx()), dctx_(ZSTD_createDCtx()), cells_(cells), max_cells_(max_cells), level_(level) {
+    : cctx_(ZSTD_createCCtx()),
+      dctx_(ZSTD_createDCtx()),
+      filtered_(cells <= max_cells ? cells : 0),
+      cells_(cells),
+      max_cells_(max_cells),
+      level_(level) {
     if (dctx_ != nullptr) {
         // Bounds the decoder's window (memory) whatever a frame asks for: a
         // template's frame never needs more than its content size.
@@ -90,7 +95,12 @@ std::size_t TemplateCodec::compress_bound() const { return ZSTD_compressBound(ce
 
 std::size_t TemplateCodec::compress(const std::uint8_t* pixels, std::uint8_t* out, std::size_t cap) {
     if (!ok()) return 0;
-    const std::size_t n = ZSTD_compressCCtx(cctx_, out, cap, pixels, cells_, level_);
+    std::uint8_t prev = 0;
+    for (std::uint32_t i = 0; i < cells_; ++i) {
+        filtered_[i] = static_cast<std::uint8_t>(pixels[i] - prev);
+        prev = pixels[i];
+    }
+    const std::size_t n = ZSTD_compressCCtx(cctx_, out, cap, filtered_.data(), cells_, level_);
     return ZSTD_isError(n) ? 0 : n;
 }
 
@@ -107,6 +117,11 @@ Error TemplateCodec::decompress(std::span<const std::uint8_t> in, std::uint8_t* 
     if (frame != in.size()) return Error::Malformed;  // one frame, nothing after it
     const std::size_t n = ZSTD_decompressDCtx(dctx_, out, cells_, in.data(), in.size());
     if (ZSTD_isError(n) || n != cells_) return Error::Decompress;
+    std::uint8_t prev = 0;
+    for (std::uint32_t i = 0; i < cells_; ++i) {
+        out[i] = static_cast<std::uint8_t>(out[i] + prev);
+        prev = out[i];
+    }
     return Error::Ok;
 }
 

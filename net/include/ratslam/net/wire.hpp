@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <vector>
 
 #include "ratslam/delta.hpp"
 
@@ -84,7 +85,9 @@ struct Pull {
 };
 inline constexpr std::size_t kPullSize = 15;
 
-// zstd compression of 8-bit template pixels, with preallocated contexts. A
+// zstd compression of 8-bit template pixels, with preallocated contexts. The
+// pixels are first turned into differences from the previous pixel (mod 256,
+// the first from 0), which makes smooth views compress; decoding undoes it. A
 // template must have exactly `cells` pixels; `cells` may not exceed `max_cells`,
 // the cap on the decompressed size checked before any decompression.
 class TemplateCodec {
@@ -106,6 +109,7 @@ public:
 private:
     ZSTD_CCtx_s* cctx_ = nullptr;
     ZSTD_DCtx_s* dctx_ = nullptr;
+    std::vector<std::uint8_t> filtered_;
     std::uint32_t cells_, max_cells_;
     int level_;
 };
