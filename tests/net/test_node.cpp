@@ -366,3 +366,50 @@ TEST(NetNode, ARestartedRobotCatchesUpByPulling) {
     // The others accepted its new session (no replay drops for fresh packets).
     std::printf("restart: converged at %lld ms (restart at 3000)\n", static_cast<long long>(t));
 }
+
+TEST(NetNode, LargeTemplatesTravelInFragmentsThroughLoss) {
+    // 80x60 noisy templates: a few fragments each; 30% loss per datagram, so
+    // a whole message survives less often and pulls repeat it.
+    const Key k = fleet_key();
+    sim::LinkModel link;
+    link.loss = 0.3;
+    link.duplicate = 0.1;
+    link.max_delay_ms = 50;
+    sim::Network net(8, link);
+    for (std::uint16_t r = 1; r <= 3; ++r) {
+        NodeConfig c = small_config(r, 300 + r);
+        c.template_cells = 4800;
+        c.capacity[0] = 32;
+        net.add(std::make_unique<Node>(c, k));
+    }
+    std::vector<std::vector<std::uint8_t>> px;
+    for (std::uint32_t s = 0; s < 20; ++s) {
+        std::vector<std::uint8_t> p(4800);
+        std::uint32_t x = s + 1;
+        for (auto& v : p) {
+            x = x * 1664525u + 1013904223u;
+            v = static_cast<std::uint8_t>(x >> 24);  // incompressible
+        }
+        px.push_back(std::move(p));
+    }
+    for (std::uint16_t r = 1; r <= 3; ++r)
+        for (std::uint32_t s = 0; s < 20; ++s) {
+            Delta d = nettest::make_template(r, s, px[(s + r) % 20]);
+            ASSERT_EQ(net.node(r - 1).offer(d), Error::Ok);
+        }
+    bool converged = false;
+    std::int64_t t = 0;
+    for (; t < 30000 && !converged; t += 10) {
+        net.step(t);
+        converged = t % 100 == 0 && all_equal(net, 60);
+    }
+    EXPECT_TRUE(converged);
+    std::uint64_t datagrams = 0;
+    for (std::size_t i = 0; i < 3; ++i) {
+        datagrams += net.node(i).counters().datagrams_out;
+        EXPECT_EQ(net.node(i).counters().total_drops() - net.node(i).counters().drops(Error::Replay), 0u);
+    }
+    EXPECT_GT(datagrams, 60u * 5u);  // 4800 bytes: 5 fragments a template
+    std::printf("4800-pixel templates: converged at %lld ms, %llu datagrams\n", static_cast<long long>(t),
+                static_cast<unsigned long long>(datagrams));
+}
