@@ -41,7 +41,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         h.sender = static_cast<std::uint16_t>(2 + (ctl >> 3) % 4);
         h.session = 100 + ((ctl >> 5) & 1);
         h.counter = (ctl & 0x80) ? counter : ++counter;  // sometimes a replay
-        h.msg_id = static_cast<std::uint32_t>(counter / 2);
+        h.msg_id = counter / 2;
         h.frag_count = static_cast<std::uint16_t>((ctl & 0x40) ? 2 : 1);
         h.frag_index = static_cast<std::uint16_t>(h.frag_count == 2 ? (counter & 1) : 0);
         const std::size_t n = seal(key, h, {data + pos, std::min(len, kMaxChunk)}, dg);

@@ -363,18 +363,17 @@ void Node::on_summary(const Summary& s, Peer& peer, std::int64_t now) {
 
 // ---- sending ------------------------------------------------------------
 
-bool Node::send_message(MsgType type, std::span<const std::uint8_t> body, const Endpoint* to, void* ctx,
-                        SendFn send) {
+bool Node::send_message(MsgType type, std::uint64_t msg_id, std::span<const std::uint8_t> body, const Endpoint* to,
+                        void* ctx, SendFn send) {
     const std::size_t frags = body.empty() ? 1 : (body.size() + kMaxChunk - 1) / kMaxChunk;
     if (frags > kMaxFragments) return false;
-    const std::uint32_t id = msg_id_++;
     for (std::size_t i = 0; i < frags; ++i) {
         Header h;
         h.type = type;
         h.sender = config_.robot;
         h.session = config_.session;
         h.counter = counter_++;
-        h.msg_id = id;
+        h.msg_id = msg_id;
         h.frag_index = static_cast<std::uint16_t>(i);
         h.frag_count = static_cast<std::uint16_t>(frags);
         const std::size_t b = i * kMaxChunk;
@@ -392,8 +391,8 @@ bool Node::send_message(MsgType type, std::span<const std::uint8_t> body, const 
 bool Node::send_delta(const Delta& d, const Endpoint* to, void* ctx, SendFn send) {
     const std::size_t n = encode_delta(d, codec_, tx_body_);
     if (n == 0) return false;
-    return send_message(static_cast<MsgType>(d.kind), std::span<const std::uint8_t>(tx_body_.data(), n), to, ctx,
-                        send);
+    return send_message(static_cast<MsgType>(d.kind), delta_message_id(d.kind, d.id()),
+                        std::span<const std::uint8_t>(tx_body_.data(), n), to, ctx, send);
 }
 
 void Node::poll_impl(std::int64_t now, void* ctx, SendFn send) {
@@ -427,7 +426,7 @@ void Node::poll_impl(std::int64_t now, void* ctx, SendFn send) {
         }
         summary(tx_summary_);
         const std::size_t n = encode_summary(tx_summary_, tx_body_);
-        if (n > 0 && send_message(MsgType::Summary, std::span<const std::uint8_t>(tx_body_.data(), n), nullptr, ctx,
+        if (n > 0 && send_message(MsgType::Summary, msg_id_++, std::span<const std::uint8_t>(tx_body_.data(), n), nullptr, ctx,
                                   send))
             ++counters_.summaries_sent;
     }
@@ -440,7 +439,7 @@ void Node::poll_impl(std::int64_t now, void* ctx, SendFn send) {
             --p.n_pulls;
             const std::size_t n = encode_pull(q, tx_body_);
             const Endpoint ep = p.endpoint;
-            if (n > 0 && send_message(MsgType::Pull, std::span<const std::uint8_t>(tx_body_.data(), n), &ep, ctx, send))
+            if (n > 0 && send_message(MsgType::Pull, msg_id_++, std::span<const std::uint8_t>(tx_body_.data(), n), &ep, ctx, send))
                 ++counters_.pulls_sent;
         }
     }

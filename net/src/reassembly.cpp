@@ -13,7 +13,7 @@ std::size_t Reassembler::in_use() const {
     return n;
 }
 
-Reassembler::Result Reassembler::add(std::uint16_t sender, std::uint64_t session, std::uint32_t msg_id, MsgType type,
+Reassembler::Result Reassembler::add(std::uint16_t sender, std::uint64_t session, std::uint64_t msg_id, MsgType type,
                                      std::uint16_t index, std::uint16_t count, std::span<const std::uint8_t> chunk,
                                      std::int64_t now_ms) {
     Result r;

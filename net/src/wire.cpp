@@ -37,7 +37,7 @@ void encode_header(const Header& h, std::uint8_t* out) {
     w.u16(h.sender);
     w.u64(h.session);
     w.u64(h.counter);
-    w.u32(h.msg_id);
+    w.u64(h.msg_id);
     w.u16(h.frag_index);
     w.u16(h.frag_count);
     w.u16(h.body_len);
@@ -57,7 +57,7 @@ Error decode_header(std::span<const std::uint8_t> datagram, Header& h) {
     h.sender = r.u16();
     h.session = r.u64();
     h.counter = r.u64();
-    h.msg_id = r.u32();
+    h.msg_id = r.u64();
     h.frag_index = r.u16();
     h.frag_count = r.u16();
     h.body_len = r.u16();

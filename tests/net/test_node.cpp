@@ -293,7 +293,7 @@ TEST(NetNode, AFloodFromOneAddressStaysWithinTheCaps) {
     for (int i = 0; i < 20000; ++i) {
         Header h;
         h.type = static_cast<MsgType>(1 + rng() % 6);
-        h.sender = static_cast<std::uint16_t>(rng());
+        h.sender = static_cast<std::uint16_t>(2 + rng() % 60000);  // not robot 1 itself
         h.session = rng();
         h.counter = static_cast<std::uint64_t>(i);
         h.frag_count = static_cast<std::uint16_t>(1 + rng() % kMaxFragments);
@@ -315,7 +315,7 @@ TEST(NetNode, AFloodFromOneAddressStaysWithinTheCaps) {
         h.sender = static_cast<std::uint16_t>(2 + i % 50);
         h.session = 1;
         h.counter = static_cast<std::uint64_t>(i);
-        h.msg_id = static_cast<std::uint32_t>(i);
+        h.msg_id = static_cast<std::uint64_t>(i);
         h.frag_count = 2;
         h.frag_index = 0;
         const std::size_t n = seal(k, h, chunk, dg);

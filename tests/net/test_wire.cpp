@@ -25,7 +25,7 @@ TEST(NetWire, HeaderRoundTripIsLittleEndian) {
     h.sender = 0x0102;
     h.session = 0x1122334455667788ull;
     h.counter = 0x0A0B0C0D0E0F1011ull;
-    h.msg_id = 0xDEADBEEF;
+    h.msg_id = 0xDEADBEEF01234567ull;
     h.frag_index = 1;
     h.frag_count = 3;
     h.body_len = 20;
@@ -72,10 +72,10 @@ TEST(NetWire, HeaderRejectsBadInput) {
     bad[5] = 7;
     EXPECT_EQ(decode_header(bad, g), Error::BadType);
     bad = dg;
-    bad[28] = 5;  // frag_index 5 >= frag_count 1
+    bad[32] = 5;  // frag_index 5 >= frag_count 1
     EXPECT_EQ(decode_header(bad, g), Error::Malformed);
     bad = dg;
-    bad[34] = 1;  // reserved
+    bad[38] = 1;  // reserved
     EXPECT_EQ(decode_header(bad, g), Error::Malformed);
     std::vector<std::uint8_t> big(kMaxDatagram + 1, 0);
     EXPECT_EQ(decode_header(big, g), Error::Oversized);

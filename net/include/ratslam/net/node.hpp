@@ -184,7 +184,8 @@ private:
     bool held(const Origin& o, DeltaKind k, std::uint32_t seq) const;
     Delta get(const Origin& o, DeltaKind k, std::uint32_t seq) const;
     // Encodes, fragments, seals and sends one message; false if it could not.
-    bool send_message(MsgType type, std::span<const std::uint8_t> body, const Endpoint* to, void* ctx, SendFn send);
+    bool send_message(MsgType type, std::uint64_t msg_id, std::span<const std::uint8_t> body, const Endpoint* to,
+                      void* ctx, SendFn send);
     bool send_delta(const Delta& d, const Endpoint* to, void* ctx, SendFn send);
 
     NodeConfig config_;
@@ -194,7 +195,7 @@ private:
     std::vector<Origin> origins_;  // [0] is this robot
     std::vector<Peer> peers_;
     std::uint64_t counter_ = 0;
-    std::uint32_t msg_id_ = 0;
+    std::uint64_t msg_id_ = kOtherMessageIds;
     std::uint32_t broadcast_next_[kKinds] = {};
     std::int64_t next_announce_ = 0, announce_phase_ = 0;
     double tokens_ = 0.0;

@@ -16,10 +16,10 @@
 namespace ratslam::net {
 
 struct ReassemblyConfig {
-    std::size_t slots = 8;
+    std::size_t slots = 16;
     std::size_t max_message = 16 * kMaxChunk;
     std::int64_t timeout_ms = 3000;
-    std::size_t per_sender = 4;
+    std::size_t per_sender = 8;
 };
 
 class Reassembler {
@@ -35,7 +35,7 @@ public:
     // exactly kMaxChunk bytes, the last 1..kMaxChunk. Oversized if the message
     // could exceed max_message; Malformed if the fragment disagrees with its
     // slot (type, count, size). Duplicates are ignored.
-    Result add(std::uint16_t sender, std::uint64_t session, std::uint32_t msg_id, MsgType type, std::uint16_t index,
+    Result add(std::uint16_t sender, std::uint64_t session, std::uint64_t msg_id, MsgType type, std::uint16_t index,
                std::uint16_t count, std::span<const std::uint8_t> chunk, std::int64_t now_ms);
 
     std::size_t in_use() const;
@@ -48,7 +48,7 @@ private:
         bool used = false;
         std::uint16_t sender = 0;
         std::uint64_t session = 0;
-        std::uint32_t msg_id = 0;
+        std::uint64_t msg_id = 0;
         MsgType type = MsgType::Summary;
         std::uint16_t count = 0;
         std::uint64_t have = 0;  // one bit per fragment

@@ -37,7 +37,7 @@ const char* to_string(Error e);
 
 inline constexpr std::uint32_t kMagic = 0x4E4C5352u;  // bytes 'R' 'S' 'L' 'N'
 inline constexpr std::uint8_t kVersion = 1;
-inline constexpr std::size_t kHeaderSize = 36;
+inline constexpr std::size_t kHeaderSize = 40;
 inline constexpr std::size_t kTagSize = 16;  // Poly1305
 inline constexpr std::size_t kMaxDatagram = 1200;
 // Plaintext bytes of one fragment: what is left of a datagram.
@@ -47,6 +47,15 @@ inline constexpr std::size_t kMaxSummaryOrigins = 64;
 
 enum class MsgType : std::uint8_t { Template = 1, Experience = 2, Link = 3, Merge = 4, Summary = 5, Pull = 6 };
 inline constexpr int kKinds = 4;  // DeltaKind 1..4 = MsgType 1..4
+
+// A delta's message id is its identity, (kind, origin, seq): a delta is sent
+// again (to answer a pull) as the same bytes under the same id, so the
+// fragments of several sendings complete one reassembly slot together. Other
+// messages count up from 2^63 within the session.
+inline constexpr std::uint64_t delta_message_id(DeltaKind k, GlobalId id) {
+    return (std::uint64_t{static_cast<std::uint8_t>(k)} << 48) | (std::uint64_t{id.robot} << 32) | id.seq;
+}
+inline constexpr std::uint64_t kOtherMessageIds = std::uint64_t{1} << 63;
 inline constexpr int kind_index(DeltaKind k) { return static_cast<int>(k) - 1; }
 
 // The clear-text header; the AEAD authenticates all of it (associated data).
@@ -56,7 +65,7 @@ struct Header {
     std::uint16_t sender = 0;       // robot id
     std::uint64_t session = 0;      // random at each start (nonce prefix)
     std::uint64_t counter = 0;      // per session, +1 per datagram (nonce suffix, replay window)
-    std::uint32_t msg_id = 0;       // per session, +1 per message (reassembly key)
+    std::uint64_t msg_id = 0;       // reassembly key, see delta_message_id()
     std::uint16_t frag_index = 0;   // < frag_count
     std::uint16_t frag_count = 1;   // 1..kMaxFragments
     std::uint16_t body_len = 0;     // ciphertext bytes after the header, tag included
