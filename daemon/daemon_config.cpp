@@ -18,6 +18,7 @@ namespace {
 constexpr std::string_view kTable = "daemon";
 constexpr std::string_view kEncoders = "encoders";
 constexpr std::string_view kCompass = "compass";
+constexpr std::string_view kFleet = "fleet";
 
 std::string where(const std::string& file, const toml::node& node, std::string_view key) {
     return file + ":" + std::to_string(node.source().begin.line) + ": key '" + std::string(key) + "': ";
@@ -38,7 +39,7 @@ std::string without_daemon_tables(const std::string& text) {
             std::string name = close == std::string::npos ? "" : line.substr(first + 1, close - first - 1);
             const std::size_t a = name.find_first_not_of(" \t"), b = name.find_last_not_of(" \t");
             name = a == std::string::npos ? "" : name.substr(a, b - a + 1);
-            inside = name == kTable || name == kEncoders || name == kCompass;
+            inside = name == kTable || name == kEncoders || name == kCompass || name == kFleet;
         }
         if (!inside) out += line;
         out += '\n';
@@ -279,6 +280,53 @@ bool assign_compass(std::string_view key, const toml::node& n, const std::string
     return false;
 }
 
+// One key of the [fleet] table.
+bool assign_fleet(std::string_view key, const toml::node& n, const std::string& file, FleetConfig& f,
+                  std::string& error) {
+    std::int64_t i = 0;
+    if (key == "enabled") return get_bool(n, file, key, f.enabled, error);
+    if (key == "port") {
+        if (!get_int(n, file, key, 1, 65535, i, error)) return false;
+        f.port = static_cast<std::uint16_t>(i);
+        return true;
+    }
+    if (key == "multicast") return get_bool(n, file, key, f.multicast, error);
+    if (key == "multicast_group") return get_string(n, file, key, f.multicast_group, error);
+    if (key == "peers") {
+        const toml::array* peers = n.as_array();
+        if (peers == nullptr) {
+            error = where(file, n, key) + "expected an array of \"a.b.c.d:port\" strings";
+            return false;
+        }
+        f.peers.clear();
+        for (const toml::node& p : *peers) {
+            const auto v = p.value<std::string>();
+            if (!v || !p.is_string()) {
+                error = where(file, n, key) + "expected an array of \"a.b.c.d:port\" strings";
+                return false;
+            }
+            f.peers.push_back(*v);
+        }
+        return true;
+    }
+    if (key == "key_file") return get_string(n, file, key, f.key_file, error);
+    if (key == "key_credential") return get_string(n, file, key, f.key_credential, error);
+    if (key == "merge_matches") {
+        if (!get_int(n, file, key, 1, 1000, i, error)) return false;
+        f.merge_matches = static_cast<int>(i);
+        return true;
+    }
+    if (key == "confirm_m") return get_real(n, file, key, 0.0, false, f.confirm_m, error);
+    if (key == "rate_bytes_per_s") return get_real(n, file, key, 0.0, true, f.rate_bytes_per_s, error);
+    if (key == "max_peers") {
+        if (!get_int(n, file, key, 1, 64, i, error)) return false;
+        f.max_peers = static_cast<int>(i);
+        return true;
+    }
+    error = where(file, n, key) + "unknown key in table [fleet]";
+    return false;
+}
+
 using AssignFn = bool (*)(std::string_view, const toml::node&, const std::string&, void*, std::string&);
 
 // Reads table `name` of `root` key by key through `assign`; `present` says
@@ -378,6 +426,18 @@ bool check_together(const toml::table& root, const std::string& file, DaemonConf
         }
         c.visual_odometry = true;  // unset: a camera without encoders maps with visual odometry
     }
+    if (c.fleet.enabled) {
+        // The key never comes from the command line: a file or a credential, exactly one.
+        if (c.fleet.key_file.empty() == c.fleet.key_credential.empty()) {
+            error = where_key(root, file, kFleet, "key_file") +
+                    "the fleet's key: give exactly one of key_file and key_credential";
+            return false;
+        }
+        if (!c.fleet.multicast && c.fleet.peers.empty()) {
+            error = where_key(root, file, kFleet, "peers") + "without multicast the peers must be listed";
+            return false;
+        }
+    }
     if (c.compass.enabled) {
         if (!encoders) {
             error = where_key(root, file, kCompass, "chip") + "the compass corrects the wheels' rotation: it needs "
@@ -412,6 +472,7 @@ bool read_daemon_tables(const toml::table& root, const std::string& file, Daemon
     return read_table(root, file, kEncoders, assign_into<EncodersConfig, assign_encoders>, &c.encoders, present,
                       error) &&
            read_table(root, file, kCompass, assign_into<CompassConfig, assign_compass>, &c.compass, present, error) &&
+           read_table(root, file, kFleet, assign_into<FleetConfig, assign_fleet>, &c.fleet, present, error) &&
            check_together(root, file, c, error);
 }
 

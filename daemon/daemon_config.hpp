@@ -1,11 +1,13 @@
 // The daemon's configuration file: one TOML file with a [daemon] table for the
-// daemon itself, [encoders] and [compass] for the robot's odometry, and the
+// daemon itself, [encoders] and [compass] for the robot's odometry, [fleet]
+// for sharing with peers, and the
 // engine's [general]/[ratslam]/[visual_odometry] tables, read by ratslam_io's
 // parser exactly as everywhere else.
 #pragma once
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "ratslam_drivers/can_encoders.hpp"
 #include "ratslam_drivers/compass.hpp"
@@ -37,6 +39,22 @@ struct CompassConfig {
     bool z_down = false;                 // chip mounted upside down
 };
 
+// [fleet]: sharing with peer robots over UDP (net/, docs/network.md) and
+// merging their maps on the fly (core/fleet.hpp, docs/fleet.md).
+struct FleetConfig {
+    bool enabled = false;
+    std::uint16_t port = 47474;                     // UDP port, bound on every address
+    bool multicast = true;                          // discovery on the local link (TTL 1)
+    std::string multicast_group = "239.255.74.74";
+    std::vector<std::string> peers;                 // static "a.b.c.d:port" (no multicast needed)
+    std::string key_file;                           // 32 raw bytes or 64 hex digits; or
+    std::string key_credential;                     // a systemd credential ($CREDENTIALS_DIRECTORY/NAME)
+    int merge_matches = 5;                          // MergeEvidenceParams::min_matches
+    double confirm_m = 4.0;                         // FleetParams::confirm_m
+    double rate_bytes_per_s = 100000.0;             // send cap (token bucket)
+    int max_peers = 8;
+};
+
 struct DaemonConfig {
     std::string state_directory;       // required: snapshots live here
     double snapshot_interval_s = 60.0;
@@ -57,6 +75,7 @@ struct DaemonConfig {
     bool visual_odometry = false;
     EncodersConfig encoders;
     CompassConfig compass;
+    FleetConfig fleet;
     io::Config engine;                 // [general], [ratslam], [visual_odometry]
 };
 

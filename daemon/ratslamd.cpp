@@ -19,11 +19,15 @@
 #include <string>
 
 #include "daemon_config.hpp"
+#include "fleet_link.hpp"
 #include "frame_loop.hpp"
 #include "notify.hpp"
 #include "ratslam/engine.hpp"
+#include "ratslam/fleet.hpp"
 #include "ratslam/params.hpp"
+#ifdef RATSLAMD_HOST_SOURCES
 #include "ratslam_drivers/playback.hpp"
+#endif
 #include "ratslam_drivers/v4l2_camera.hpp"
 #include "ratslam_io/files.hpp"
 #include "snapshots.hpp"
@@ -43,6 +47,12 @@ void log_line(int priority, const char* format, ...) {
 }
 constexpr int kError = 3, kWarning = 4, kInfo = 6;
 
+std::int64_t monotonic_ms() {
+    timespec ts{};
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return static_cast<std::int64_t>(ts.tv_sec) * 1000 + ts.tv_nsec / 1000000;
+}
+
 double monotonic_s() {
     timespec ts{};
     clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -52,7 +62,11 @@ double monotonic_s() {
 // The frame source and, for a recording, its odometry.
 struct Source {
     std::unique_ptr<drivers::FrameSource> frames;
+#ifdef RATSLAMD_HOST_SOURCES
     drivers::Playback* playback = nullptr;        // when replaying: skip(), odometry()
+#else
+    void* playback = nullptr;                     // the robot's build replays nothing
+#endif
     drivers::V4l2Camera* camera = nullptr;        // when live: stats()
 };
 
@@ -79,6 +93,12 @@ bool open_source(const DaemonConfig& c, Source& s, std::string& error) {
         s.frames = std::move(camera);
         return true;
     }
+#ifndef RATSLAMD_HOST_SOURCES
+    // The robot's build (no OpenCV, no simulator): a camera only.
+    error = "this build of ratslamd reads a camera only (source = \"camera\"); recordings and the "
+            "simulator are in the host build";
+    return false;
+#else
     if (c.source == SourceKind::kSim) {
         auto sim = std::make_unique<drivers::SimPlayback>(drivers::real_sys(), c.rate);
         if (!sim->open(c.scenario, c.run, c.seed, error)) return false;
@@ -91,6 +111,7 @@ bool open_source(const DaemonConfig& c, Source& s, std::string& error) {
     s.playback = dataset.get();
     s.frames = std::move(dataset);
     return true;
+#endif
 }
 
 // Blocks the stop signals (so only the signalfd sees them) and opens it.
@@ -126,6 +147,7 @@ public:
     ~Daemon() {
         if (signal_fd_ >= 0) close(signal_fd_);
         if (timer_fd_ >= 0) close(timer_fd_);
+        if (fleet_timer_fd_ >= 0) close(fleet_timer_fd_);
     }
     Daemon(const Daemon&) = delete;
     Daemon& operator=(const Daemon&) = delete;
@@ -139,6 +161,9 @@ private:
     bool open_configured_source(std::string& error);
     bool open_odometry(std::string& error);
     bool open_engine(std::string& error);
+    bool open_fleet(std::string& error);
+    void on_fleet_timer();
+    void log_merges();
     bool restore(std::string& error);
     bool resume_recording(std::uint64_t frames, std::string& error);
     void forget_last_frame_time();
@@ -151,7 +176,8 @@ private:
     void send_status();
     bool snapshot(const char* why);
     std::uint64_t dropped() const { return source_.camera ? source_.camera->stats().dropped : 0; }
-    std::uint64_t frames() const { return engine_->robot().counters().frames; }
+    std::uint64_t frames() const { return member_->robot().counters().frames; }
+    Engine& engine() { return member_->engine(); }
 
     const DaemonConfig& c_;
     std::string config_path_;
@@ -160,9 +186,14 @@ private:
     RobotOdometry robot_odometry_;
     drivers::OdometrySource* wheel_ = nullptr;  // nullptr: visual odometry
     drivers::GreyFrame frame_;
-    std::unique_ptr<Engine> engine_;
+    // The robot: its engine, and what it shares with peers (with [fleet]
+    // disabled it has none, and maps exactly as a lone engine).
+    std::unique_ptr<FleetMember> member_;
+    std::unique_ptr<FleetLink> fleet_;
     std::unique_ptr<FrameLoop> loop_;
-    int signal_fd_ = -1, timer_fd_ = -1;
+    int signal_fd_ = -1, timer_fd_ = -1, fleet_timer_fd_ = -1;
+    bool recording_over_ = false;
+    std::size_t merges_logged_ = 0;  // with peers, the daemon stays up to share after a recording ends
     double tick_s_ = 1.0;
     double last_snapshot_s_ = 0.0;
     std::uint64_t frames_at_snapshot_ = 0, frames_at_ping_ = 0;
@@ -176,7 +207,7 @@ bool Daemon::start() {
     std::string error;
     if (!notifier_.open_from_environment(error) || !io::make_directories(c_.state_directory, error) ||
         !open_configured_source(error) || !open_odometry(error) || !open_engine(error) || !restore(error) ||
-        !open_loop_fds(error)) {
+        !open_fleet(error) || !open_loop_fds(error)) {
         log_line(kError, "%s", error.c_str());
         return false;
     }
@@ -199,10 +230,12 @@ bool Daemon::open_configured_source(std::string& error) {
 // The encoders and the compass (a camera source); a recording brings its own odometry.
 bool Daemon::open_odometry(std::string& error) {
     if (c_.visual_odometry) return true;
+#ifdef RATSLAMD_HOST_SOURCES
     if (source_.playback != nullptr) {
         wheel_ = &source_.playback->odometry();
         return true;
     }
+#endif
     std::string key;
     if (!robot_odometry_.open(c_.encoders, c_.compass, drivers::real_sys(), key, error)) {
         error = config_path_ + ": key '" + key + "': " + error;
@@ -220,17 +253,69 @@ bool Daemon::open_engine(std::string& error) {
         return false;
     }
     // The capacities (vt_max_templates, exp_max_*) are allocated here, once.
-    engine_ = std::make_unique<Engine>(c_.engine.params, c_.robot_id, w, h);
+    FleetParams fleet;
+    fleet.evidence.min_matches = c_.fleet.merge_matches;
+    fleet.confirm_m = c_.fleet.confirm_m;
+    fleet.max_peers = static_cast<std::uint32_t>(c_.fleet.max_peers);
+    member_ = std::make_unique<FleetMember>(c_.engine.params, c_.robot_id, w, h, fleet);
     frame_.allocate(w, h);
-    loop_ = std::make_unique<FrameLoop>(*source_.frames, wheel_, frame_, *engine_);
+    loop_ = std::make_unique<FrameLoop>(*source_.frames, wheel_, frame_, engine());
     return true;
+}
+
+// [fleet]: the key, the node and the socket, and a 50 ms timer that sends
+// what is due (announcements, pulls, answers) between frames.
+bool Daemon::open_fleet(std::string& error) {
+    if (!c_.fleet.enabled) return true;
+    fleet_ = std::make_unique<FleetLink>();
+    std::string key;
+    if (!fleet_->open(c_.fleet, c_.engine.params, c_.robot_id, *member_, key, error)) {
+        error = config_path_ + ": key '" + key + "' in [fleet]: " + error;
+        return false;
+    }
+    fleet_timer_fd_ = open_tick_timer(0.05);
+    if (fleet_timer_fd_ < 0) {
+        error = std::string("timerfd: ") + std::strerror(errno);
+        return false;
+    }
+    log_line(kInfo, "fleet: robot %u sharing on UDP port %u%s, %zu static peer(s), up to %d peers; exchange store %.1f MB",
+             c_.robot_id, c_.fleet.port,
+             c_.fleet.multicast ? (" and multicast group " + c_.fleet.multicast_group).c_str() : "",
+             c_.fleet.peers.size(), c_.fleet.max_peers, static_cast<double>(fleet_->node()->memory_bytes()) / 1e6);
+    return true;
+}
+
+// Every merge is logged with its evidence (or the peer event it followed).
+void Daemon::log_merges() {
+    const std::vector<FleetMerge>& merges = member_->merges();
+    for (; merges_logged_ < merges.size(); ++merges_logged_) {
+        const FleetMerge& m = merges[merges_logged_];
+        char how[64];
+        if (m.via == c_.robot_id)
+            std::snprintf(how, sizeof how, "%u consistent matches", m.evidence);
+        else
+            std::snprintf(how, sizeof how, "robot %u's merge event", m.via);
+        log_line(kInfo,
+                 "merged robot %u into this robot's frame at frame %" PRIu64 " (t %.2f s, at %.2f, %.2f) on %s: "
+                 "%u joins, %u of its places agree and %u disagree; g = (%.3f m, %.3f m, %.1f deg)",
+                 m.peer, m.frame, m.t, m.x, m.y, how, m.joins, m.overlap_agreeing, m.overlap_disagreeing,
+                 m.transform.tx, m.transform.ty, m.transform.rot * 57.29577951308232);
+    }
+}
+
+void Daemon::on_fleet_timer() {
+    std::uint64_t expirations = 0;
+    if (read(fleet_timer_fd_, &expirations, sizeof expirations) < 0) return;
+    // A robot whose recording is over still relaxes what its peers send.
+    if (recording_over_) member_->idle();
+    fleet_->on_timer(monotonic_ms());
 }
 
 bool Daemon::restore(std::string& error) {
     if (const int n = remove_interrupted_writes(c_.state_directory))
         log_line(kInfo, "removed %d temporary file(s) of interrupted snapshot writes", n);
     Loaded loaded;
-    const LoadResult r = load_newest(c_.state_directory, engine_->robot(), frame_.width, frame_.height, loaded, error);
+    const LoadResult r = load_newest(c_.state_directory, engine().robot(), frame_.width, frame_.height, loaded, error);
     for (const std::string& bad : loaded.set_aside) log_line(kWarning, "corrupt snapshot set aside: %s", bad.c_str());
     if (r == LoadResult::kFailed) return false;
     if (r == LoadResult::kNone) {
@@ -238,7 +323,7 @@ bool Daemon::restore(std::string& error) {
         return true;
     }
     log_line(kInfo, "restored %s: %" PRIu64 " frames, %u templates, %u experiences", loaded.name.c_str(),
-             loaded.frames, engine_->map().templates().size(), engine_->map().experiences().size());
+             loaded.frames, engine().map().templates().size(), engine().map().experiences().size());
     frames_at_snapshot_ = frames_at_ping_ = loaded.frames;
     if (source_.camera != nullptr) forget_last_frame_time();
     return resume_recording(loaded.frames, error);
@@ -248,15 +333,17 @@ bool Daemon::restore(std::string& error) {
 // snapshot's last frame was timed by: the first frame after a restart gets
 // no interval (as the very first frame), instead of a meaningless one.
 void Daemon::forget_last_frame_time() {
-    Robot::State s = engine_->robot().state();
+    Robot::State s = engine().robot().state();
     s.has_t_prev = false;
-    engine_->robot().restore(s);
+    engine().robot().restore(s);
 }
 
 // A replayed recording continues with the frame after the ones the map has seen.
 bool Daemon::resume_recording(std::uint64_t frames, std::string& error) {
     if (source_.playback == nullptr || frames == 0) return true;
+#ifdef RATSLAMD_HOST_SOURCES
     if (source_.playback->skip(frames, frame_) == drivers::ReadResult::kFrame) return true;
+#endif
     error = "the recording has fewer than the snapshot's " + std::to_string(frames) + " frames";
     if (!source_.frames->last_error().empty()) error += ": " + source_.frames->last_error();
     return false;
@@ -278,12 +365,14 @@ bool Daemon::open_loop_fds(std::string& error) {
 
 int Daemon::run() {
     for (;;) {
-        const int source_fd = source_.frames->poll_fd();
+        const int source_fd = recording_over_ ? -1 : source_.frames->poll_fd();
+        const bool always_ready = source_fd < 0 && !recording_over_;
         const int odometry_fd = wheel_ != nullptr ? wheel_->poll_fd() : -1;
-        pollfd fds[4] = {
-            {signal_fd_, POLLIN, 0}, {timer_fd_, POLLIN, 0}, {source_fd, POLLIN, 0}, {odometry_fd, POLLIN, 0}};
+        const int fleet_fd = fleet_ ? fleet_->fd() : -1;
+        pollfd fds[6] = {{signal_fd_, POLLIN, 0}, {timer_fd_, POLLIN, 0},    {source_fd, POLLIN, 0},
+                         {odometry_fd, POLLIN, 0}, {fleet_fd, POLLIN, 0}, {fleet_timer_fd_, POLLIN, 0}};
         // An unpaced replay (fd -1, ignored by poll) is always ready: just look at the others.
-        if (poll(fds, 4, source_fd < 0 ? 0 : -1) < 0 && errno != EINTR) {
+        if (poll(fds, 6, always_ready ? 0 : -1) < 0 && errno != EINTR) {
             log_line(kError, "poll: %s", std::strerror(errno));
             return 1;
         }
@@ -298,7 +387,12 @@ int Daemon::run() {
         if (fds[1].revents & POLLIN) on_tick();
         // Encoder events and CAN frames are taken in as they come, so the kernel's queues never fill.
         if (fds[3].revents & (POLLIN | POLLERR)) drain_odometry();
-        if ((source_fd < 0 || (fds[2].revents & (POLLIN | POLLERR | POLLHUP))) && !on_frame_ready()) return exit_code_;
+        if (fds[4].revents & POLLIN) {
+            fleet_->on_readable(monotonic_ms());
+            log_merges();
+        }
+        if (fds[5].revents & POLLIN) on_fleet_timer();
+        if ((always_ready || (fds[2].revents & (POLLIN | POLLERR | POLLHUP))) && !on_frame_ready()) return exit_code_;
     }
 }
 
@@ -306,6 +400,11 @@ bool Daemon::on_frame_ready() {
     const StepResult r = loop_->step();
     if (r == StepResult::kProcessed) {
         disconnected_ = false;
+        if (fleet_) {
+            member_->observe(loop_->last());
+            fleet_->after_frame(monotonic_ms());
+            log_merges();
+        }
         if (loop_->odometry_failed() && !odometry_failing_)
             log_line(kWarning, "wheel odometry: %s", wheel_->last_error().c_str());
         odometry_failing_ = loop_->odometry_failed();
@@ -317,6 +416,11 @@ bool Daemon::on_frame_ready() {
         if (!disconnected_) log_line(kWarning, "camera disconnected: %s", source_.frames->last_error().c_str());
         disconnected_ = true;
         return true;
+    }
+    if (r == StepResult::kEnd && fleet_) {
+        log_line(kInfo, "end of the recording after %" PRIu64 " frames; sharing with peers until stopped", frames());
+        recording_over_ = true;
+        return snapshot("end");
     }
     if (r == StepResult::kEnd) {
         log_line(kInfo, "end of the recording after %" PRIu64 " frames", frames());
@@ -336,7 +440,7 @@ bool Daemon::on_frame_ready() {
 // rules of docs/configuration.md ("When an arena is full") and the refusals
 // are counted in the status line and the map's counters.
 void Daemon::report_full_arenas() {
-    const RobotCounters& n = engine_->robot().counters();
+    const RobotCounters& n = engine().robot().counters();
     const Params& p = c_.engine.params;
     if (n.templates_refused > 0 && !templates_full_) {
         templates_full_ = true;
@@ -366,7 +470,9 @@ void Daemon::on_tick() {
     std::uint64_t expirations = 0;
     if (read(timer_fd_, &expirations, sizeof expirations) < 0) return;
     send_status();
-    if (notifier_.watchdog_usec() > 0 && watchdog_due(frames(), frames_at_ping_)) {
+    // Pings while frames go through; once a fleet robot's recording is over,
+    // while its loop runs (it relaxes and shares on the fleet timer).
+    if (notifier_.watchdog_usec() > 0 && (recording_over_ || watchdog_due(frames(), frames_at_ping_))) {
         notifier_.send("WATCHDOG=1");
         frames_at_ping_ = frames();
     }
@@ -375,26 +481,32 @@ void Daemon::on_tick() {
 }
 
 void Daemon::send_status() {
-    char status[200];
-    const RobotCounters& n = engine_->robot().counters();
-    std::snprintf(status, sizeof status,
-                  "STATUS=frames %" PRIu64 ", templates %u, experiences %u, dropped %" PRIu64 ", refused %u/%u/%u",
-                  frames(), engine_->map().templates().size(), engine_->map().experiences().size(), dropped(),
-                  n.templates_refused, n.experiences_refused, n.links_refused);
+    char status[320];
+    const RobotCounters& n = engine().robot().counters();
+    int len = std::snprintf(status, sizeof status,
+                            "STATUS=frames %" PRIu64 ", templates %u, experiences %u, dropped %" PRIu64
+                            ", refused %u/%u/%u",
+                            frames(), engine().map().templates().size(), engine().map().experiences().size(),
+                            dropped(), n.templates_refused, n.experiences_refused, n.links_refused);
+    if (fleet_ && len > 0 && static_cast<std::size_t>(len) < sizeof status)
+        std::snprintf(status + len, sizeof status - static_cast<std::size_t>(len),
+                      ", peers %zu, merged %zu, packets dropped %" PRIu64 ", structure %016" PRIx64,
+                      fleet_->peers(), member_->merges().size(), fleet_->dropped(),
+                      structure_digest(member_->map()));
     notifier_.send(status);
 }
 
 bool Daemon::snapshot(const char* why) {
     std::string name, error;
     last_snapshot_s_ = monotonic_s();
-    if (!write_snapshot(c_.state_directory, engine_->robot(), frame_.width, frame_.height, c_.snapshots_kept, name,
+    if (!write_snapshot(c_.state_directory, member_->robot(), frame_.width, frame_.height, c_.snapshots_kept, name,
                         error)) {
         log_line(kError, "snapshot (%s): %s", why, error.c_str());
         return false;
     }
     frames_at_snapshot_ = frames();
     log_line(kInfo, "snapshot (%s) %s: frames %" PRIu64 ", templates %u, experiences %u", why, name.c_str(), frames(),
-             engine_->map().templates().size(), engine_->map().experiences().size());
+             engine().map().templates().size(), engine().map().experiences().size());
     return true;
 }
 

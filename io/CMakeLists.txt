@@ -1,23 +1,37 @@
-# ratslam_io: configuration files, dataset reading, atomic file writing.
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+# ratslam_io_config: configuration files (TOML, OpenRatSLAM INI), CSV and
+# atomic file writing: all the daemon needs on the robot, without OpenCV.
 find_package(tomlplusplus REQUIRED)
-
-add_library(ratslam_io STATIC
+add_library(ratslam_io_config STATIC
   src/config.cpp
   src/csv.cpp
+  src/files.cpp
+  src/text_util.cpp)
+target_include_directories(ratslam_io_config
+  PUBLIC include ${PROJECT_SOURCE_DIR}/core/include
+  PRIVATE src)
+# toml++ is only used in the sources, never in the public headers.
+target_link_libraries(ratslam_io_config PUBLIC ratslam_core PRIVATE ratslam_flags tomlplusplus::tomlplusplus)
+
+if(NOT RATSLAM_BUILD_TOOLS)
+  return()
+endif()
+
+# ratslam_io: dataset reading and writing (frames, video, ROS bags) on top.
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+
+add_library(ratslam_io STATIC
   src/dataset.cpp
   src/dataset_writer.cpp
-  src/files.cpp
   src/frame_source.cpp
-  src/odometry_pairing.cpp
-  src/text_util.cpp)
+  src/odometry_pairing.cpp)
 target_include_directories(ratslam_io
   PUBLIC include ${PROJECT_SOURCE_DIR}/core/include
   PRIVATE src)
 target_include_directories(ratslam_io SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-# OpenCV and toml++ are only used in the sources, never in the public headers.
+# OpenCV is only used in the sources, never in the public headers.
 target_link_libraries(ratslam_io
-  PRIVATE ratslam_flags ${OpenCV_LIBS} tomlplusplus::tomlplusplus)
+  PUBLIC ratslam_io_config
+  PRIVATE ratslam_flags ${OpenCV_LIBS})
 
 # The optional ROS 1 bag reader/writer (cmake/RatslamRosbag.cmake), in an
 # object library of its own because it must be compiled as C++17.

@@ -21,12 +21,21 @@ packages=(
   libsodium-dev libzstd-dev clang libclang-rt-14-dev
   # cross-building the engine for the Raspberry Pi 3 and running its tests under qemu
   g++-aarch64-linux-gnu g++-arm-linux-gnueabihf qemu-user
+  # the daemon's arm64 build and package: its libraries for the robot (Debian
+  # multiarch; they install beside the amd64 ones). No OpenCV: not co-installable,
+  # and the robot's daemon reads a camera only.
+  libsodium-dev:arm64 libzstd-dev:arm64 libgpiod-dev:arm64 libturbojpeg0-dev:arm64 libtomlplusplus-dev:arm64
 )
+# arm64 packages need the architecture first.
+if ! dpkg --print-foreign-architectures | grep -qx arm64; then
+  dpkg --add-architecture arm64
+  fresh_architecture=1
+fi
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
-if [ ${#missing[@]} -gt 0 ]; then
+if [ ${#missing[@]} -gt 0 ] || [ -n "${fresh_architecture:-}" ]; then
   apt-get update -qq
   apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi

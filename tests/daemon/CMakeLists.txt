@@ -5,7 +5,8 @@ ratslam_add_test(daemon_tests
   test_config.cpp
   test_snapshots.cpp
   test_daemon.cpp
-  test_frame_loop.cpp)
+  test_frame_loop.cpp
+  test_fleet_daemons.cpp)
 target_link_libraries(daemon_tests PRIVATE ratslamd_lib ratslam_core ratslam_drivers_host)
 target_compile_definitions(daemon_tests PRIVATE RATSLAMD_EXE="$<TARGET_FILE:ratslamd>")
 add_dependencies(daemon_tests ratslamd)

@@ -287,5 +287,49 @@ TEST(DaemonConfig, TheExampleConfigurationLoads) {
     EXPECT_TRUE(c.compass.enabled);
 }
 
+TEST(DaemonConfig, TheFleetTableIsReadAndItsRulesChecked) {
+    TempDir dir;
+    const std::string head = "[daemon]\nstate_directory = \"/s\"\nsource = \"sim\"\n";
+    Loaded l = load(dir, head + "[fleet]\nenabled = true\nport = 5000\nmulticast = false\n"
+                                "peers = [\"127.0.0.1:5001\", \"10.0.0.2:5000\"]\nkey_file = \"/etc/k\"\n"
+                                "merge_matches = 3\nconfirm_m = 2.5\nrate_bytes_per_s = 50000\nmax_peers = 4\n");
+    ASSERT_TRUE(l.ok) << l.error;
+    const FleetConfig& f = l.config.fleet;
+    EXPECT_TRUE(f.enabled);
+    EXPECT_EQ(f.port, 5000);
+    EXPECT_FALSE(f.multicast);
+    EXPECT_EQ(f.peers, (std::vector<std::string>{"127.0.0.1:5001", "10.0.0.2:5000"}));
+    EXPECT_EQ(f.key_file, "/etc/k");
+    EXPECT_EQ(f.merge_matches, 3);
+    EXPECT_EQ(f.confirm_m, 2.5);
+    EXPECT_EQ(f.rate_bytes_per_s, 50000.0);
+    EXPECT_EQ(f.max_peers, 4);
+    // Off by default; the engine's tables are unaffected by [fleet].
+    l = load(dir, head);
+    ASSERT_TRUE(l.ok) << l.error;
+    EXPECT_FALSE(l.config.fleet.enabled);
+
+    const struct {
+        const char* table;
+        const char* key;
+        const char* says;
+    } cases[] = {
+        {"enabled = true\n", "key_file", "exactly one of key_file and key_credential"},
+        {"enabled = true\nkey_file = \"/k\"\nkey_credential = \"k\"\n", "key_file", "exactly one"},
+        {"enabled = true\nkey_file = \"/k\"\nmulticast = false\n", "peers", "peers must be listed"},
+        {"port = 0\n", "port", ""},
+        {"peers = [5]\n", "peers", "a.b.c.d:port"},
+        {"confirm_m = -1\n", "confirm_m", ""},
+        {"merge_matches = 0\n", "merge_matches", ""},
+        {"key = \"00\"\n", "key", "unknown key in table [fleet]"},
+    };
+    for (const auto& c : cases) {
+        l = load(dir, head + "[fleet]\n" + c.table);
+        ASSERT_FALSE(l.ok) << c.table;
+        EXPECT_NE(l.error.find(std::string("key '") + c.key + "'"), std::string::npos) << c.table << ": " << l.error;
+        EXPECT_NE(l.error.find(c.says), std::string::npos) << c.table << ": " << l.error;
+    }
+}
+
 }  // namespace
 }  // namespace ratslam::daemon
