@@ -295,7 +295,10 @@ void Node::handle(MsgType type, std::span<const std::uint8_t> body, Peer& peer, 
             Origin* o = origin_for(origin);
             if (o == nullptr) return drop(Error::StoreFull);
             const Error se = store(*o, d);
-            if (se != Error::Ok) drop(se);
+            if (se != Error::Ok) return drop(se);
+            // From its origin, a delta beyond a hole: the origin holds what is
+            // missing, ask it now rather than at its next summary.
+            if (origin == peer.robot) pull_holes(*o, kind_index(d.kind), d.id().seq, peer, now);
             return;
         }
         case MsgType::Summary: {
@@ -327,6 +330,18 @@ void Node::handle(MsgType type, std::span<const std::uint8_t> body, Peer& peer, 
             return;
         }
     }
+}
+
+void Node::pull_holes(Origin& o, int k, std::uint32_t end, Peer& peer, std::int64_t now) {
+    KindStore& ks = o.kinds[k];
+    if (end <= ks.high_water || peer.n_pulls == kTasks) return;
+    if (ks.last_pull >= 0 && now - ks.last_pull < config_.pull_interval_ms) return;
+    std::uint64_t want = 0;
+    for (std::uint32_t b = 0; b < 64 && ks.high_water + b < end; ++b)
+        if (ks.held[ks.high_water + b] == 0) want |= std::uint64_t{1} << b;
+    if (want == 0) return;
+    peer.pulls[peer.n_pulls++] = Pull{o.id, static_cast<DeltaKind>(k + 1), ks.high_water, want};
+    ks.last_pull = now;
 }
 
 void Node::on_summary(const Summary& s, Peer& peer, std::int64_t now) {

@@ -180,6 +180,7 @@ private:
     void drop(Error e) { ++counters_.dropped[static_cast<int>(e)]; }
     void handle(MsgType type, std::span<const std::uint8_t> body, Peer& peer, std::int64_t now);
     void on_summary(const Summary& s, Peer& peer, std::int64_t now);
+    void pull_holes(Origin& o, int k, std::uint32_t end, Peer& peer, std::int64_t now);
     Error store(Origin& o, const Delta& d);
     bool held(const Origin& o, DeltaKind k, std::uint32_t seq) const;
     Delta get(const Origin& o, DeltaKind k, std::uint32_t seq) const;
