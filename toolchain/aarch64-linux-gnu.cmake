@@ -5,7 +5,15 @@ set(CMAKE_SYSTEM_PROCESSOR aarch64)
 set(CMAKE_C_COMPILER aarch64-linux-gnu-gcc)
 set(CMAKE_CXX_COMPILER aarch64-linux-gnu-g++)
 set(CMAKE_CXX_FLAGS_INIT "-mcpu=cortex-a53")
-set(CMAKE_CROSSCOMPILING_EMULATOR qemu-aarch64;-L;/usr/aarch64-linux-gnu)
+# Run with one C library, never a mix: with Debian's multiarch libc6:arm64
+# installed (the daemon's arm64 libraries bring it), its loader and libc from
+# /, else the cross toolchain's. The cross loader with the multiarch libc
+# (found through the loader's default paths) hangs at the first thread.
+if(EXISTS /lib/ld-linux-aarch64.so.1)
+  set(CMAKE_CROSSCOMPILING_EMULATOR qemu-aarch64;-L;/)
+else()
+  set(CMAKE_CROSSCOMPILING_EMULATOR qemu-aarch64;-L;/usr/aarch64-linux-gnu)
+endif()
 # The cross C library, and Debian's multiarch arm64 packages (libsodium-dev:arm64
 # and the like under /usr/lib/aarch64-linux-gnu, installed by
 # scripts/install-deps.sh for the daemon's package).
