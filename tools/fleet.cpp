@@ -11,6 +11,7 @@
 #include <memory>
 #include <sstream>
 
+#include "cli_args.hpp"
 #include "ratslam/map_file.hpp"
 #include "ratslam_io/config.hpp"
 #include "ratslam_io/files.hpp"
@@ -386,13 +387,10 @@ int fleet_main(int argc, char** argv) {
         } else if (a == "--merge-matches") {
             const char* v = value("--merge-matches");
             if (v == nullptr) return 2;
-            char* end = nullptr;
-            const long k = std::strtol(v, &end, 10);
-            if (end == v || *end != '\0' || k < 1 || k > 1000) {
+            if (!parse_int(v, 1, 1000, o.fleet.evidence.min_matches)) {
                 std::fprintf(stderr, "ratslam fleet: --merge-matches expects 1..1000, got '%s'\n", v);
                 return 2;
             }
-            o.fleet.evidence.min_matches = static_cast<int>(k);
         } else if (a == "--latency") {
             const char* v = value("--latency");
             if (v == nullptr) return 2;
@@ -416,13 +414,10 @@ int fleet_main(int argc, char** argv) {
         } else if (a == "--settle-frames") {
             const char* v = value("--settle-frames");
             if (v == nullptr) return 2;
-            char* end = nullptr;
-            const long k = std::strtol(v, &end, 10);
-            if (end == v || *end != '\0' || k < 0 || k > 100000) {
+            if (!parse_int(v, 0, 100000, o.settle_frames)) {
                 std::fprintf(stderr, "ratslam fleet: --settle-frames expects 0..100000, got '%s'\n", v);
                 return 2;
             }
-            o.settle_frames = static_cast<int>(k);
         } else if (a == "--quiet") {
             o.quiet = true;
         } else if (!a.empty() && a[0] == '-') {

@@ -1,5 +1,6 @@
 #include "merge_maps.hpp"
 
+#include "cli_args.hpp"
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -256,14 +257,6 @@ int run_merge(const OfflineMergeOptions& o) {
             r.transform.dx, r.transform.dy, r.transform.dth, r.result.templates_added, r.result.experiences_added,
             r.result.links_added, r.templates, r.experiences, r.links, (o.out_map.empty() ? o.out_dir : o.out_map).c_str());
     return 0;
-}
-
-bool parse_int(const char* v, int lo, int hi, int& out) {
-    char* end = nullptr;
-    const long k = std::strtol(v, &end, 10);
-    if (end == v || *end != '\0' || k < lo || k > hi) return false;
-    out = static_cast<int>(k);
-    return true;
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include <memory>
 #include <sstream>
 
+#include "cli_args.hpp"
 #include "ratslam/map_file.hpp"
 #include "ratslam_io/config.hpp"
 #include "ratslam_io/dataset.hpp"
@@ -434,19 +435,15 @@ int replay_main(int argc, char** argv) {
         } else if (a == "--merge-matches") {
             const char* v = value("--merge-matches");
             if (v == nullptr) return 2;
-            char* end = nullptr;
-            const long k = std::strtol(v, &end, 10);
-            if (end == v || *end != '\0' || k < 1 || k > 1000) {
+            if (!parse_int(v, 1, 1000, o.merge.min_matches)) {
                 std::fprintf(stderr, "ratslam replay: --merge-matches expects 1..1000, got '%s'\n", v);
                 return 2;
             }
-            o.merge.min_matches = static_cast<int>(k);
         } else if (a == "--robot-id") {
             const char* v = value("--robot-id");
             if (v == nullptr) return 2;
-            char* end = nullptr;
-            const long id = std::strtol(v, &end, 10);
-            if (end == v || *end != '\0' || id < 0 || id > 65535) {
+            int id = 0;
+            if (!parse_int(v, 0, 65535, id)) {
                 std::fprintf(stderr, "ratslam replay: --robot-id expects 0..65535, got '%s'\n", v);
                 return 2;
             }

@@ -4,28 +4,10 @@
 #include <gtest/gtest.h>
 
 #include <array>
-#include <atomic>
-#include <cstdlib>
-#include <new>
 
+#include "counting_allocator.hpp"
 #include "net_test_util.hpp"
 #include "ratslam/net/node.hpp"
-
-namespace {
-std::atomic<long> g_allocations{0};
-std::atomic<bool> g_counting{false};
-}  // namespace
-
-void* operator new(std::size_t size) {
-    if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-    if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-    throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 using namespace ratslam;
 using namespace ratslam::net;
@@ -88,11 +70,11 @@ TEST(NetNoAllocation, ReceivePollOfferAndDeliverDoNotAllocate) {
     };
     std::int64_t now = 0;
     for (std::uint32_t f = 0; f < 50; ++f, now += 100) frame(f, now);  // warm-up
-    g_allocations = 0;
-    g_counting = true;
-    for (std::uint32_t f = 50; f < 350; ++f, now += 100) frame(f, now);
-    g_counting = false;
-    EXPECT_EQ(g_allocations.load(), 0);
+    const long allocations =
+        ratslam::testing::allocations_in([&] {
+            for (std::uint32_t f = 50; f < 350; ++f, now += 100) frame(f, now);
+        });
+    EXPECT_EQ(allocations, 0);
     EXPECT_EQ(delivered, 2u * 3u * 300u);
     EXPECT_EQ(a->digest(), b->digest());
     EXPECT_GT(a->counters().pulls_served + b->counters().pulls_served, 0u);  // the losses were repaired
