@@ -490,9 +490,9 @@ void Daemon::send_status() {
                             dropped(), n.templates_refused, n.experiences_refused, n.links_refused);
     if (fleet_ && len > 0 && static_cast<std::size_t>(len) < sizeof status)
         std::snprintf(status + len, sizeof status - static_cast<std::size_t>(len),
-                      ", peers %zu, merged %zu, packets dropped %" PRIu64 ", structure %016" PRIx64,
+                      ", peers %zu, merged %zu, packets dropped %" PRIu64 ", structure %016" PRIx64 ", map %s",
                       fleet_->peers(), member_->merges().size(), fleet_->dropped(),
-                      structure_digest(member_->map()));
+                      structure_digest(member_->map()), member_->settled() ? "settled" : "relaxing");
     notifier_.send(status);
 }
 

@@ -9,6 +9,7 @@
 
 #include "fleet.hpp"
 #include "merge_maps.hpp"
+#include "plot_map.hpp"
 #include "ratslam_eval/cli.hpp"
 #include "ratslam_eval/evaluate.hpp"
 #include "ratslam_sim/scenarios.hpp"
@@ -216,7 +217,7 @@ int demo_main(int argc, char** argv) {
 
     std::printf("== evaluate %s against %s\n", result.c_str(), dataset.c_str());
     std::fflush(stdout);
-    if (const int rc = call(eval::eval_main, {"eval", result, "--truth", dataset, "--json", result + "/eval.json"}); rc != 0)
+    if (const int rc = call(eval_main, {"eval", result, "--truth", dataset, "--json", result + "/eval.json"}); rc != 0)
         return rc;
     const std::string png = (root / ("map-" + robot + ".png")).string();
     std::printf("== plot %s\n", png.c_str());

@@ -24,6 +24,8 @@ namespace ratslam::tools {
 namespace {
 
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+// A robot at rest relaxes on this tick, as the daemon's fleet timer does.
+constexpr double kIdleTickS = 0.05;
 
 // One robot of the run: its recording, its engine, what it has been through.
 struct Player {
@@ -93,6 +95,12 @@ void send(Player& p, std::size_t from, double deliver_at, std::deque<Message>& i
     }
 }
 
+bool all_settled(const std::vector<Player>& players) {
+    for (const Player& p : players)
+        if (!p.member->settled()) return false;
+    return true;
+}
+
 void report_merges(Player& p, bool quiet) {
     const std::vector<FleetMerge>& merges = p.member->merges();
     for (; p.merges_reported < merges.size(); ++p.merges_reported) {
@@ -153,6 +161,8 @@ nlohmann::ordered_json summary_json(const FleetSummary& s, double latency) {
     j["deltas"] = s.deltas;
     j["delta_bytes"] = s.delta_bytes;
     j["converged"] = s.converged;
+    j["settled"] = s.settled;
+    j["settle_ticks"] = s.settle_ticks;
     j["wall_s"] = s.wall_s;
     return j;
 }
@@ -210,6 +220,8 @@ void print_summary(const FleetSummary& s) {
                 static_cast<double>(s.delta_bytes) / 1000.0);
     std::printf("shared structure   %s\n", s.converged ? "identical on every robot (same digest)"
                                                        : "not the same on every robot (see the digests)");
+    std::printf("maps               %s after %d ticks at rest\n", s.settled ? "settled" : "still relaxing",
+                s.settle_ticks);
     std::printf("wall time          %.3f s\n", s.wall_s);
 }
 
@@ -227,9 +239,9 @@ void usage(std::FILE* f) {
         "  --merge-matches N  distinct consistent matches needed to merge (default 5)\n"
         "  --confirm-m M      metres a run of evidence must stand before the merge (default 4)\n"
         "  --latency S        seconds a delta takes to reach the peers (default 0)\n"
-        "  --settle-frames N  frames' worth of relaxation every robot does once all\n"
-        "                     recordings are over (default 50); a robot whose recording\n"
-        "                     ended earlier relaxes as each peer's frame comes in\n",
+        "  --settle-frames N  at most N ticks of relaxation at rest once all recordings are\n"
+        "                     over, until every map is settled (default 2000); a robot\n"
+        "                     whose recording ended earlier relaxes every 50 ms meanwhile\n",
         f);
 }
 
@@ -292,6 +304,8 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
     std::deque<Message> in_flight;
     std::vector<Delta> published;
     const auto t0 = std::chrono::steady_clock::now();
+    double next_idle_t = 0.0;  // set at the first frame
+    bool first_frame = true;
     for (;;) {
         // The robot whose next frame comes first (the lowest id on a tie).
         Player* next = nullptr;
@@ -299,6 +313,8 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
             if (p.has_frame && (next == nullptr || p.frame.t < next->frame.t)) next = &p;
         if (next == nullptr) break;
         const double now = next->frame.t;
+        if (first_frame) next_idle_t = now;
+        first_frame = false;
         // Deliver what has arrived by now, in the order it was sent.
         while (!in_flight.empty() && in_flight.front().deliver_at <= now) {
             deliver(in_flight.front(), players);
@@ -323,9 +339,10 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
             return 1;
         }
         // A robot whose recording is over is still on: its map relaxes as
-        // the others' deltas come in.
-        for (Player& p : players)
-            if (!p.has_frame && &p != next) p.member->idle();
+        // the others' deltas come in, on the daemon's fleet timer.
+        for (; next_idle_t <= now; next_idle_t += kIdleTickS)
+            for (Player& p : players)
+                if (!p.has_frame && &p != next) p.member->idle();
     }
     // The recordings are over; what is still in flight arrives, and what
     // that makes the robots publish (joins of a merge) in turn.
@@ -336,9 +353,11 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
         for (std::size_t from = 0; from < players.size(); ++from)
             send(players[from], from, m.deliver_at, in_flight, published, s);
     }
-    // Then every robot stands still for a while, as at the end of a run.
-    for (int k = 0; k < o.settle_frames; ++k)
+    // Then every robot stands still until its map is settled, as at the end
+    // of a run (at most --settle-frames ticks).
+    for (; s.settle_ticks < o.settle_frames && !all_settled(players); ++s.settle_ticks)
         for (Player& p : players) p.member->idle();
+    s.settled = all_settled(players);
     s.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
     for (Player& p : players) {

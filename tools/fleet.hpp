@@ -17,7 +17,7 @@ struct FleetOptions {
     std::string out_dir;                // empty: write nothing but the summary
     FleetParams fleet;
     double latency_s = 0.0;             // a delta reaches the peers this long after it was made
-    int settle_frames = 50;             // relaxation rounds after the recordings end
+    int settle_frames = 2000;           // most idle ticks after the recordings end, until settled
     bool quiet = false;
 };
 
@@ -36,6 +36,8 @@ struct FleetSummary {
     std::vector<FleetRobotSummary> robots;
     std::uint64_t deltas = 0, delta_bytes = 0;  // published (template pixels counted raw)
     bool converged = false;                     // every robot holds the same structure
+    bool settled = false;                       // every robot's map settled (ExperienceMap::settled)
+    int settle_ticks = 0;                       // idle ticks after the recordings it took
     double wall_s = 0.0;
 };
 

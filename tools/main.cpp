@@ -29,7 +29,7 @@ const Command kCommands[] = {
     {"convert", ratslam::tools::convert_main, "a ROS 1 bag to a dataset directory, or a dataset to a bag"},
     {"sequence", ratslam::tools::sequence_main, "play several recordings as one dataset (video sharing, virtual turns)"},
     {"sim", ratslam::sim::cli_main, "simulate a scenario into datasets"},
-    {"eval", ratslam::eval::eval_main, "measure a replay's map against the ground truth"},
+    {"eval", ratslam::tools::eval_main, "measure a map (replay directory or map file) against the ground truth"},
     {"plot", ratslam::tools::plot_main, "draw an experience map (replay directory or map file; PNG or SVG)"},
 };
 

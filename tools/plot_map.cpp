@@ -34,7 +34,7 @@ bool params_for_map_file(const std::string& bytes, Params& params, int& width, i
     return true;
 }
 
-bool load_map_file_for_plot(const std::string& path, eval::MapData& out, std::string& error) {
+bool load_map_file(const std::string& path, MapFileData& file, std::string& error) {
     std::string bytes;
     if (!io::read_file(path, bytes, error)) return false;
     Params params;
@@ -43,14 +43,19 @@ bool load_map_file_for_plot(const std::string& path, eval::MapData& out, std::st
         error = path + ": " + error;
         return false;
     }
-    auto engine = std::make_unique<Engine>(params, 0, width, height);
+    MapInfo info;
+    read_map_info(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), info, error);  // checked above
+    auto engine = std::make_unique<Engine>(params, info.robot, width, height);
     if (!decode_map(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), engine->robot(), width, height,
                     error)) {
         error = path + ": " + error;
         return false;
     }
     const ExperienceMap& em = engine->map().experiences();
-    out = eval::MapData{};
+    file = MapFileData{};
+    file.robot = info.robot;
+    file.templates = engine->map().templates().size();
+    eval::MapData& out = file.map;
     for (std::uint32_t i = 0; i < em.size(); ++i) {
         const Experience& e = em.experience(i);
         out.experiences.push_back(eval::Experience{i, e.id.robot, e.id.seq, e.t_created, e.x, e.y, e.th, e.template_index});
@@ -89,23 +94,40 @@ int plot_main(int argc, char** argv) {
         std::fprintf(stderr, "ratslam plot: -o FILE.png|FILE.svg is required\n");
         return 2;
     }
-    eval::MapData map;
+    MapFileData file;
     std::string error;
-    if (!load_map_file_for_plot(input, map, error)) {
+    if (!load_map_file(input, file, error)) {
         std::fprintf(stderr, "ratslam plot: %s\n", error.c_str());
         return 1;
     }
     try {
         eval::PlotOptions options;
         options.title = title.empty() ? "RatSLAM experience map: " + input : title;
-        const eval::PlotScene scene = eval::make_scene(map, std::nullopt, options);
+        const eval::PlotScene scene = eval::make_scene(file.map, std::nullopt, options);
         eval::plot_to_file(scene, options, output);
     } catch (const std::exception& e) {
         std::fprintf(stderr, "ratslam plot: %s\n", e.what());
         return 1;
     }
-    std::printf("wrote %s (%zu experiences, %zu links)\n", output.c_str(), map.experiences.size(), map.links.size());
+    std::printf("wrote %s (%zu experiences, %zu links)\n", output.c_str(), file.map.experiences.size(),
+                file.map.links.size());
     return 0;
 }
+
+namespace {
+
+bool read_map_file_for_eval(const std::string& path, eval::MapData& map, std::int64_t& robot, long long& templates,
+                            std::string& error) {
+    MapFileData file;
+    if (!load_map_file(path, file, error)) return false;
+    map = std::move(file.map);
+    robot = file.robot;
+    templates = file.templates;
+    return true;
+}
+
+}  // namespace
+
+int eval_main(int argc, char** argv) { return eval::eval_main_reading_map_files(argc, argv, read_map_file_for_eval); }
 
 }  // namespace ratslam::tools

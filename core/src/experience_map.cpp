@@ -31,10 +31,29 @@ void ExperienceMap::clear() {
     count_ = 0;
     link_count_ = 0;
     relax_cursor_ = 0;
+    unsettle();
+}
+
+void ExperienceMap::unsettle() {
+    pass_residual_ = 0.0;
+    last_pass_residual_ = -1.0;
+    stable_passes_ = 0;
+}
+
+void ExperienceMap::end_pass(double residual) {
+    // A pass's residual stops changing as the positions reach the fixed point
+    // of the sweep (it does not reach 0 while loops disagree). The absolute
+    // floor settles a map whose links all agree.
+    constexpr double kRelative = 1e-6, kFloor = 1e-12;
+    const bool stable = last_pass_residual_ >= 0.0 &&
+                        std::abs(residual - last_pass_residual_) <= kRelative * residual + kFloor;
+    stable_passes_ = stable ? stable_passes_ + 1 : 0;
+    last_pass_residual_ = residual;
 }
 
 std::uint32_t ExperienceMap::add_experience(const Experience& e) {
     if (count_ == experiences_.size()) return kNone;
+    unsettle();
     experiences_[count_] = e;
     experiences_[count_].first_out = kNone;
     experiences_[count_].first_in = kNone;
@@ -54,6 +73,7 @@ LinkGeometry ExperienceMap::geometry(double from_x, double from_y, double from_t
 
 std::uint32_t ExperienceMap::add_link(GlobalId id, std::uint32_t from, std::uint32_t to, LinkGeometry g, double dt) {
     if (link_count_ == links_.size()) return kNone;
+    unsettle();
     const std::uint32_t index = static_cast<std::uint32_t>(link_count_++);
     Link& l = links_[index];
     l.id = id;
@@ -78,7 +98,8 @@ bool ExperienceMap::linked(std::uint32_t a, std::uint32_t b) const {
     return false;
 }
 
-void ExperienceMap::relax_link(std::size_t i) {
+template <bool kMeasure>
+double ExperienceMap::relax_link(std::size_t i) {
     const double k = p_.exp_correction;
     const Link& l = links_[i];
     Experience& a = experiences_[l.from];
@@ -94,11 +115,14 @@ void ExperienceMap::relax_link(std::size_t i) {
     const double eth = wrap_angle(b.th - (a.th + l.facing)) * k;
     a.th = wrap_angle(a.th + eth);
     b.th = wrap_angle(b.th - eth);
+    // Measured at rest only: summing in the frame's sweep costs it ~15%.
+    return kMeasure ? ex * ex + ey * ey + eth * eth : 0.0;
 }
 
 std::uint64_t ExperienceMap::relax(int loops) {
+    unsettle();  // a frame's relaxation is not measured
     for (int pass = 0; pass < loops; ++pass)
-        for (std::size_t i = 0; i < link_count_; ++i) relax_link(i);
+        for (std::size_t i = 0; i < link_count_; ++i) relax_link<false>(i);
     return static_cast<std::uint64_t>(std::max(loops, 0)) * link_count_;
 }
 
@@ -109,11 +133,34 @@ std::uint64_t ExperienceMap::relax_bounded(int loops) {
         relax_cursor_ = 0;  // the next budgeted sweep starts at link 0 again
         return relax(loops);
     }
+    unsettle();
     for (std::uint64_t n = 0; n < budget; ++n) {
         if (relax_cursor_ >= link_count_) relax_cursor_ = 0;
-        relax_link(relax_cursor_++);
+        relax_link<false>(relax_cursor_++);
     }
     return budget;
+}
+
+std::uint64_t ExperienceMap::relax_at_rest(std::uint64_t updates) {
+    if (link_count_ == 0) {
+        stable_passes_ = kSettledPasses;  // nothing to relax: settled at once
+        return 0;
+    }
+    for (std::uint64_t n = 0; n < updates; ++n) {
+        if (relax_cursor_ >= link_count_) {
+            relax_cursor_ = 0;
+            end_pass(pass_residual_);
+            pass_residual_ = 0.0;
+        }
+        pass_residual_ += relax_link<true>(relax_cursor_++);
+    }
+    // A pass that ends with the budget counts now, not at the next call.
+    if (relax_cursor_ >= link_count_) {
+        relax_cursor_ = 0;
+        end_pass(pass_residual_);
+        pass_residual_ = 0.0;
+    }
+    return updates;
 }
 
 double ExperienceMap::shortest_path(std::uint32_t from, std::uint32_t to, std::vector<std::uint32_t>& path) {

@@ -92,7 +92,15 @@ void FleetMember::observe(const FrameResult& r) {
 
 std::uint64_t FleetMember::idle() {
     retry_pending(kRetriesPerFrame);
-    return engine_.map().experiences().relax_bounded(params_.em.exp_loops);
+    ExperienceMap& em = engine_.robot().map().experiences();
+    if (em.settled()) return 0;
+    // At rest, a tick may spend what a frame may (exp_relax_max_updates; with
+    // no limit, exp_loops passes): the map settles in seconds, then costs
+    // nothing until something new arrives.
+    const std::uint64_t budget = params_.em.exp_relax_max_updates;
+    return em.relax_at_rest(budget > 0 ? budget
+                                       : static_cast<std::uint64_t>(std::max(params_.em.exp_loops, 1)) *
+                                             em.link_count());
 }
 
 void FleetMember::publish(std::vector<Delta>& out) {

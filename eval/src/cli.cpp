@@ -29,7 +29,9 @@ constexpr const char* kEvalUsage =
     "                    [--rpe-lengths L1,L2,...] [--truth-of ROBOT=DATASET ...]\n"
     "  RESULT   replay output directory (trajectory.tum, experiences.csv, links.csv,\n"
     "           loop_closures.csv, summary.json); without trajectory.tum (a merged map\n"
-    "           from `ratslam merge --out-dir`) only its experiences are evaluated\n"
+    "           from `ratslam merge --out-dir`) only its experiences are evaluated;\n"
+    "           or a map file (map.rsm, a merged map, a daemon's snapshot map-N.rsm):\n"
+    "           its experiences\n"
     "  DATASET  dataset directory (groundtruth.csv; odometry.csv for the odometry baseline)\n"
     "           of the map's own robot\n"
     "  --truth-of ROBOT=DATASET the ground truth of another robot whose experiences are\n"
@@ -146,7 +148,9 @@ int input_error(const char* cmd, const std::string& msg) {
 
 }  // namespace
 
-int eval_main(int argc, char** argv) {
+int eval_main(int argc, char** argv) { return eval_main_reading_map_files(argc, argv, nullptr); }
+
+int eval_main_reading_map_files(int argc, char** argv, MapFileReader read_map_file) {
   std::optional<std::string> result, truth, json_out;
   EvalOptions opt;
   try {
@@ -189,7 +193,7 @@ int eval_main(int argc, char** argv) {
         result = s;
       }
     }
-    if (!result) throw UsageError{"missing RESULT directory"};
+    if (!result) throw UsageError{"missing RESULT (a directory or a map file)"};
     if (!truth) throw UsageError{"missing --truth DATASET"};
     if (json_out && json_out->empty()) throw UsageError{"--json needs a file name"};
   } catch (const UsageError& e) {
@@ -197,7 +201,18 @@ int eval_main(int argc, char** argv) {
   }
 
   try {
-    const EvalReport report = evaluate(*result, *truth, opt);
+    std::error_code ec;
+    EvalReport report;
+    if (read_map_file && fs::is_regular_file(*result, ec)) {
+      MapData map;
+      std::int64_t robot = 0;
+      long long templates = 0;
+      std::string error;
+      if (!read_map_file(*result, map, robot, templates, error)) return input_error("eval", error);
+      report = evaluate_map(map, *result, robot, templates, *truth, opt);
+    } else {
+      report = evaluate(*result, *truth, opt);
+    }
     std::cout << format_report(report) << std::flush;
     if (json_out) write_file_atomic(*json_out, report_to_json(report));
   } catch (const std::exception& e) {
@@ -237,7 +252,7 @@ int plot_main(int argc, char** argv) {
         result = s;
       }
     }
-    if (!result) throw UsageError{"missing RESULT directory"};
+    if (!result) throw UsageError{"missing RESULT (a directory or a map file)"};
     if (!out) throw UsageError{"missing -o FILE (.png or .svg)"};
     std::string ext = fs::path(*out).extension().string();
     for (auto& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));

@@ -198,32 +198,36 @@ std::optional<std::int64_t> summary_robot_id(const fs::path& file) {
   return std::nullopt;
 }
 
-}  // namespace
-
-EvalReport evaluate(const fs::path& result_dir, const fs::path& dataset_dir,
-                    const EvalOptions& options) {
-  std::error_code ec;
-  if (!fs::is_directory(result_dir, ec)) {
-    throw InputError(result_dir.string() + ": not a directory (expected a replay output directory)");
+// Each robot's ground truth: DATASET's for the map's own robot, and those
+// given with --truth-of for the others.
+std::map<std::int64_t, std::vector<Pose2>> robot_truths(std::int64_t own, const std::vector<Pose2>& truth,
+                                                        const fs::path& dataset_dir, const EvalOptions& options) {
+  std::map<std::int64_t, std::vector<Pose2>> truths{{own, truth}};
+  for (const auto& [id, dir] : options.robot_truths) {
+    if (id == own) {
+      throw InputError(dir.string() + ": robot " + std::to_string(id) +
+                       " is the map's own robot, whose truth is --truth " + dataset_dir.string());
+    }
+    truths[id] = read_groundtruth(dir / "groundtruth.csv");
   }
+  return truths;
+}
+
+std::vector<Pose2> dataset_truth(const fs::path& dataset_dir) {
+  std::error_code ec;
   if (!fs::is_directory(dataset_dir, ec)) {
     throw InputError(dataset_dir.string() + ": not a directory (expected a dataset directory)");
   }
-  EvalReport r;
-  r.result_dir = result_dir.string();
-  r.dataset_dir = dataset_dir.string();
-
-  const auto truth = read_groundtruth(dataset_dir / "groundtruth.csv");
+  auto truth = read_groundtruth(dataset_dir / "groundtruth.csv");
   if (truth.empty()) {
     throw InputError((dataset_dir / "groundtruth.csv").string() + ": no rows");
   }
-  r.truth_rows = truth.size();
-  r.has_trajectory = fs::exists(result_dir / "trajectory.tum", ec);
-  const auto exps = read_experiences(result_dir / "experiences.csv");
-  const auto links = read_links(result_dir / "links.csv");
+  return truth;
+}
 
+void count_map(EvalReport& r, const std::vector<Experience>& exps, std::size_t links) {
   r.experiences = exps.size();
-  r.links = links.size();
+  r.links = links;
   std::set<std::int64_t> templates, robots;
   for (const auto& e : exps) {
     templates.insert(e.template_id);
@@ -231,6 +235,47 @@ EvalReport evaluate(const fs::path& result_dir, const fs::path& dataset_dir,
   }
   r.templates_referenced = templates.size();
   r.robots = robots.size();
+}
+
+}  // namespace
+
+EvalReport evaluate_map(const MapData& map, const std::string& name, std::int64_t own_robot,
+                        std::optional<long long> templates, const fs::path& dataset_dir,
+                        const EvalOptions& options) {
+  EvalReport r;
+  r.result_dir = name;
+  r.dataset_dir = dataset_dir.string();
+  const auto truth = dataset_truth(dataset_dir);
+  r.truth_rows = truth.size();
+  r.has_trajectory = false;
+  r.templates = templates;
+  count_map(r, map.experiences, map.links.size());
+  r.own_robot = own_robot;
+  r.experience_map =
+      evaluate_experiences(map.experiences, robot_truths(own_robot, truth, dataset_dir, options), options.time_tolerance);
+  if (r.experience_map.matched == 0) {
+    throw InputError(name + ": no experience matches a ground truth by time");
+  }
+  return r;
+}
+
+EvalReport evaluate(const fs::path& result_dir, const fs::path& dataset_dir,
+                    const EvalOptions& options) {
+  std::error_code ec;
+  if (!fs::is_directory(result_dir, ec)) {
+    throw InputError(result_dir.string() + ": not a directory (expected a replay output directory)");
+  }
+  EvalReport r;
+  r.result_dir = result_dir.string();
+  r.dataset_dir = dataset_dir.string();
+
+  const auto truth = dataset_truth(dataset_dir);
+  r.truth_rows = truth.size();
+  r.has_trajectory = fs::exists(result_dir / "trajectory.tum", ec);
+  const auto exps = read_experiences(result_dir / "experiences.csv");
+  const auto links = read_links(result_dir / "links.csv");
+
+  count_map(r, exps, links.size());
   if (fs::exists(result_dir / "summary.json", ec)) {
     const auto counts = read_summary_counts(result_dir / "summary.json");
     r.templates = counts.templates;
@@ -248,16 +293,8 @@ EvalReport evaluate(const fs::path& result_dir, const fs::path& dataset_dir,
 
   // The map's experiences, each robot's against its own truth.
   r.own_robot = summary_robot_id(result_dir / "summary.json");
-  const std::int64_t own = r.own_robot ? *r.own_robot : (robots.size() == 1 ? *robots.begin() : 0);
-  std::map<std::int64_t, std::vector<Pose2>> truths{{own, truth}};
-  for (const auto& [id, dir] : options.robot_truths) {
-    if (id == own) {
-      throw InputError(dir.string() + ": robot " + std::to_string(id) +
-                       " is the map's own robot, whose truth is --truth " + dataset_dir.string());
-    }
-    truths[id] = read_groundtruth(dir / "groundtruth.csv");
-  }
-  r.experience_map = evaluate_experiences(exps, truths, options.time_tolerance);
+  const std::int64_t own = r.own_robot ? *r.own_robot : (r.robots == 1 ? exps.front().robot : 0);
+  r.experience_map = evaluate_experiences(exps, robot_truths(own, truth, dataset_dir, options), options.time_tolerance);
   if (!r.has_trajectory) {
     if (r.experience_map.matched == 0) {
       throw InputError(result_dir.string() + ": no trajectory.tum, and no experience matches a ground truth by time");
@@ -305,8 +342,12 @@ std::string format_report(const EvalReport& r) {
   o << "RatSLAM evaluation\n";
   o << "  result   " << r.result_dir << "\n";
   o << "  truth    " << r.dataset_dir << "\n";
-  std::snprintf(buf, sizeof buf, "  poses    %zu matched of %zu (ground truth rows %zu, max |dt| %.3f ms)\n",
-                r.map.matched, r.map.poses, r.truth_rows, r.map.max_abs_dt * 1e3);
+  if (r.has_trajectory) {
+    std::snprintf(buf, sizeof buf, "  poses    %zu matched of %zu (ground truth rows %zu, max |dt| %.3f ms)\n",
+                  r.map.matched, r.map.poses, r.truth_rows, r.map.max_abs_dt * 1e3);
+  } else {
+    std::snprintf(buf, sizeof buf, "  poses    none: the experiences only (ground truth rows %zu)\n", r.truth_rows);
+  }
   o << buf;
 
   o << "\nMap\n";

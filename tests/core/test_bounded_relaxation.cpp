@@ -159,5 +159,98 @@ TEST(BoundedRelaxation, EngineMapConvergesToTheFullRelaxationsMap) {
     std::printf("largest distance bounded vs full: %.3g m after the drive, %.3g m after settling\n", lagging, settled);
 }
 
+
+// The largest distance between the same experience in two maps (m).
+double largest_move(const ExperienceMap& a, const ExperienceMap& b) {
+    double worst = 0.0;
+    for (std::uint32_t i = 0; i < a.size(); ++i)
+        worst = std::max(worst, std::hypot(a.experience(i).x - b.experience(i).x, a.experience(i).y - b.experience(i).y));
+    return worst;
+}
+
+// Whole passes at rest until settled (at most `cap`).
+int passes_to_settle(ExperienceMap& map, int cap) {
+    int n = 0;
+    for (; !map.settled() && n < cap; ++n) map.relax_at_rest(map.link_count());
+    return n;
+}
+
+TEST(SettledRelaxation, SettlesOnlyAtTheFixedPointOfTheSweep) {
+    auto map = drifted_loop(200, 0);
+    EXPECT_FALSE(map->settled()) << "never relaxed";
+    map->relax_at_rest(map->link_count());
+    EXPECT_FALSE(map->settled()) << "one pass is no evidence";
+    const int passes = passes_to_settle(*map, 1000000);
+    ASSERT_TRUE(map->settled());
+    EXPECT_GT(passes, 10) << "a drifted loop with disagreeing closures takes many passes";
+    // Settled means relaxing on changes nothing that matters: far less than
+    // what the settling passes moved.
+    auto before = drifted_loop(200, 0);
+    const double settling = largest_move(*before, *map);
+    auto further = drifted_loop(200, 0);
+    further->relax_at_rest(static_cast<std::uint64_t>(11 * passes + 1) * further->link_count());
+    const double after = largest_move(*map, *further);
+    std::printf("%d passes to settle, moving up to %.3g m; %d passes more move it %.3g m\n", passes, settling,
+                10 * passes, after);
+    EXPECT_LT(after, 2e-3);
+    EXPECT_LT(after, 1e-3 * settling);
+}
+
+TEST(SettledRelaxation, AnAddedLinkOrExperienceUnsettles) {
+    auto map = drifted_loop(100, 0);
+    passes_to_settle(*map, 1000000);
+    ASSERT_TRUE(map->settled());
+    // A link that agrees with the map: it changes no residual, yet the map
+    // is not called settled until passes with it have shown that.
+    const Experience &a = map->experience(10), &b = map->experience(60);
+    map->add_link(GlobalId{0, map->link_count()}, 10, 60, ExperienceMap::geometry(a.x, a.y, a.th, b.x, b.y, b.th), 1.0);
+    EXPECT_FALSE(map->settled());
+    map->relax_at_rest(map->link_count());
+    EXPECT_FALSE(map->settled());
+    passes_to_settle(*map, 1000000);
+    ASSERT_TRUE(map->settled());
+    // A frame's relaxation is not measured: settled no longer holds.
+    map->relax_bounded(20);
+    EXPECT_FALSE(map->settled());
+    ExperienceMapParams p;
+    p.exp_max_experiences = 200;
+    p.exp_max_links = 400;
+    ExperienceMap grown(p);
+    grown.add_experience(Experience{});
+    grown.add_experience(Experience{});
+    grown.add_link(GlobalId{0, 0}, 0, 1, ExperienceMap::geometry(0, 0, 0, 1, 0, 0), 1.0);
+    passes_to_settle(grown, 1000);
+    ASSERT_TRUE(grown.settled()) << "two experiences and one link settle at once";
+    grown.add_experience(Experience{});
+    EXPECT_FALSE(grown.settled());
+    grown.clear();
+    EXPECT_FALSE(grown.settled());
+}
+
+TEST(SettledRelaxation, PassesSpanningCallsSettleAtTheSameMap) {
+    // Half a pass per call against a whole one: the same updates in the same
+    // order, so the same map at the same pass.
+    auto whole = drifted_loop(300, 0);
+    auto halves = drifted_loop(300, 0);
+    const std::uint32_t links = whole->link_count();
+    ASSERT_EQ(links % 2, 0u);
+    const int passes = passes_to_settle(*whole, 1000000);
+    int calls = 0;
+    for (; !halves->settled() && calls < 10000000; ++calls) halves->relax_at_rest(links / 2);
+    ASSERT_TRUE(halves->settled());
+    EXPECT_EQ(calls, 2 * passes);
+    EXPECT_TRUE(same_poses(*whole, *halves));
+}
+
+TEST(SettledRelaxation, AMapWithoutLinksIsSettledAtOnce) {
+    ExperienceMapParams p;
+    p.exp_max_experiences = 4;
+    p.exp_max_links = 4;
+    ExperienceMap map(p);
+    map.add_experience(Experience{});
+    EXPECT_EQ(map.relax_at_rest(1000), 0u);
+    EXPECT_TRUE(map.settled());
+}
+
 }  // namespace
 }  // namespace ratslam

@@ -377,6 +377,32 @@ TEST(Fleet, DeltasDeliveredAgainOrLateChangeNothing) {
     EXPECT_EQ(f.a->counters().duplicates, duplicates + all.size());
 }
 
+TEST(Fleet, AtRestTheMapSettlesThenIdleCostsNothingUntilAPeerSendsMore) {
+    Fleet f;
+    f.run(45);
+    ASSERT_TRUE(f.a->merged_with(1));
+    int ticks = 0;
+    for (; !f.a->settled() && ticks < 10000; ++ticks) EXPECT_GT(f.a->idle(), 0u);
+    ASSERT_TRUE(f.a->settled()) << "after " << ticks << " ticks";
+    const ExperienceMap& em = f.a->map().experiences();
+    std::vector<double> before;
+    for (std::uint32_t e = 0; e < em.size(); ++e) before.insert(before.end(), {em.experience(e).x, em.experience(e).y});
+    EXPECT_EQ(f.a->idle(), 0u);
+    std::vector<double> after;
+    for (std::uint32_t e = 0; e < em.size(); ++e) after.insert(after.end(), {em.experience(e).x, em.experience(e).y});
+    EXPECT_EQ(before, after);
+    // B drives on; what it sends unsettles A, which relaxes again.
+    const std::uint32_t links = em.link_count();
+    for (int i = 45; i < 60; ++i) {
+        const Odometry odo = f.world.odometry();
+        f.b->process(f.world.frame(Fleet::kBStart + i).view(), i * f.world.dt, &odo);
+        Fleet::exchange(*f.b, *f.a);
+    }
+    ASSERT_GT(em.link_count(), links);
+    EXPECT_FALSE(f.a->settled());
+    EXPECT_GT(f.a->idle(), 0u);
+}
+
 TEST(Fleet, ASingleMatchNeverMerges) {
     // B learns one of A's places among views of its own: one match, no run.
     LoopWorld world;

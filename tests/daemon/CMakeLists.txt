@@ -8,8 +8,10 @@ ratslam_add_test(daemon_tests
   test_frame_loop.cpp
   test_fleet_daemons.cpp)
 target_link_libraries(daemon_tests PRIVATE ratslamd_lib ratslam_core ratslam_drivers_host)
-target_compile_definitions(daemon_tests PRIVATE RATSLAMD_EXE="$<TARGET_FILE:ratslamd>")
-add_dependencies(daemon_tests ratslamd)
+# The fleet test compares the daemons' map with `ratslam fleet` of the same recordings.
+target_compile_definitions(daemon_tests PRIVATE RATSLAMD_EXE="$<TARGET_FILE:ratslamd>"
+  RATSLAM_EXE="$<TARGET_FILE:ratslam>")
+add_dependencies(daemon_tests ratslamd ratslam)
 
 # Replaces the global allocator to count allocations in the daemon's frame
 # loop: its own executable.

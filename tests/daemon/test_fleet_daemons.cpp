@@ -1,17 +1,26 @@
 // Three ratslamd processes on loopback, each replaying its part of the roads
 // scenario, sharing over UDP (static peers, one fleet key): they merge on the
-// fly and end holding the same shared structure. And a peer with the wrong
-// key is never heard.
+// fly, end holding the same shared structure, and that map is the one the
+// offline run of the same recordings (`ratslam fleet`) makes. And a peer with
+// the wrong key is never heard.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <csignal>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "daemon_config.hpp"
 #include "daemon_harness.hpp"
+#include "ratslam/engine.hpp"
+#include "ratslam/map_file.hpp"
+#include "snapshots.hpp"
 
 namespace ratslam::daemon {
 namespace {
@@ -21,6 +30,7 @@ using daemon_test::NotifySocket;
 using daemon_test::read_text;
 using daemon_test::TempDir;
 using daemon_test::write_text;
+namespace fs = std::filesystem;
 
 constexpr int kRobots = 3;
 constexpr int kTimeoutMs = 240000;
@@ -59,7 +69,73 @@ std::string field(const std::string& status, const std::string& key) {
     return status.substr(from, status.find(',', from) - from);
 }
 
-TEST(FleetDaemons, ThreeDaemonsOnLoopbackMergeOnTheFlyAndEndWithOneStructure) {
+// A map file's experiences by (robot, seq), and its link count.
+struct MapContents {
+    std::map<std::pair<std::uint16_t, std::uint32_t>, std::pair<double, double>> places;
+    std::uint32_t templates = 0, links = 0;
+};
+
+MapContents load_map(const fs::path& file, const Params& params, std::uint16_t robot) {
+    MapContents m;
+    const std::string bytes = read_text(file);
+    const auto* data = reinterpret_cast<const std::uint8_t*>(bytes.data());
+    MapInfo info;
+    std::string error;
+    EXPECT_TRUE(read_map_info(data, bytes.size(), info, error)) << file << ": " << error;
+    Engine engine(params, robot, info.image_width, info.image_height);
+    EXPECT_TRUE(decode_map(data, bytes.size(), engine.robot(), info.image_width, info.image_height, error))
+        << file << ": " << error;
+    const ExperienceMap& em = engine.map().experiences();
+    for (std::uint32_t i = 0; i < em.size(); ++i)
+        m.places[{em.experience(i).id.robot, em.experience(i).id.seq}] = {em.experience(i).x, em.experience(i).y};
+    m.templates = engine.map().templates().size();
+    m.links = em.link_count();
+    return m;
+}
+
+// How far apart two maps of one robot are: the share of `a`'s experiences
+// that `b` also holds, and the RMS and largest distance between the places
+// the two maps give those, after the rigid motion that fits them best
+// (relaxation keeps a map's shape, not where it sits in its frame).
+struct MapDifference {
+    double common_share = 0.0, rms_m = 0.0, max_m = 0.0;
+};
+
+MapDifference compare(const MapContents& a, const MapContents& b) {
+    std::vector<std::pair<std::pair<double, double>, std::pair<double, double>>> pairs;
+    for (const auto& [id, p] : a.places)
+        if (const auto it = b.places.find(id); it != b.places.end()) pairs.emplace_back(p, it->second);
+    MapDifference d;
+    if (pairs.empty()) return d;
+    const double n = static_cast<double>(pairs.size());
+    d.common_share = n / static_cast<double>(a.places.size());
+    // The least-squares SE(2) from a's places to b's (centroids, then the angle).
+    double ax = 0, ay = 0, bx = 0, by = 0;
+    for (const auto& [p, q] : pairs) ax += p.first / n, ay += p.second / n, bx += q.first / n, by += q.second / n;
+    double dot = 0, cross = 0;
+    for (const auto& [p, q] : pairs) {
+        const double px = p.first - ax, py = p.second - ay, qx = q.first - bx, qy = q.second - by;
+        dot += px * qx + py * qy;
+        cross += px * qy - py * qx;
+    }
+    const double th = std::atan2(cross, dot), c = std::cos(th), s = std::sin(th);
+    double sum = 0.0;
+    for (const auto& [p, q] : pairs) {
+        const double px = p.first - ax, py = p.second - ay;
+        const double e = std::hypot(bx + c * px - s * py - q.first, by + s * px + c * py - q.second);
+        sum += e * e;
+        d.max_m = std::max(d.max_m, e);
+    }
+    d.rms_m = std::sqrt(sum / n);
+    return d;
+}
+
+int run_ratslam(const std::string& args, const fs::path& log) {
+    const std::string command = std::string(RATSLAM_EXE) + " " + args + " > " + log.string() + " 2>&1";
+    return std::system(command.c_str());
+}
+
+TEST(FleetDaemons, ThreeDaemonsOnLoopbackMergeOnTheFlyAndEndWithTheOfflineMap) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "three real-time daemons: run in the optimised build";
 #endif
@@ -77,8 +153,8 @@ TEST(FleetDaemons, ThreeDaemonsOnLoopbackMergeOnTheFlyAndEndWithOneStructure) {
                                                           std::map<std::string, std::string>{
                                                               {"NOTIFY_SOCKET", sockets.back()->path()}}));
     }
-    // Until every daemon has replayed its part, merged both peers and says
-    // the same structure digest as the others.
+    // Until every daemon has replayed its part, merged both peers, says the
+    // same structure digest as the others and has relaxed its map to rest.
     std::vector<std::string> last(kRobots);
     bool converged = false;
     for (int waited = 0; waited < kTimeoutMs && !converged; waited += 30) {
@@ -89,7 +165,7 @@ TEST(FleetDaemons, ThreeDaemonsOnLoopbackMergeOnTheFlyAndEndWithOneStructure) {
         for (int r = 0; r < kRobots; ++r)
             converged = converged && field(last[r], "merged") == "2" &&
                         field(last[r], "structure") == field(last[0], "structure") &&
-                        !field(last[r], "structure").empty();
+                        !field(last[r], "structure").empty() && field(last[r], "map") == "settled";
         for (int r = 0; r < kRobots; ++r)
             ASSERT_TRUE(daemons[r]->running()) << "robot " << r << " stopped:\n"
                                               << read_text(dir / ("stderr" + std::to_string(r) + ".txt"));
@@ -105,6 +181,65 @@ TEST(FleetDaemons, ThreeDaemonsOnLoopbackMergeOnTheFlyAndEndWithOneStructure) {
     }
     ASSERT_TRUE(converged) << "last statuses:\n" << last[0] << "\n" << last[1] << "\n" << last[2];
     for (int r = 0; r < kRobots; ++r) EXPECT_EQ(field(last[r], "packets dropped"), "0") << last[r];
+
+    // The same recordings offline: `ratslam fleet` plays them interleaved in
+    // one process, sharing the same deltas without a network.
+    ASSERT_EQ(run_ratslam("sim roads --seed 1 --out " + (dir / "sim").string(), dir / "sim.log"), 0)
+        << read_text(dir / "sim.log");
+    ASSERT_EQ(run_ratslam("fleet " + (dir / "sim/A").string() + " " + (dir / "sim/B").string() + " " +
+                              (dir / "sim/C").string() + " --confirm-m 2 --out " + (dir / "offline").string(),
+                          dir / "offline.log"),
+              0)
+        << read_text(dir / "offline.log");
+    const std::string truths = " --truth-of 0=" + (dir / "sim/A").string() + " --truth-of 1=" +
+                               (dir / "sim/B").string() + " --truth-of 2=" + (dir / "sim/C").string();
+    for (int r = 0; r < kRobots; ++r) {
+        const std::string name(1, static_cast<char>('A' + r)), state = "state" + std::to_string(r);
+        DaemonConfig c;
+        std::string error;
+        ASSERT_TRUE(load_daemon_config((dir / ("robot" + std::to_string(r) + ".toml")).string(), c, error)) << error;
+        const std::vector<std::string> snapshots = list_snapshots((dir / state).string());
+        ASSERT_FALSE(snapshots.empty());
+        const fs::path online_file = dir / state / snapshots.front(), offline_file = dir / "offline" / name / "map.rsm";
+        const MapContents online = load_map(online_file, c.engine.params, c.robot_id);
+        const MapContents offline = load_map(offline_file, c.engine.params, c.robot_id);
+        const MapDifference d = compare(online, offline), back = compare(offline, online);
+        // Each map against the ground truth: `ratslam eval` of the map files.
+        double rmse[2] = {0.0, 0.0};
+        for (int k = 0; k < 2; ++k) {
+            const fs::path json = dir / (name + (k ? "-offline" : "-online") + ".json");
+            // --truth-of names every robot but the map's own, whose truth is --truth.
+            std::string others = truths;
+            const std::string own = " --truth-of " + std::to_string(r) + "=" + (dir / ("sim/" + name)).string();
+            others.erase(others.find(own), own.size());
+            ASSERT_EQ(run_ratslam("eval " + (k ? offline_file : online_file).string() + " --truth " +
+                                      (dir / ("sim/" + name)).string() + others + " --json " + json.string(),
+                                  dir / "eval.log"),
+                      0)
+                << read_text(dir / "eval.log");
+            const std::string text = read_text(json);
+            const std::size_t at = text.find("\"ate_se2\"");
+            ASSERT_NE(at, std::string::npos) << text;
+            rmse[k] = std::stod(text.substr(text.find("\"rmse\":", at) + 7));
+        }
+        std::printf("robot %d: daemon %zu experiences, %u links, %u templates; offline %zu, %u, %u; "
+                    "%.1f%% / %.1f%% held by both, %.3f m RMS apart, %.3f m at most; error %.3f m / %.3f m\n",
+                    r, online.places.size(), online.links, online.templates, offline.places.size(), offline.links,
+                    offline.templates, 100.0 * d.common_share, 100.0 * back.common_share, d.rms_m, d.max_m, rmse[0],
+                    rmse[1]);
+        // Which views a robot learns itself and which it has from a peer
+        // depends on when the peer's arrive, so a few items differ; the rest
+        // is one map: the same experiences, at the same places, as good.
+        const double n = static_cast<double>(offline.places.size());
+        EXPECT_LE(std::abs(static_cast<double>(online.places.size()) - n), 0.02 * n);
+        EXPECT_GE(d.common_share, 0.97);
+        EXPECT_GE(back.common_share, 0.97);
+        // When a merge comes a frame earlier or later its transform differs
+        // a little, and relaxation spreads that over the map: up to 0.37 m
+        // RMS here under load, against 0.05 m when the merges coincide.
+        EXPECT_LE(d.rms_m, c.engine.params.pc.pc_cell_x_size) << "one pose cell";
+        EXPECT_LE(rmse[0], 1.1 * rmse[1]) << "the daemons' map against the ground truth, within 10% of the offline one";
+    }
 }
 
 TEST(FleetDaemons, APeerWithAnotherKeyIsNeverHeard) {

@@ -63,6 +63,42 @@ TEST(ToolsEndToEnd, LoopScenarioClosesTheLoopAndBeatsOdometry) {
     EXPECT_EQ(e.at("loop_closures").at("correct").get<unsigned>(), closures);
 }
 
+TEST(ToolsEndToEnd, EvalOfTheMapFileMatchesEvalOfTheReplayDirectory) {
+    TempDir t;
+    const fs::path logs = t / "logs";
+    const fs::path dataset = simulate_loop(t / "sim", 1);
+    ASSERT_FALSE(dataset.empty());
+    const fs::path map = t / "map";
+    RunResult r = run_ratslam({"replay", dataset.string(), "--out", map.string(), "--no-progress"}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    r = run_ratslam({"eval", map.string(), "--truth", dataset.string(), "--json", (t / "dir.json").string()}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    r = run_ratslam({"eval", (map / "map.rsm").string(), "--truth", dataset.string(), "--json",
+                     (t / "file.json").string()},
+                    logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_THAT(r.out, HasSubstr("the experiences only"));
+    const nlohmann::json dir = read_json(t / "dir.json"), file = read_json(t / "file.json");
+    ASSERT_TRUE(file.is_object()) << read_text(t / "file.json");
+    // The same experiences from the binary file as from experiences.csv.
+    const nlohmann::json &a = dir.at("experience_map"), &b = file.at("experience_map");
+    EXPECT_EQ(b.at("experiences"), a.at("experiences"));
+    EXPECT_EQ(b.at("matched"), a.at("matched"));
+    EXPECT_GT(b.at("matched").get<int>(), 10);
+    EXPECT_NEAR(b.at("ate_se2").at("rmse").get<double>(), a.at("ate_se2").at("rmse").get<double>(), 1e-4);
+    EXPECT_TRUE(file.at("map").is_null()) << "a map file has no trajectory";
+    // A damaged map file: exit 1, the message names it, no report written.
+    std::string bytes = read_text(map / "map.rsm");
+    bytes[bytes.size() / 2] ^= 0x40;
+    write_text(t / "bad.rsm", bytes);
+    r = run_ratslam({"eval", (t / "bad.rsm").string(), "--truth", dataset.string(), "--json",
+                     (t / "bad.json").string()},
+                    logs);
+    EXPECT_EQ(r.code, 1);
+    EXPECT_THAT(r.err, HasSubstr((t / "bad.rsm").string()));
+    EXPECT_FALSE(fs::exists(t / "bad.json"));
+}
+
 TEST(ToolsEndToEnd, ReplayIsDeterministic) {
     TempDir t;
     const fs::path logs = t / "logs";

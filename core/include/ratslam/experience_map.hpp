@@ -73,6 +73,18 @@ public:
     std::size_t relax_cursor() const { return relax_cursor_; }
     void set_relax_cursor(std::size_t link) { relax_cursor_ = link < link_count_ ? link : 0; }
 
+    // Relaxation at rest (no frame): exactly `updates` link updates of the
+    // cyclic sweep (from relax_cursor), each whole pass measured for
+    // settled(). Returns the link updates made.
+    std::uint64_t relax_at_rest(std::uint64_t updates);
+    // True once relaxation at rest has stopped changing the map: the last
+    // passes' residuals (the sum of squared corrections of a whole pass, m²
+    // and rad²) agreed to 1e-6 of each other, and nothing was added and no
+    // frame relaxed it since. A robot at rest can stop relaxing then
+    // (FleetMember::idle). A map whose links disagree grossly (a false
+    // closure) may never settle: its sweep wanders instead of converging.
+    bool settled() const { return stable_passes_ >= kSettledPasses; }
+
     // Shortest path by link time (Dijkstra), links usable both ways. Writes
     // the experience indices from `from` to `to` into `path` (cleared first;
     // reserve it to avoid allocation) and returns the total time, or a
@@ -85,13 +97,20 @@ public:
                                  double to_th);
 
 private:
-    void relax_link(std::size_t i);
+    template <bool kMeasure>
+    double relax_link(std::size_t i);  // returns its squared correction when measuring
+    void end_pass(double residual);
+    void unsettle();
 
     ExperienceMapParams p_;
     std::vector<Experience> experiences_;
     std::vector<Link> links_;
     std::size_t count_ = 0, link_count_ = 0;
     std::size_t relax_cursor_ = 0;  // next link of a budgeted sweep
+    static constexpr int kSettledPasses = 2;  // stable passes in a row that make it settled
+    double pass_residual_ = 0.0;       // of the measured sweep's pass so far
+    double last_pass_residual_ = -1.0; // of the last whole pass (< 0: none yet)
+    int stable_passes_ = 0;            // passes in a row whose residual did not change
     // Dijkstra work arrays, sized with the arena.
     std::vector<double> dist_;
     std::vector<std::uint32_t> prev_, heap_, heap_pos_;

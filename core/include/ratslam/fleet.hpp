@@ -85,9 +85,12 @@ public:
     Engine& engine() { return engine_; }
 
     // A moment without a camera frame (the robot stands still, or its
-    // recording is over): the map still relaxes, as in a frame, so what peers
-    // sent settles in. Returns the link updates (bounded as in a frame).
+    // recording is over): the map still relaxes, so what peers sent settles
+    // in: whole passes up to a frame's budget (exp_relax_max_updates; at
+    // least exp_loops passes), until the map is settled
+    // (ExperienceMap::settled), then nothing. Returns the link updates.
     std::uint64_t idle();
+    bool settled() const { return map().experiences().settled(); }
 
     // Appends what this robot created since the last call, merge events last.
     // Template deltas point into this robot's map until its next frame.

@@ -92,6 +92,14 @@ TrajectoryEval evaluate_trajectory(const std::vector<Pose2>& est, const std::vec
 EvalReport evaluate(const std::filesystem::path& result_dir,
                     const std::filesystem::path& dataset_dir, const EvalOptions& options = {});
 
+/// Evaluates a map read by the caller (a robot's map file, which this library
+/// does not read) on its experiences only: `own_robot`'s against DATASET's
+/// truth, the others' against options.robot_truths. `name` names it in the
+/// report; `templates` is its template count, when known.
+EvalReport evaluate_map(const MapData& map, const std::string& name, std::int64_t own_robot,
+                        std::optional<long long> templates, const std::filesystem::path& dataset_dir,
+                        const EvalOptions& options = {});
+
 /// Readable multi-line table.
 std::string format_report(const EvalReport& report);
 /// JSON text (pretty printed, undefined values as null).
