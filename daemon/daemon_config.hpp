@@ -50,7 +50,7 @@ struct FleetConfig {
     std::string key_file;                           // 32 raw bytes or 64 hex digits; or
     std::string key_credential;                     // a systemd credential ($CREDENTIALS_DIRECTORY/NAME)
     int merge_matches = 5;                          // MergeEvidenceParams::min_matches
-    double confirm_m = 4.0;                         // FleetParams::confirm_m
+    double confirm_m = 5.0;                         // FleetParams::confirm_m
     double rate_bytes_per_s = 100000.0;             // send cap (token bucket)
     int max_peers = 8;
 };

@@ -237,7 +237,7 @@ void usage(std::FILE* f) {
         "  --out     per robot DIR/NAME/{map.rsm,experiences.csv,links.csv,trajectory.tum,config.toml}\n"
         "            and DIR/fleet.json (merges, digests, counters)\n"
         "  --merge-matches N  distinct consistent matches needed to merge (default 5)\n"
-        "  --confirm-m M      metres a run of evidence must stand before the merge (default 4)\n"
+        "  --confirm-m M      metres a run of evidence must stand before the merge (default 5)\n"
         "  --latency S        seconds a delta takes to reach the peers (default 0)\n"
         "  --settle-frames N  at most N ticks of relaxation at rest once all recordings are\n"
         "                     over, until every map is settled (default 2000); a robot\n"

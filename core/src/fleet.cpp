@@ -21,6 +21,7 @@ struct FleetMember::Peer {
     // A run of evidence that was enough, standing for confirm_m of travel.
     bool confirming = false;
     double confirm_travel = 0.0;
+    std::uint32_t confirm_agreeing = 0, confirm_disagreeing = 0;  // matches meanwhile
     MergeCandidate candidate;
     std::vector<MergeCandidate> run;  // reserved for min_matches
 };
@@ -247,11 +248,12 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
         c.relative_heading = r.view.relative_heading - m.relative_heading;
         c.transform = compute_transform(mine, own_template, theirs, m.index, c.own_experience,
                                         params_.pc.pc_dim_xy, params_.pc.pc_dim_th, c.relative_heading);
-        if (p.confirming && !p.evidence.agree(p.candidate.transform, c.transform)) cancel_candidate(p);
+        if (p.confirming) confirm_match(p, c);
         if (p.evidence.add(c) && !p.confirming) {
             // Enough evidence: now it must stand while we travel on.
             p.confirming = true;
             p.confirm_travel = 0.0;
+            p.confirm_agreeing = p.confirm_disagreeing = 0;
             p.candidate = p.evidence.latest();
             p.run.clear();
             for (std::size_t i = 0; i < p.evidence.count(); ++i) p.run.push_back(p.evidence.at(i));
@@ -268,6 +270,14 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
     p.confirming = false;
     merge_peer(p, e.own_template, ours.first_experience, e.peer_template, e.own_experience, t, id(),
                static_cast<std::uint32_t>(p.run.size()));
+}
+
+void FleetMember::confirm_match(Peer& p, const MergeCandidate& c) {
+    const bool agrees = p.evidence.agree(p.candidate.transform, c.transform);
+    (agrees ? p.confirm_agreeing : p.confirm_disagreeing)++;
+    // One stray match among many that agree is noise (a view met twice on a
+    // long route); more than the allowed share says the run was an alias.
+    if (p.confirm_disagreeing > fleet_.confirm_max_disagreeing * p.confirm_agreeing) cancel_candidate(p);
 }
 
 void FleetMember::cancel_candidate(Peer& p) {

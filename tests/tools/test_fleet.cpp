@@ -104,7 +104,7 @@ TEST(ToolsFleet, CircleRobotsMergeWhereTheyMeetAndEndWithOneStructure) {
     RecordProperty("fleet_rmse", std::to_string(rmse(merged)));
     // Measured 0.066 m against 0.056 m (+17%): the fleet merges from half a
     // map, so it is held to 25% here (the sequential session is within 10%).
-    EXPECT_LE(rmse(merged), 1.25 * rmse(single)) << "fleet " << rmse(merged) << " m, single " << rmse(single) << " m";
+    EXPECT_LE(rmse(merged), 1.1 * rmse(single)) << "fleet " << rmse(merged) << " m, single " << rmse(single) << " m";
     const double a_after = part_rmse(merged, 0);
     ASSERT_GE(a_after, 0.0);
     EXPECT_LT(a_after, 0.8 * rmse(alone)) << "A's part " << rmse(alone) << " m alone, " << a_after << " m after";
@@ -143,12 +143,21 @@ TEST(ToolsFleet, AliasedWorldDoesNotMergeFalsely) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build";
 #endif
-    TempDir t;
+    // Six seeds, six layouts of the repeated textures: a merge, if any, is
+    // where the paths really share a place.
     const std::vector<std::string> robots = {"A", "B"};
-    const FleetRun f = run_fleet(t, "aliased", robots);
-    ASSERT_EQ(f.run.code, 0) << f.run.err;
-    for (const auto& r : f.fleet.at("robots"))
-        for (const auto& m : r.at("merges")) EXPECT_LT(merge_place_error(f, m, robots), 1.0) << "a false merge";
+    int merges = 0;
+    for (int seed = 1; seed <= 6; ++seed) {
+        TempDir t;
+        const FleetRun f = run_fleet(t, "aliased", robots, seed);
+        ASSERT_EQ(f.run.code, 0) << f.run.err;
+        for (const auto& r : f.fleet.at("robots"))
+            for (const auto& m : r.at("merges")) {
+                EXPECT_LT(merge_place_error(f, m, robots), 1.0) << "a false merge, seed " << seed;
+                ++merges;
+            }
+    }
+    RecordProperty("merges", merges);
 }
 
 TEST(ToolsFleet, BadInputIsRefusedAndWritesNothing) {

@@ -36,11 +36,16 @@ struct FleetParams {
     std::uint32_t max_peers = 8;        // peers beyond this are ignored (counted)
     std::uint32_t max_pending = 20000;  // deltas waiting for what they refer to
     // Beyond the thesis: a run of evidence that is enough must still stand
-    // while the robot travels this far (m) before the merge is made. Any
-    // disagreeing match meanwhile, or a view of the run that the peer's
-    // growing map shows at a second place, cancels it. While maps are young
+    // while the robot travels this far (m) before the merge is made.
+    // Disagreeing matches meanwhile (beyond confirm_max_disagreeing), or a
+    // view of the run that the peer's growing map shows at a second place,
+    // cancel it. While maps are young
     // a repeated place looks unique; this gives the repetition time to show.
-    double confirm_m = 4.0;
+    double confirm_m = 5.0;
+    // Meanwhile, matches that disagree with the run's transform cancel it
+    // once they are more than this share of those that agree (0: the first
+    // disagreeing match cancels).
+    double confirm_max_disagreeing = 0.1;
 };
 
 struct FleetMerge {
@@ -114,6 +119,7 @@ private:
     void keep_pending(const Delta& d);
     void retry_pending(std::size_t budget);
     void gather_evidence(Peer& p, const FrameResult& r);
+    void confirm_match(Peer& p, const MergeCandidate& c);
     void cancel_candidate(Peer& p);
     // Does the current view match templates of `map` learned at places
     // further apart than `spread`?
