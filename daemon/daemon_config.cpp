@@ -292,6 +292,7 @@ bool assign_fleet(std::string_view key, const toml::node& n, const std::string& 
     }
     if (key == "multicast") return get_bool(n, file, key, f.multicast, error);
     if (key == "multicast_group") return get_string(n, file, key, f.multicast_group, error);
+    if (key == "multicast_interface") return get_string(n, file, key, f.multicast_interface, error);
     if (key == "peers") {
         const toml::array* peers = n.as_array();
         if (peers == nullptr) {

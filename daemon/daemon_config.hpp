@@ -46,6 +46,7 @@ struct FleetConfig {
     std::uint16_t port = 47474;                     // UDP port, bound on every address
     bool multicast = true;                          // discovery on the local link (TTL 1)
     std::string multicast_group = "239.255.74.74";
+    std::string multicast_interface = "0.0.0.0";    // its address, or its name (wlan0); 0.0.0.0: the kernel's choice
     std::vector<std::string> peers;                 // static "a.b.c.d:port" (no multicast needed)
     std::string key_file;                           // 32 raw bytes or 64 hex digits; or
     std::string key_credential;                     // a systemd credential ($CREDENTIALS_DIRECTORY/NAME)

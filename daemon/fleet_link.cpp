@@ -45,6 +45,7 @@ bool FleetLink::open(const FleetConfig& config, const Params& params, std::uint1
     u.port = config.port;
     u.multicast = config.multicast;
     u.multicast_group = config.multicast_group;
+    u.multicast_interface = config.multicast_interface;
     for (const std::string& p : config.peers) {
         net::Endpoint e;
         if (!net::parse_endpoint(p, e)) {
@@ -55,7 +56,9 @@ bool FleetLink::open(const FleetConfig& config, const Params& params, std::uint1
         u.static_peers.push_back(e);
     }
     if (!transport_.open(u, error)) {
-        key = "port";
+        key = error.starts_with("multicast interface") ? "multicast_interface"
+              : error.starts_with("bad multicast group") ? "multicast_group"
+                                                         : "port";
         return false;
     }
     // What one frame can publish: a template, an experience, a few links, and

@@ -262,6 +262,9 @@ EvalReport evaluate_map(const MapData& map, const std::string& name, std::int64_
 EvalReport evaluate(const fs::path& result_dir, const fs::path& dataset_dir,
                     const EvalOptions& options) {
   std::error_code ec;
+  if (!fs::exists(result_dir, ec)) {
+    throw InputError(result_dir.string() + ": no such file or directory");
+  }
   if (!fs::is_directory(result_dir, ec)) {
     throw InputError(result_dir.string() + ": not a directory (expected a replay output directory)");
   }

@@ -2,6 +2,7 @@
 
 #include <arpa/inet.h>
 #include <fcntl.h>
+#include <net/if.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
@@ -57,6 +58,7 @@ bool UdpTransport::open(const UdpConfig& config, std::string& error) {
     close();
     config_ = config;
     std::uint32_t bind_addr = 0, iface = 0;
+    unsigned iface_index = 0;  // by name; 0: by address (iface)
     if (!parse_ipv4(config.bind_address, bind_addr)) {
         error = "bad bind address " + config.bind_address;
         return false;
@@ -67,9 +69,15 @@ bool UdpTransport::open(const UdpConfig& config, std::string& error) {
             return false;
         }
         group_.port = config.port;
+        // An interface's address, or its name (wlan0): robots often have
+        // several links and the fleet lives on one of them.
         if (!parse_ipv4(config.multicast_interface, iface)) {
-            error = "bad multicast interface address " + config.multicast_interface;
-            return false;
+            iface_index = if_nametoindex(config.multicast_interface.c_str());
+            if (iface_index == 0) {
+                error = "multicast interface '" + config.multicast_interface +
+                        "' is neither an a.b.c.d address nor a network interface here";
+                return false;
+            }
         }
     }
     fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
@@ -92,14 +100,15 @@ bool UdpTransport::open(const UdpConfig& config, std::string& error) {
     if (config.multicast) {
         const unsigned char ttl = 1;    // the local link only
         const unsigned char loop = 0;   // not our own datagrams
-        ip_mreq mreq{};
+        // ip_mreqn names the interface by index or by address (ip(7)); Linux
+        // takes it for both the membership and the outgoing interface.
+        ip_mreqn mreq{};
         mreq.imr_multiaddr.s_addr = htonl(group_.addr);
-        mreq.imr_interface.s_addr = htonl(iface);
-        in_addr ifa{};
-        ifa.s_addr = htonl(iface);
+        mreq.imr_address.s_addr = htonl(iface);
+        mreq.imr_ifindex = static_cast<int>(iface_index);
         if (::setsockopt(fd_, IPPROTO_IP, IP_MULTICAST_TTL, &ttl, sizeof ttl) != 0 ||
             ::setsockopt(fd_, IPPROTO_IP, IP_MULTICAST_LOOP, &loop, sizeof loop) != 0 ||
-            ::setsockopt(fd_, IPPROTO_IP, IP_MULTICAST_IF, &ifa, sizeof ifa) != 0 ||
+            ::setsockopt(fd_, IPPROTO_IP, IP_MULTICAST_IF, &mreq, sizeof mreq) != 0 ||
             ::setsockopt(fd_, IPPROTO_IP, IP_ADD_MEMBERSHIP, &mreq, sizeof mreq) != 0) {
             error = errno_text("multicast set-up");
             close();

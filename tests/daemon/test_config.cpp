@@ -292,9 +292,11 @@ TEST(DaemonConfig, TheFleetTableIsReadAndItsRulesChecked) {
     const std::string head = "[daemon]\nstate_directory = \"/s\"\nsource = \"sim\"\n";
     Loaded l = load(dir, head + "[fleet]\nenabled = true\nport = 5000\nmulticast = false\n"
                                 "peers = [\"127.0.0.1:5001\", \"10.0.0.2:5000\"]\nkey_file = \"/etc/k\"\n"
-                                "merge_matches = 3\nconfirm_m = 2.5\nrate_bytes_per_s = 50000\nmax_peers = 4\n");
+                                "merge_matches = 3\nconfirm_m = 2.5\nrate_bytes_per_s = 50000\nmax_peers = 4\n"
+                                "multicast_interface = \"wlan0\"\n");
     ASSERT_TRUE(l.ok) << l.error;
     const FleetConfig& f = l.config.fleet;
+    EXPECT_EQ(f.multicast_interface, "wlan0");
     EXPECT_TRUE(f.enabled);
     EXPECT_EQ(f.port, 5000);
     EXPECT_FALSE(f.multicast);
@@ -308,6 +310,8 @@ TEST(DaemonConfig, TheFleetTableIsReadAndItsRulesChecked) {
     l = load(dir, head);
     ASSERT_TRUE(l.ok) << l.error;
     EXPECT_FALSE(l.config.fleet.enabled);
+    EXPECT_EQ(l.config.fleet.multicast_interface, "0.0.0.0");
+    EXPECT_EQ(l.config.fleet.confirm_m, 5.0);
 
     const struct {
         const char* table;

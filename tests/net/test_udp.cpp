@@ -89,3 +89,24 @@ TEST(NetUdp, MulticastJoinsTheLocalLinkGroup) {
     if (!t.open(c, err)) GTEST_SKIP() << "no multicast here: " << err;
     EXPECT_GE(t.fd(), 0);
 }
+
+TEST(NetUdp, TheMulticastInterfaceIsNamedByAddressOrByName) {
+    UdpConfig c;
+    c.port = 0;
+    std::string err;
+    {
+        UdpTransport t;
+        c.multicast_interface = "127.0.0.1";
+        if (!t.open(c, err)) GTEST_SKIP() << "no multicast on loopback here: " << err;
+    }
+    {
+        UdpTransport t;
+        c.multicast_interface = "lo";
+        EXPECT_TRUE(t.open(c, err)) << err;
+    }
+    UdpTransport t;
+    c.multicast_interface = "nosuchif9";
+    EXPECT_FALSE(t.open(c, err));
+    EXPECT_NE(err.find("'nosuchif9'"), std::string::npos) << err;
+    EXPECT_LT(t.fd(), 0) << "nothing left open";
+}

@@ -97,6 +97,9 @@ TEST(ToolsEndToEnd, EvalOfTheMapFileMatchesEvalOfTheReplayDirectory) {
     EXPECT_EQ(r.code, 1);
     EXPECT_THAT(r.err, HasSubstr((t / "bad.rsm").string()));
     EXPECT_FALSE(fs::exists(t / "bad.json"));
+    r = run_ratslam({"eval", (t / "missing.rsm").string(), "--truth", dataset.string()}, logs);
+    EXPECT_EQ(r.code, 1);
+    EXPECT_THAT(r.err, HasSubstr((t / "missing.rsm").string() + ": no such file or directory"));
 }
 
 TEST(ToolsEndToEnd, ReplayIsDeterministic) {

@@ -21,7 +21,7 @@ struct UdpConfig {
     std::uint16_t port = 47474;
     bool multicast = true;
     std::string multicast_group = "239.255.74.74";  // organisation-local scope
-    std::string multicast_interface = "0.0.0.0";    // address of the interface, any if 0.0.0.0
+    std::string multicast_interface = "0.0.0.0";    // interface address (any if 0.0.0.0) or name (wlan0)
     std::vector<Endpoint> static_peers;              // every "broadcast" also goes to each
 };
 
