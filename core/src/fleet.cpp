@@ -22,6 +22,9 @@ struct FleetMember::Peer {
     bool confirming = false;
     double confirm_travel = 0.0;
     std::uint32_t confirm_agreeing = 0, confirm_disagreeing = 0;  // matches meanwhile
+    // The closest match (lowest view error) of the run and of those that
+    // agreed meanwhile: the merge is made on it.
+    MergeCandidate best;
     MergeCandidate candidate;
     std::vector<MergeCandidate> run;  // reserved for min_matches
 };
@@ -255,12 +258,15 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
             p.confirm_travel = 0.0;
             p.confirm_agreeing = p.confirm_disagreeing = 0;
             p.candidate = p.evidence.latest();
+            p.best = p.candidate;
+            for (std::size_t i = 0; i < p.evidence.count(); ++i)
+                if (p.evidence.at(i).error < p.best.error) p.best = p.evidence.at(i);
             p.run.clear();
             for (std::size_t i = 0; i < p.evidence.count(); ++i) p.run.push_back(p.evidence.at(i));
         }
     }
     if (!p.confirming || p.confirm_travel < fleet_.confirm_m) return;
-    const MergeCandidate e = p.candidate;
+    const MergeCandidate e = p.best;
     // This robot never rolls its pose cells, so f need not be whole cells:
     // fitted to g, a peer's experiences stay as near their pose cells as ours.
     MergeTransform t = e.transform;
@@ -275,6 +281,7 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
 void FleetMember::confirm_match(Peer& p, const MergeCandidate& c) {
     const bool agrees = p.evidence.agree(p.candidate.transform, c.transform);
     (agrees ? p.confirm_agreeing : p.confirm_disagreeing)++;
+    if (agrees && c.error < p.best.error) p.best = c;
     // One stray match among many that agree is noise (a view met twice on a
     // long route); more than the allowed share says the run was an alias.
     if (p.confirm_disagreeing > fleet_.confirm_max_disagreeing * p.confirm_agreeing) cancel_candidate(p);
