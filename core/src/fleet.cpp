@@ -43,8 +43,6 @@ FleetMember::FleetMember(const Params& params, std::uint16_t robot_id, int image
                          const FleetParams& fleet)
     : params_(params),
       fleet_(fleet),
-      width_(image_width),
-      height_(image_height),
       engine_(params, robot_id, image_width, image_height),
       matcher_(params.lv, image_width, image_height) {
     pending_.reserve(fleet.max_pending);

@@ -135,7 +135,6 @@ private:
 
     Params params_;
     FleetParams fleet_;
-    int width_, height_;
     Engine engine_;
     LocalView matcher_;  // matches a replica's experiences against our templates when merging
     std::vector<std::unique_ptr<Peer>> peers_;
