@@ -146,19 +146,16 @@ std::uint64_t ExperienceMap::relax_at_rest(std::uint64_t updates) {
         stable_passes_ = kSettledPasses;  // nothing to relax: settled at once
         return 0;
     }
+    // A frame's bounded sweep may have left the cursor at the end (its
+    // unsettle() already dropped the partial pass).
+    if (relax_cursor_ >= link_count_) relax_cursor_ = 0;
     for (std::uint64_t n = 0; n < updates; ++n) {
-        if (relax_cursor_ >= link_count_) {
+        pass_residual_ += relax_link<true>(relax_cursor_++);
+        if (relax_cursor_ == link_count_) {  // a whole pass: it counts now
             relax_cursor_ = 0;
             end_pass(pass_residual_);
             pass_residual_ = 0.0;
         }
-        pass_residual_ += relax_link<true>(relax_cursor_++);
-    }
-    // A pass that ends with the budget counts now, not at the next call.
-    if (relax_cursor_ >= link_count_) {
-        relax_cursor_ = 0;
-        end_pass(pass_residual_);
-        pass_residual_ = 0.0;
     }
     return updates;
 }
