@@ -7,6 +7,8 @@ packages=(
   # the daemon's Debian package: cpack's DEB generator runs dpkg-shlibdeps
   dpkg-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  # the three-daemon test's virtual LAN (network namespaces, veth, a bridge)
+  iproute2
   libopencv-dev libtomlplusplus-dev nlohmann-json3-dev libeigen3-dev
   # drivers: GPIO wheel encoders (libgpiod 1.6) and MJPEG camera frames (libjpeg-turbo)
   libgpiod-dev libturbojpeg0-dev

@@ -1,6 +1,7 @@
 #include "daemon_harness.hpp"
 
 #include <fcntl.h>
+#include <sched.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/socket.h>
@@ -54,7 +55,7 @@ std::string NotifySocket::receive(int timeout_ms) {
 }
 
 DaemonProcess::DaemonProcess(const fs::path& config, const fs::path& stderr_file,
-                             const std::map<std::string, std::string>& env) {
+                             const std::map<std::string, std::string>& env, const std::string& network_namespace) {
     pid_ = ::fork();
     if (pid_ < 0) throw std::runtime_error("fork failed");
     if (pid_ > 0) return;
@@ -63,6 +64,10 @@ DaemonProcess::DaemonProcess(const fs::path& config, const fs::path& stderr_file
     const int err = ::open(stderr_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     if (err >= 0) ::dup2(err, 2);
     for (const auto& [k, v] : env) ::setenv(k.c_str(), v.c_str(), 1);
+    if (!network_namespace.empty()) {
+        const int ns = ::open(network_namespace.c_str(), O_RDONLY | O_CLOEXEC);
+        if (ns < 0 || ::setns(ns, CLONE_NEWNET) != 0) ::_exit(126);
+    }
     const std::string c = config.string();
     ::execl(RATSLAMD_EXE, RATSLAMD_EXE, "--config", c.c_str(), static_cast<char*>(nullptr));
     ::_exit(127);
@@ -91,6 +96,36 @@ int DaemonProcess::wait(int timeout_ms) {
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
     return status_;
+}
+
+VirtualLan::VirtualLan(int hosts) : prefix_("ratslam-" + std::to_string(getpid()) + "-") {
+    const std::string lan = prefix_ + "lan";
+    ok_ = run("ip netns add " + lan);
+    if (ok_) namespaces_.push_back(lan);
+    // No multicast snooping: with no IGMP querier on the bridge, it floods the group to every port.
+    ok_ = ok_ && run("ip -n " + lan + " link add br0 type bridge mcast_snooping 0") &&
+          run("ip -n " + lan + " link set br0 up");
+    for (int h = 0; ok_ && h < hosts; ++h) {
+        const std::string ns = prefix_ + std::to_string(h), port = "port" + std::to_string(h);
+        ok_ = run("ip netns add " + ns);
+        if (ok_) namespaces_.push_back(ns);
+        ok_ = ok_ && run("ip link add eth0 netns " + ns + " type veth peer name " + port + " netns " + lan) &&
+              run("ip -n " + lan + " link set " + port + " master br0 up") &&
+              run("ip -n " + ns + " addr add " + address(h) + "/24 dev eth0") &&
+              run("ip -n " + ns + " link set eth0 up") && run("ip -n " + ns + " link set lo up");
+    }
+}
+
+VirtualLan::~VirtualLan() {
+    for (const std::string& ns : namespaces_) run("ip netns delete " + ns);
+}
+
+std::string VirtualLan::host_namespace(int host) const { return "/run/netns/" + prefix_ + std::to_string(host); }
+
+bool VirtualLan::run(const std::string& command) {
+    if (std::system((command + " > /dev/null 2>&1").c_str()) == 0) return true;
+    if (error_.empty()) error_ = command;
+    return false;
 }
 
 int run_daemon(const fs::path& config, const fs::path& stderr_file, const std::map<std::string, std::string>& env,

@@ -45,8 +45,10 @@ private:
 
 class DaemonProcess {
 public:
-    // Starts RATSLAMD_EXE --config CONFIG with `env` added to the environment.
-    DaemonProcess(const fs::path& config, const fs::path& stderr_file, const std::map<std::string, std::string>& env);
+    // Starts RATSLAMD_EXE --config CONFIG with `env` added to the environment,
+    // inside the network namespace `network_namespace` (a /run/netns path) if one is named.
+    DaemonProcess(const fs::path& config, const fs::path& stderr_file, const std::map<std::string, std::string>& env,
+                  const std::string& network_namespace = "");
     ~DaemonProcess();  // kills it if still running
     DaemonProcess(const DaemonProcess&) = delete;
     DaemonProcess& operator=(const DaemonProcess&) = delete;
@@ -58,6 +60,31 @@ public:
 private:
     pid_t pid_ = -1;
     int status_ = -1;
+};
+
+// A local network of its own for daemons on one machine, as robots share one
+// Wi-Fi: a network namespace per host, each with an `eth0` (10.77.0.N/24, N
+// from 1) on a bridge that floods multicast, the bridge in a namespace of its
+// own. So several daemons can bind the same port and find each other by
+// multicast, which loopback cannot give them (one port, one address). Needs
+// CAP_NET_ADMIN and iproute2's `ip`; ok() says whether it was made.
+class VirtualLan {
+public:
+    explicit VirtualLan(int hosts);
+    ~VirtualLan();  // deletes the namespaces, and with them the links
+    VirtualLan(const VirtualLan&) = delete;
+    VirtualLan& operator=(const VirtualLan&) = delete;
+    bool ok() const { return ok_; }
+    const std::string& error() const { return error_; }  // the command that failed
+    std::string host_namespace(int host) const;           // "/run/netns/..." for DaemonProcess
+    static std::string address(int host) { return "10.77.0." + std::to_string(host + 1); }
+
+private:
+    bool run(const std::string& command);
+    std::string prefix_;
+    std::vector<std::string> namespaces_;
+    bool ok_ = false;
+    std::string error_;
 };
 
 // Runs ratslamd to its end; the exit status, with stderr in `stderr_file`.

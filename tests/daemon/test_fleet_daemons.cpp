@@ -1,8 +1,10 @@
-// Three ratslamd processes on loopback, each replaying its part of the roads
-// scenario, sharing over UDP (static peers, one fleet key): they merge on the
-// fly, end holding the same shared structure, and that map is the one the
-// offline run of the same recordings (`ratslam fleet`) makes. And a peer with
-// the wrong key is never heard.
+// Three ratslamd processes, each replaying its part of the roads scenario,
+// sharing over UDP with one fleet key: they find each other by multicast (on
+// a virtual LAN of network namespaces when the test may make one, as root;
+// otherwise on loopback from static peer lists), merge on the fly, end
+// holding the same shared structure, and that map is the one the offline run
+// of the same recordings (`ratslam fleet`) makes. And a peer with the wrong
+// key is never heard.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -12,6 +14,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <map>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -29,6 +32,7 @@ using daemon_test::DaemonProcess;
 using daemon_test::NotifySocket;
 using daemon_test::read_text;
 using daemon_test::TempDir;
+using daemon_test::VirtualLan;
 using daemon_test::write_text;
 namespace fs = std::filesystem;
 
@@ -38,6 +42,9 @@ constexpr int kTimeoutMs = 240000;
 // Ports unlikely to clash with another run on the same machine.
 int base_port() { return 20000 + static_cast<int>(getpid() % 20000) * 2; }
 
+// port0 0: on a VirtualLan, every daemon on the default port, finding the
+// others by multicast on eth0; else on loopback, robot r on port0 + r with the
+// others as static peers.
 std::string fleet_config(const TempDir& dir, int robot, int port0, const std::string& key_file) {
     std::ostringstream s;
     s << "[daemon]\n"
@@ -46,13 +53,16 @@ std::string fleet_config(const TempDir& dir, int robot, int port0, const std::st
       << "robot_id = " << robot << "\n"
       << "source = \"sim\"\nscenario = \"roads\"\nrun = \"" << static_cast<char>('A' + robot) << "\"\n"
       << "rate = 2\n"
-      << "\n[fleet]\nenabled = true\nmulticast = false\n"
-      << "port = " << port0 + robot << "\n"
+      << "\n[fleet]\nenabled = true\n"
       << "key_file = \"" << key_file << "\"\n"
-      << "confirm_m = 2\n"
-      << "peers = [";
-    for (int other = 0, n = 0; other < kRobots; ++other)
-        if (other != robot) s << (n++ ? ", " : "") << "\"127.0.0.1:" << port0 + other << "\"";
+      << "confirm_m = 2\n";
+    if (port0 == 0) {
+        s << "multicast = true\nmulticast_interface = \"eth0\"\npeers = [";
+    } else {
+        s << "multicast = false\nport = " << port0 + robot << "\npeers = [";
+        for (int other = 0, n = 0; other < kRobots; ++other)
+            if (other != robot) s << (n++ ? ", " : "") << "\"127.0.0.1:" << port0 + other << "\"";
+    }
     // The roads scenario's engine keys (ratslam sim roads writes them as config.ini).
     s << "]\n\n[ratslam]\n"
       << "template_x_size = 32\ntemplate_y_size = 12\nvt_shift_match = 4\nvt_step_match = 1\n"
@@ -135,14 +145,24 @@ int run_ratslam(const std::string& args, const fs::path& log) {
     return std::system(command.c_str());
 }
 
-TEST(FleetDaemons, ThreeDaemonsOnLoopbackMergeOnTheFlyAndEndWithTheOfflineMap) {
+TEST(FleetDaemons, ThreeDaemonsDiscoverEachOtherMergeOnTheFlyAndEndWithTheOfflineMap) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "three real-time daemons: run in the optimised build";
 #endif
     TempDir dir;
     const std::string key_file = (dir / "fleet.key").string();
     write_text(key_file, "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff\n");
-    const int port0 = base_port();
+    std::unique_ptr<VirtualLan> lan;
+    if (::geteuid() == 0) {
+        lan = std::make_unique<VirtualLan>(kRobots);
+        if (!lan->ok()) {
+            std::printf("no virtual LAN (failed: %s): static peers on loopback\n", lan->error().c_str());
+            lan.reset();
+        }
+    }
+    const int port0 = lan ? 0 : base_port();
+    RecordProperty("discovery", lan ? "multicast on a virtual LAN" : "static peers on loopback");
+    std::printf("discovery: %s\n", lan ? "multicast on a virtual LAN (10.77.0.1-3, eth0)" : "static peers on loopback");
     std::vector<std::unique_ptr<NotifySocket>> sockets;
     std::vector<std::unique_ptr<DaemonProcess>> daemons;
     for (int r = 0; r < kRobots; ++r) {
@@ -151,7 +171,8 @@ TEST(FleetDaemons, ThreeDaemonsOnLoopbackMergeOnTheFlyAndEndWithTheOfflineMap) {
         sockets.push_back(std::make_unique<NotifySocket>(dir / ("notify" + std::to_string(r))));
         daemons.push_back(std::make_unique<DaemonProcess>(config, dir / ("stderr" + std::to_string(r) + ".txt"),
                                                           std::map<std::string, std::string>{
-                                                              {"NOTIFY_SOCKET", sockets.back()->path()}}));
+                                                              {"NOTIFY_SOCKET", sockets.back()->path()}},
+                                                          lan ? lan->host_namespace(r) : ""));
     }
     // Until every daemon has replayed its part, merged both peers, says the
     // same structure digest as the others and has relaxed its map to rest.
