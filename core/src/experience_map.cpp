@@ -100,10 +100,10 @@ bool ExperienceMap::linked(std::uint32_t a, std::uint32_t b) const {
 
 template <bool kMeasure>
 double ExperienceMap::relax_link(std::size_t i) {
-    const double k = p_.exp_correction;
     const Link& l = links_[i];
     Experience& a = experiences_[l.from];
     Experience& b = experiences_[l.to];
+    const double k = a.id.robot == b.id.robot ? p_.exp_correction : p_.exp_peer_correction;
     // Where the link says `b` should be, seen from `a`.
     const double lx = a.x + l.d * std::cos(a.th + l.heading);
     const double ly = a.y + l.d * std::sin(a.th + l.heading);

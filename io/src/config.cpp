@@ -175,6 +175,10 @@ const ConfigKey kKeys[] = {
     u32_key("exp_relax_max_updates", kRatslam, &em_field<&EM::exp_relax_max_updates>, 0,
             "most relaxation link updates per frame, 0 = no limit (see \"Relaxation on large maps\")",
             kOurs),
+    real_key("exp_peer_correction", kRatslam, &em_field<&EM::exp_peer_correction>, 0, 1,
+             "exp_correction for a link between two robots' experiences (joins, closures onto a "
+             "peer's place; see docs/fleet.md)",
+             kOurs),
 
     // Visual odometry.
     int_key("vtrans_image_x_min", kVo, &vo_field<&VO::vtrans_image_x_min>, 0, kIntMax,

@@ -47,6 +47,34 @@ TEST(ExperienceMap, RelaxationMovesBothEndsTowardsTheLink) {
     EXPECT_NEAR(em.experience(a).x + em.experience(b).x, 2.0, 1e-9);
 }
 
+TEST(ExperienceMap, ALinkBetweenTwoRobotsExperiencesCorrectsAtThePeerRate) {
+    ExperienceMapParams p = params();
+    p.exp_correction = 0.5;
+    p.exp_peer_correction = 0.1;
+    ExperienceMap em(p);
+    // Robot 0's a -> b (its own link) and a -> c, c learned by robot 1: each
+    // 1 m and 0.2 rad too far apart.
+    const std::uint32_t a = add(em, 0, 0, 0), b = add(em, 0, 2, 0.2), c = add(em, 2, 0, 0.2);
+    em.experience(b).id = GlobalId{0, 1};
+    em.experience(c).id = GlobalId{1, 0};
+    em.add_link(GlobalId{0, 0}, a, b, LinkGeometry{1.0, kPi / 2, 0.0}, 1.0);
+    em.add_link(GlobalId{0, 1}, a, c, LinkGeometry{1.0, 0.0, 0.0}, 1.0);
+    em.relax(1);
+    // The own link first: a and b each move half the disagreement towards each other.
+    EXPECT_NEAR(em.experience(b).y, 1.5, 1e-12);
+    EXPECT_NEAR(em.experience(b).th, 0.1, 1e-12);
+    // Then the peer's, from a as the own link left it, (0, 0.5, 0.1): where
+    // it puts c is off by (2 - cos 0.1, -0.5 - sin 0.1) and 0.1 rad, and
+    // each end moves a tenth of that, not a half.
+    const double ex = 0.1 * (2.0 - std::cos(0.1)), ey = 0.1 * (-0.5 - std::sin(0.1));
+    EXPECT_NEAR(em.experience(c).x, 2.0 - ex, 1e-12);
+    EXPECT_NEAR(em.experience(c).y, 0.0 - ey, 1e-12);
+    EXPECT_NEAR(em.experience(c).th, 0.2 - 0.01, 1e-12);
+    EXPECT_NEAR(em.experience(a).x, ex, 1e-12);
+    EXPECT_NEAR(em.experience(a).y, 0.5 + ey, 1e-12);
+    EXPECT_NEAR(em.experience(a).th, 0.1 + 0.01, 1e-12);
+}
+
 TEST(ExperienceMap, RelaxationClosesASquareLoopDrivenWithDrift) {
     // A 10 m square, 40 experiences, each 1 m apart; the odometry reads
     // 1.05 m per metre and turns 95 degrees at each corner, so dead

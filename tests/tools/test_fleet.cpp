@@ -110,7 +110,7 @@ TEST(ToolsFleet, CircleRobotsMergeWhereTheyMeetAndEndWithOneStructure) {
     EXPECT_LT(a_after, 0.8 * rmse(alone)) << "A's part " << rmse(alone) << " m alone, " << a_after << " m after";
 }
 
-TEST(ToolsFleet, LabFleetMapIsWithinTenPercentOfTheSingleRobot) {
+TEST(ToolsFleet, LabFleetMapIsWithinTenPercentOfTheSingleRobotAndCorrectsEachRobotsPart) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build";
 #endif
@@ -123,19 +123,29 @@ TEST(ToolsFleet, LabFleetMapIsWithinTenPercentOfTheSingleRobot) {
         ASSERT_EQ(r.at("merges").size(), 1u);
         EXPECT_LT(merge_place_error(f, r.at("merges")[0], robots), 1.0);
     }
-    const RunResult r = run_ratslam({"replay", (f.sim / "single").string(), "--out", (t / "single").string(),
-                                     "--quiet", "--no-progress"},
-                                    t / "logs");
-    ASSERT_EQ(r.code, 0) << r.err;
+    for (const std::string name : {"single", "A", "B"}) {
+        const RunResult r = run_ratslam({"replay", (f.sim / name).string(), "--out", (t / ("alone" + name)).string(),
+                                         "--quiet", "--no-progress"},
+                                        t / "logs");
+        ASSERT_EQ(r.code, 0) << r.err;
+    }
     const nlohmann::json single =
-        experience_eval(t, {(t / "single").string(), "--truth", (f.sim / "single").string()}, "single");
-    for (const std::string robot : {"A", "B"}) {
-        const std::string other = robot == "A" ? "1=" + (f.sim / "B").string() : "0=" + (f.sim / "A").string();
+        experience_eval(t, {(t / "alonesingle").string(), "--truth", (f.sim / "single").string()}, "single");
+    for (int i = 0; i < 2; ++i) {
+        const std::string robot = robots[i];
+        const std::string other = i == 0 ? "1=" + (f.sim / "B").string() : "0=" + (f.sim / "A").string();
         const nlohmann::json merged = experience_eval(
             t, {(f.out / robot).string(), "--truth", (f.sim / robot).string(), "--truth-of", other}, "merged" + robot);
         RecordProperty("fleet_rmse_" + robot, std::to_string(rmse(merged)));
         EXPECT_LE(rmse(merged), 1.1 * rmse(single)) << robot << ": fleet " << rmse(merged) << " m, single "
                                                      << rmse(single) << " m";
+        // Each robot's part has a truer shape in the fleet's map than in its
+        // own: measured A 0.086 -> 0.069 m, B 0.114 -> 0.099 m (with every
+        // link at exp_correction, A's part was worse: 0.099 m).
+        const nlohmann::json alone = experience_eval(
+            t, {(t / ("alone" + robot)).string(), "--truth", (f.sim / robot).string()}, "alone" + robot);
+        EXPECT_LT(part_rmse(merged, i), 0.95 * rmse(alone))
+            << robot << "'s part: " << rmse(alone) << " m alone, " << part_rmse(merged, i) << " m in the fleet";
     }
 }
 

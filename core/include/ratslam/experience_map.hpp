@@ -60,7 +60,8 @@ public:
 
     // Graph relaxation: `loops` passes; in each, every link moves both of its
     // ends towards agreement by exp_correction of the disagreement (position
-    // and heading), in place, in link order. Returns the link updates made
+    // and heading; exp_peer_correction when the ends are two robots'
+    // experiences), in place, in link order. Returns the link updates made
     // (loops x links).
     std::uint64_t relax(int loops);
     // One frame's relaxation, bounded by exp_relax_max_updates: relax(loops)

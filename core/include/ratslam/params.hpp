@@ -95,6 +95,17 @@ struct ExperienceMapParams {
     // many updates from where the previous frame stopped, so the per-frame
     // cost stays bounded as the map grows (see docs/configuration.md).
     std::uint32_t exp_relax_max_updates = 100000;
+    // The correction rate of a link between two robots' experiences (a merge's
+    // join, or a closure onto a place a peer learned), where exp_correction
+    // is that of a robot's own links. Such a link says "the same place"
+    // because two views matched, which places it only to within the spacing
+    // of the experiences (lab: 0.09 m RMS, 4 degrees, where a robot's own
+    // odometric link is off by 0.012 m); an overlap adds one per shared place,
+    // so at full rate they outweigh the odometry that gives each part its
+    // shape. Half the default exp_correction did best over the fleet
+    // scenarios (docs/fleet.md); set equal to exp_correction, every link is
+    // relaxed at OpenRatSLAM's single rate.
+    double exp_peer_correction = 0.25;
 };
 
 // Visual odometry ([visual_odometry] section). Region bounds in input pixels,
