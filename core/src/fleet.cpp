@@ -378,6 +378,18 @@ void FleetMember::rename_joins(std::uint32_t first_link) {
     engine_.robot().restore(s);
 }
 
+// The event's template in `map`, or, when the map holds it under another id,
+// the template of the event's experience (it made that experience): a merge
+// unites the matched view with its twin, so a robot that merged the event's
+// merger at the same view holds the merger's template as its own. (roads,
+// 3 robots, 0.2 s latency: B merges A and C at one view; A, holding B, could
+// not find B's template and never merged C.)
+std::uint32_t FleetMember::template_of(const SharedMap& map, GlobalId templ, std::uint32_t experience) {
+    const std::uint32_t found = map.templates().find(templ);
+    if (found != kNone || experience == kNone) return found;
+    return map.experiences().experience(experience).template_index;
+}
+
 bool FleetMember::try_merge_event(const MergeDelta& m) {
     const std::uint16_t merger = m.id.robot, merged = m.merged;
     const SharedMap& mine = engine_.map();
@@ -411,10 +423,10 @@ bool FleetMember::try_merge_event(const MergeDelta& m) {
     }
     if (target == nullptr) return true;  // beyond max_peers: give up on it
     const SharedMap& theirs = *target->replica;
-    const std::uint32_t a_template = mine.templates().find(own_side_template);
     const std::uint32_t a_experience = find_experience(mine.experiences(), own_side_experience);
-    const std::uint32_t b_template = theirs.templates().find(other_template);
     const std::uint32_t b_experience = find_experience(theirs.experiences(), other_experience);
+    const std::uint32_t a_template = template_of(mine, own_side_template, a_experience);
+    const std::uint32_t b_template = template_of(theirs, other_template, b_experience);
     if (a_template == kNone || a_experience == kNone || b_template == kNone || b_experience == kNone) return false;
     merge_peer(*target, a_template, a_experience, b_template, b_experience, to_own, merger, 0);
     return true;

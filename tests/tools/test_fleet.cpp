@@ -170,6 +170,28 @@ TEST(ToolsFleet, AliasedWorldDoesNotMergeFalsely) {
     RecordProperty("merges", merges);
 }
 
+TEST(ToolsFleet, AMergeEventOnAViewUnitedWithItsTwinStillMergesTheThirdRobot) {
+    // roads A, B, C with deltas 0.3 s late: A and C drive off together and
+    // never match each other's views first, so neither merges the other on
+    // its own evidence. B merges A and then C at one view (its frame 282).
+    // A holds that view of B's as its own twin after merging B, so it must
+    // find B's merge of C by the experience, not by B's template id, or A
+    // and C never become one structure.
+    TempDir t;
+    RunResult r = run_ratslam({"sim", "roads", "--out", (t / "sim").string(), "--seed", "1"}, t / "logs");
+    ASSERT_EQ(r.code, 0) << r.err;
+    r = run_ratslam({"fleet", (t / "sim" / "A").string(), (t / "sim" / "B").string(), (t / "sim" / "C").string(),
+                     "--confirm-m", "2", "--latency", "0.3", "--out", (t / "fleet").string()},
+                    t / "logs");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const nlohmann::json j = read_json(t / "fleet" / "fleet.json");
+    EXPECT_TRUE(j.at("converged").get<bool>());
+    for (const auto& robot : j.at("robots")) {
+        EXPECT_EQ(robot.at("merges").size(), 2u) << robot.at("name");
+        EXPECT_EQ(robot.at("digest"), j.at("robots")[0].at("digest"));
+    }
+}
+
 TEST(ToolsFleet, BadInputIsRefusedAndWritesNothing) {
     TempDir t;
     const fs::path logs = t / "logs";

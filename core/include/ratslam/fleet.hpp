@@ -127,6 +127,7 @@ private:
     bool merge_peer(Peer& p, std::uint32_t own_template, std::uint32_t own_experience, std::uint32_t peer_template,
                     std::uint32_t peer_experience, const MergeTransform& t, std::uint16_t via, std::uint32_t evidence);
     bool try_merge_event(const MergeDelta& m);  // false: neither robot is held yet
+    static std::uint32_t template_of(const SharedMap& map, GlobalId templ, std::uint32_t experience);
     void handle_merge_event(const MergeDelta& m);
     void retry_events();
     void rename_joins(std::uint32_t first_link);
