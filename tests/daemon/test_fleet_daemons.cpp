@@ -145,6 +145,31 @@ int run_ratslam(const std::string& args, const fs::path& log) {
     return std::system(command.c_str());
 }
 
+// A map file of robot `robot` against the ground truth of dir/sim (robots A,
+// B, C): `ratslam eval`'s experience-map RMSE after one SE(2) alignment.
+bool map_error(const TempDir& dir, const fs::path& map_file, int robot, double& rmse) {
+    const std::string name(1, static_cast<char>('A' + robot));
+    std::string args = "eval " + map_file.string() + " --truth " + (dir / ("sim/" + name)).string();
+    // --truth-of names every robot but the map's own.
+    for (int other = 0; other < kRobots; ++other)
+        if (other != robot)
+            args += " --truth-of " + std::to_string(other) + "=" +
+                    (dir / ("sim/" + std::string(1, static_cast<char>('A' + other)))).string();
+    const fs::path json = dir / "eval.json";
+    if (run_ratslam(args + " --json " + json.string(), dir / "eval.log") != 0) {
+        ADD_FAILURE() << read_text(dir / "eval.log");
+        return false;
+    }
+    const std::string text = read_text(json);
+    const std::size_t at = text.find("\"ate_se2\"");
+    if (at == std::string::npos) {
+        ADD_FAILURE() << text;
+        return false;
+    }
+    rmse = std::stod(text.substr(text.find("\"rmse\":", at) + 7));
+    return true;
+}
+
 TEST(FleetDaemons, ThreeDaemonsDiscoverEachOtherMergeOnTheFlyAndEndWithTheOfflineMap) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "three real-time daemons: run in the optimised build";
@@ -204,16 +229,24 @@ TEST(FleetDaemons, ThreeDaemonsDiscoverEachOtherMergeOnTheFlyAndEndWithTheOfflin
     for (int r = 0; r < kRobots; ++r) EXPECT_EQ(field(last[r], "packets dropped"), "0") << last[r];
 
     // The same recordings offline: `ratslam fleet` plays them interleaved in
-    // one process, sharing the same deltas without a network.
+    // one process, sharing the same deltas without a network, with the
+    // deltas delivered at once and 0.3 s late. Over a network the timing
+    // decides one thing: whether robot A merges B a frame or two before its
+    // drive passes B's first places in its last second. If it does, A closes
+    // onto B's first experiences there and they hold B's first leg in place
+    // (0.39 m against the ground truth offline, at latencies 0 to 0.25 s); if
+    // not, B's first leg hangs from its end (0.81 m, at 0.3 to 0.4 s). Each
+    // daemon map is held to the nearer of the two.
     ASSERT_EQ(run_ratslam("sim roads --seed 1 --out " + (dir / "sim").string(), dir / "sim.log"), 0)
         << read_text(dir / "sim.log");
-    ASSERT_EQ(run_ratslam("fleet " + (dir / "sim/A").string() + " " + (dir / "sim/B").string() + " " +
-                              (dir / "sim/C").string() + " --confirm-m 2 --out " + (dir / "offline").string(),
-                          dir / "offline.log"),
-              0)
-        << read_text(dir / "offline.log");
-    const std::string truths = " --truth-of 0=" + (dir / "sim/A").string() + " --truth-of 1=" +
-                               (dir / "sim/B").string() + " --truth-of 2=" + (dir / "sim/C").string();
+    const std::vector<std::string> latencies = {"0", "0.3"};
+    for (const std::string& latency : latencies)
+        ASSERT_EQ(run_ratslam("fleet " + (dir / "sim/A").string() + " " + (dir / "sim/B").string() + " " +
+                                  (dir / "sim/C").string() + " --confirm-m 2 --latency " + latency + " --out " +
+                                  (dir / ("offline-" + latency)).string(),
+                              dir / "offline.log"),
+                  0)
+            << read_text(dir / "offline.log");
     for (int r = 0; r < kRobots; ++r) {
         const std::string name(1, static_cast<char>('A' + r)), state = "state" + std::to_string(r);
         DaemonConfig c;
@@ -221,49 +254,42 @@ TEST(FleetDaemons, ThreeDaemonsDiscoverEachOtherMergeOnTheFlyAndEndWithTheOfflin
         ASSERT_TRUE(load_daemon_config((dir / ("robot" + std::to_string(r) + ".toml")).string(), c, error)) << error;
         const std::vector<std::string> snapshots = list_snapshots((dir / state).string());
         ASSERT_FALSE(snapshots.empty());
-        const fs::path online_file = dir / state / snapshots.front(), offline_file = dir / "offline" / name / "map.rsm";
+        const fs::path online_file = dir / state / snapshots.front();
         const MapContents online = load_map(online_file, c.engine.params, c.robot_id);
-        const MapContents offline = load_map(offline_file, c.engine.params, c.robot_id);
-        const MapDifference d = compare(online, offline), back = compare(offline, online);
-        // Each map against the ground truth: `ratslam eval` of the map files.
-        double rmse[2] = {0.0, 0.0};
-        for (int k = 0; k < 2; ++k) {
-            const fs::path json = dir / (name + (k ? "-offline" : "-online") + ".json");
-            // --truth-of names every robot but the map's own, whose truth is --truth.
-            std::string others = truths;
-            const std::string own = " --truth-of " + std::to_string(r) + "=" + (dir / ("sim/" + name)).string();
-            others.erase(others.find(own), own.size());
-            ASSERT_EQ(run_ratslam("eval " + (k ? offline_file : online_file).string() + " --truth " +
-                                      (dir / ("sim/" + name)).string() + others + " --json " + json.string(),
-                                  dir / "eval.log"),
-                      0)
-                << read_text(dir / "eval.log");
-            const std::string text = read_text(json);
-            const std::size_t at = text.find("\"ate_se2\"");
-            ASSERT_NE(at, std::string::npos) << text;
-            rmse[k] = std::stod(text.substr(text.find("\"rmse\":", at) + 7));
+        std::size_t nearer = 0;
+        std::vector<MapContents> offline;
+        std::vector<MapDifference> apart;
+        for (const std::string& latency : latencies) {
+            offline.push_back(load_map(dir / ("offline-" + latency) / name / "map.rsm", c.engine.params, c.robot_id));
+            apart.push_back(compare(online, offline.back()));
+            if (apart.back().rms_m < apart[nearer].rms_m) nearer = apart.size() - 1;
         }
-        std::printf("robot %d: daemon %zu experiences, %u links, %u templates; offline %zu, %u, %u; "
-                    "%.1f%% / %.1f%% held by both, %.3f m RMS apart, %.3f m at most; error %.3f m / %.3f m\n",
-                    r, online.places.size(), online.links, online.templates, offline.places.size(), offline.links,
-                    offline.templates, 100.0 * d.common_share, 100.0 * back.common_share, d.rms_m, d.max_m, rmse[0],
-                    rmse[1]);
+        const MapContents& twin = offline[nearer];
+        const MapDifference& d = apart[nearer];
+        const MapDifference back = compare(twin, online);
+        double online_error = 0.0, offline_error = 0.0;
+        ASSERT_TRUE(map_error(dir, online_file, r, online_error));
+        ASSERT_TRUE(map_error(dir, dir / ("offline-" + latencies[nearer]) / name / "map.rsm", r, offline_error));
+        std::printf("robot %d: daemon %zu experiences, %u links, %u templates; nearer offline run (latency %s s) "
+                    "%zu, %u, %u; %.1f%% / %.1f%% held by both, %.3f m RMS apart (%.3f m from the other), %.3f m "
+                    "at most; error %.3f m / %.3f m\n",
+                    r, online.places.size(), online.links, online.templates, latencies[nearer].c_str(),
+                    twin.places.size(), twin.links, twin.templates, 100.0 * d.common_share, 100.0 * back.common_share,
+                    d.rms_m, apart[1 - nearer].rms_m, d.max_m, online_error, offline_error);
         // Which views a robot learns itself and which it has from a peer
         // depends on when the peer's arrive, so a few items differ; the rest
         // is one structure: the same experiences.
-        const double n = static_cast<double>(offline.places.size());
+        const double n = static_cast<double>(twin.places.size());
         EXPECT_LE(std::abs(static_cast<double>(online.places.size()) - n), 0.02 * n);
         EXPECT_GE(d.common_share, 0.97);
         EXPECT_GE(back.common_share, 0.97);
-        // Where they sit depends on timing too: usually within 0.2 m RMS and
-        // the same error against the ground truth, but a merge a frame
-        // earlier or later can place a part differently (once: 0.70 m RMS
-        // apart, 0.81 m error against 0.40 m). These bounds catch a broken
-        // merge, not that.
+        // Where they sit: in four runs 0.13 to 0.38 m RMS from the nearer
+        // offline map (0.69 to 0.88 m from the other), and the same error
+        // against the ground truth to within 5%.
         RecordProperty("rms_apart_m_" + std::to_string(r), std::to_string(d.rms_m));
-        RecordProperty("error_m_" + std::to_string(r), std::to_string(rmse[0]));
-        EXPECT_LE(d.rms_m, 2.0) << "metres apart after one rigid alignment";
-        EXPECT_LE(rmse[0], 2.5 * rmse[1]) << "the daemons' map against the ground truth";
+        RecordProperty("error_m_" + std::to_string(r), std::to_string(online_error));
+        EXPECT_LE(d.rms_m, 0.6) << "metres apart after one rigid alignment";
+        EXPECT_LE(online_error, 1.15 * offline_error) << "the daemons' map against the ground truth";
     }
 }
 
