@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <array>
 #include <cmath>
 #include <csignal>
 #include <cstdint>
@@ -239,7 +240,7 @@ TEST(FleetDaemons, ThreeDaemonsDiscoverEachOtherMergeOnTheFlyAndEndWithTheOfflin
     // daemon map is held to the nearer of the two.
     ASSERT_EQ(run_ratslam("sim roads --seed 1 --out " + (dir / "sim").string(), dir / "sim.log"), 0)
         << read_text(dir / "sim.log");
-    const std::vector<std::string> latencies = {"0", "0.3"};
+    const std::array<std::string, 2> latencies = {"0", "0.3"};  // the two maps a network run can end with
     for (const std::string& latency : latencies)
         ASSERT_EQ(run_ratslam("fleet " + (dir / "sim/A").string() + " " + (dir / "sim/B").string() + " " +
                                   (dir / "sim/C").string() + " --confirm-m 2 --latency " + latency + " --out " +
