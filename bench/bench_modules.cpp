@@ -171,17 +171,31 @@ std::unique_ptr<ExperienceMap> two_lap_map(const ExperienceMapParams& params) {
     return map;
 }
 
+// Arg 0: each link at its own rate (the robot's relaxation); 1: parallel
+// links' corrections shared (the offline merge's; here every link's count
+// is 1, so this measures the rule's cost alone).
 void BM_ExperienceMap_Relax20(benchmark::State& state) {
     auto map = two_lap_map(st_lucia_params().em);
+    const auto parallel = state.range(0) == 0 ? ExperienceMap::ParallelLinks::Each : ExperienceMap::ParallelLinks::Shared;
     for (auto _ : state) {
-        map->relax(20);
+        map->relax(20, parallel);
         benchmark::ClobberMemory();
     }
     state.counters["experiences"] = map->size();
     state.counters["links"] = map->link_count();
     state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * 20 * map->link_count());
 }
-BENCHMARK(BM_ExperienceMap_Relax20)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ExperienceMap_Relax20)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+// Building that map: 1000 experiences and 1099 links, each add_link keeping
+// the places and parallel-link counts (plus the arenas' allocation).
+void BM_ExperienceMap_BuildTwoLapMap(benchmark::State& state) {
+    for (auto _ : state) {
+        auto map = two_lap_map(st_lucia_params().em);
+        benchmark::DoNotOptimize(map->link(0).parallel);
+    }
+}
+BENCHMARK(BM_ExperienceMap_BuildTwoLapMap)->Unit(benchmark::kMicrosecond);
 
 // VisualOdometry::process: two column profiles (280x160 and 280x165 pixels)
 // and two profile comparisons over +-40 columns.

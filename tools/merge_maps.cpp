@@ -70,7 +70,7 @@ bool merge_offline(Robot& base, const Robot& other, const Params& params, const 
                     report.result, error))
         return false;
     report.joins = 1 + add_consistent_joins(a, candidates, run, m, report.result);
-    a.experiences().relax(relax_loops);
+    a.experiences().relax(relax_loops, ExperienceMap::ParallelLinks::Shared);
     report.merged = true;
     report.templates = a.templates().size();
     report.experiences = a.experiences().size();
@@ -91,7 +91,9 @@ void usage(std::FILE* f) {
         "  never merges. AB.map is in A's frame and holds A's robot state (pose cells).\n"
         "  --config  the configuration the maps were made with; default config.toml (or\n"
         "            config.ini) beside A.map, as `ratslam replay --out` leaves it\n"
-        "  --relax   relaxation passes over the joined graph (default 1000)\n"
+        "  --relax   relaxation passes over the joined graph (default 1000); the two links of\n"
+        "            a step both robots drove (between the same two places) share one\n"
+        "            link's correction\n"
         "  --json    the merge's evidence and transforms as JSON\n"
         "  --out-dir also write DIR/{map.rsm, experiences.csv, links.csv, summary.json,\n"
         "            merge.json, config.toml} for\n"

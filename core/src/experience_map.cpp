@@ -25,7 +25,9 @@ ExperienceMap::ExperienceMap(const ExperienceMapParams& params)
       dist_(params.exp_max_experiences),
       prev_(params.exp_max_experiences),
       heap_(params.exp_max_experiences),
-      heap_pos_(params.exp_max_experiences) {}
+      heap_pos_(params.exp_max_experiences),
+      place_(params.exp_max_experiences),
+      next_in_place_(params.exp_max_experiences) {}
 
 void ExperienceMap::clear() {
     count_ = 0;
@@ -58,6 +60,8 @@ std::uint32_t ExperienceMap::add_experience(const Experience& e) {
     experiences_[count_].first_out = kNone;
     experiences_[count_].first_in = kNone;
     experiences_[count_].next_same_template = kNone;
+    place_[count_] = static_cast<std::uint32_t>(count_);
+    next_in_place_[count_] = kNone;
     return static_cast<std::uint32_t>(count_++);
 }
 
@@ -87,7 +91,49 @@ std::uint32_t ExperienceMap::add_link(GlobalId id, std::uint32_t from, std::uint
     experiences_[from].first_out = index;
     l.next_in = experiences_[to].first_in;
     experiences_[to].first_in = index;
+    l.parallel = 1;
+    if (!is_join(l, experiences_[from], experiences_[to])) {
+        count_parallel(index);
+        return index;
+    }
+    if (place_[from] == place_[to]) return index;
+    unite_places(from, to);
+    // The united place's links may now run parallel to others: recount them.
+    for (std::uint32_t m = place_[from]; m != kNone; m = next_in_place_[m]) {
+        for (std::uint32_t i = experiences_[m].first_out; i != kNone; i = links_[i].next_out) count_parallel(i);
+        for (std::uint32_t i = experiences_[m].first_in; i != kNone; i = links_[i].next_in) count_parallel(i);
+    }
     return index;
+}
+
+void ExperienceMap::unite_places(std::uint32_t a, std::uint32_t b) {
+    const std::uint32_t keep = place_[a], gone = place_[b];
+    std::uint32_t tail = keep;
+    while (next_in_place_[tail] != kNone) tail = next_in_place_[tail];
+    next_in_place_[tail] = gone;
+    for (std::uint32_t m = gone; m != kNone; m = next_in_place_[m]) place_[m] = keep;
+}
+
+void ExperienceMap::count_parallel(std::uint32_t link) {
+    const Link& l = links_[link];
+    if (is_join(l, experiences_[l.from], experiences_[l.to])) return;
+    const std::uint32_t p = place_[l.from], q = place_[l.to];
+    // Every link between p and q leaves a member of p towards q or enters one
+    // from q; one within p (p == q) would be met both ways, so only outgoing.
+    auto between = [&](std::uint32_t i, bool outgoing) {
+        const Link& o = links_[i];
+        if (is_join(o, experiences_[o.from], experiences_[o.to])) return false;
+        return outgoing ? place_[o.to] == q : (p != q && place_[o.from] == q);
+    };
+    std::uint32_t n = 0;
+    for (int pass = 0; pass < 2; ++pass) {  // count, then set the count
+        for (std::uint32_t m = p; m != kNone; m = next_in_place_[m]) {
+            for (std::uint32_t i = experiences_[m].first_out; i != kNone; i = links_[i].next_out)
+                if (between(i, true)) pass == 0 ? void(++n) : void(links_[i].parallel = n);
+            for (std::uint32_t i = experiences_[m].first_in; i != kNone; i = links_[i].next_in)
+                if (between(i, false)) pass == 0 ? void(++n) : void(links_[i].parallel = n);
+        }
+    }
 }
 
 bool ExperienceMap::linked(std::uint32_t a, std::uint32_t b) const {
@@ -98,12 +144,13 @@ bool ExperienceMap::linked(std::uint32_t a, std::uint32_t b) const {
     return false;
 }
 
-template <bool kMeasure>
+template <bool kMeasure, bool kShared>
 double ExperienceMap::relax_link(std::size_t i) {
     const Link& l = links_[i];
     Experience& a = experiences_[l.from];
     Experience& b = experiences_[l.to];
-    const double k = a.id.robot == b.id.robot ? p_.exp_correction : p_.exp_peer_correction;
+    double k = a.id.robot == b.id.robot ? p_.exp_correction : p_.exp_peer_correction;
+    if constexpr (kShared) k /= l.parallel;
     // Where the link says `b` should be, seen from `a`.
     const double lx = a.x + l.d * std::cos(a.th + l.heading);
     const double ly = a.y + l.d * std::sin(a.th + l.heading);
@@ -119,10 +166,11 @@ double ExperienceMap::relax_link(std::size_t i) {
     return kMeasure ? ex * ex + ey * ey + eth * eth : 0.0;
 }
 
-std::uint64_t ExperienceMap::relax(int loops) {
+std::uint64_t ExperienceMap::relax(int loops, ParallelLinks parallel) {
     unsettle();  // a frame's relaxation is not measured
     for (int pass = 0; pass < loops; ++pass)
-        for (std::size_t i = 0; i < link_count_; ++i) relax_link<false>(i);
+        for (std::size_t i = 0; i < link_count_; ++i)
+            parallel == ParallelLinks::Shared ? relax_link<false, true>(i) : relax_link<false, false>(i);
     return static_cast<std::uint64_t>(std::max(loops, 0)) * link_count_;
 }
 

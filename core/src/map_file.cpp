@@ -490,24 +490,19 @@ bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int im
     for (std::uint32_t i = 0; i < h.templates; ++i)
         map.templates().add(infos[i].id, pixels.data() + static_cast<std::size_t>(i) * cells, infos[i]);
     ExperienceMap& em = map.experiences();
-    for (const Experience& e : exps) {
-        const std::uint32_t index = em.add_experience(e);
-        Experience& stored = em.experience(index);
-        stored.next_same_template = e.next_same_template;
-        stored.first_out = e.first_out;
-        stored.first_in = e.first_in;
+    for (const Experience& e : exps) em.experience(em.add_experience(e)).next_same_template = e.next_same_template;
+    // add_link threads the link lists (and counts parallel links on them) in
+    // its own order; the stored order is restored once all are in.
+    for (const Link& l : links) em.add_link(l.id, l.from, l.to, LinkGeometry{l.d, l.heading, l.facing}, l.dt);
+    for (std::uint32_t i = 0; i < h.links; ++i) {
+        em.link(i).next_out = links[i].next_out;
+        em.link(i).next_in = links[i].next_in;
     }
-    for (const Link& l : links) {
-        const std::uint32_t index = em.add_link(l.id, l.from, l.to, LinkGeometry{l.d, l.heading, l.facing}, l.dt);
-        em.link(index).next_out = l.next_out;
-        em.link(index).next_in = l.next_in;
-    }
-    em.set_relax_cursor(static_cast<std::size_t>(relax_cursor));
-    // add_link threads lists; restore the stored heads exactly.
     for (std::uint32_t i = 0; i < h.experiences; ++i) {
         em.experience(i).first_out = exps[i].first_out;
         em.experience(i).first_in = exps[i].first_in;
     }
+    em.set_relax_cursor(static_cast<std::size_t>(relax_cursor));
     std::copy(activity.begin(), activity.end(), robot.pose_cells().activity());
     std::copy(decay.begin(), decay.end(), robot.template_decay().begin());
     std::copy(decay_frame.begin(), decay_frame.end(), robot.template_decay_frame().begin());

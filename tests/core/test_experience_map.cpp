@@ -75,6 +75,116 @@ TEST(ExperienceMap, ALinkBetweenTwoRobotsExperiencesCorrectsAtThePeerRate) {
     EXPECT_NEAR(em.experience(a).th, 0.1 + 0.01, 1e-12);
 }
 
+// Robot `robot`'s experience at (x, y, th), numbered `seq`.
+std::uint32_t add_of(ExperienceMap& em, std::uint16_t robot, std::uint32_t seq, double x, double y, double th) {
+    const std::uint32_t i = add(em, x, y, th);
+    em.experience(i).id = GlobalId{robot, seq};
+    return i;
+}
+
+// A join: the zero-length, zero-time link of a merge (eq. 3.23).
+std::uint32_t join(ExperienceMap& em, std::uint32_t a, std::uint32_t b) {
+    return em.add_link(GlobalId{0xFFFF, a * 1000 + b}, a, b, LinkGeometry{}, 0.0);
+}
+
+// Robots 0 and 1 both drove from one place to the next: a0 -> a1 and
+// b0 -> b1, each 1 m, while the map holds them 2 m apart. A merge joined
+// a0 to b0 and a1 to b1. Links in order: a0->a1, a0-b0, b1-a1, b0->b1.
+struct TwoParallelSteps {
+    std::uint32_t a0, a1, b0, b1, la, j0, j1, lb;
+    explicit TwoParallelSteps(ExperienceMap& em) {
+        a0 = add_of(em, 0, 0, 0, 0, 0);
+        a1 = add_of(em, 0, 1, 2, 0, 0);
+        b0 = add_of(em, 1, 0, 0, 0, 0);
+        b1 = add_of(em, 1, 1, 2, 0, 0);
+        la = em.add_link(GlobalId{0, 0}, a0, a1, LinkGeometry{1.0, 0.0, 0.0}, 1.0);
+        EXPECT_EQ(em.link(la).parallel, 1u);  // no join yet: two places of their own
+        j0 = join(em, a0, b0);
+        j1 = join(em, b1, a1);
+        lb = em.add_link(GlobalId{1, 0}, b0, b1, LinkGeometry{1.0, 0.0, 0.0}, 1.0);
+    }
+};
+
+ExperienceMapParams half_rates() {
+    ExperienceMapParams p = params();
+    p.exp_correction = 0.5;
+    p.exp_peer_correction = 0.5;
+    return p;
+}
+
+TEST(ExperienceMap, TwoRobotsLinksBetweenTheSamePlacesAreCountedAsParallel) {
+    ExperienceMap em(half_rates());
+    const TwoParallelSteps s(em);
+    EXPECT_EQ(em.place(s.a0), em.place(s.b0));
+    EXPECT_EQ(em.place(s.a1), em.place(s.b1));
+    EXPECT_NE(em.place(s.a0), em.place(s.a1));
+    EXPECT_EQ(em.link(s.la).parallel, 2u);
+    EXPECT_EQ(em.link(s.lb).parallel, 2u);
+    EXPECT_EQ(em.link(s.j0).parallel, 1u);  // joins are not counted, nor divided
+    EXPECT_EQ(em.link(s.j1).parallel, 1u);
+}
+
+TEST(ExperienceMap, SharedRelaxationDividesAParallelLinksCorrectionAndEachDoesNot) {
+    // One pass, link by link (every rate 0.5; a parallel step's 0.25 shared).
+    ExperienceMap shared(half_rates());
+    const TwoParallelSteps s(shared);
+    shared.relax(1, ExperienceMap::ParallelLinks::Shared);
+    // a0->a1: 1 m off, a quarter each: a0 0.25, a1 1.75. Join a0-b0, 0.25
+    // apart, undivided: both 0.125. Join b1-a1: 0.25 apart: both 1.875.
+    // b0->b1: 0.75 m off, a quarter each: b0 0.3125, b1 1.6875.
+    EXPECT_NEAR(shared.experience(s.a0).x, 0.125, 1e-12);
+    EXPECT_NEAR(shared.experience(s.a1).x, 1.875, 1e-12);
+    EXPECT_NEAR(shared.experience(s.b0).x, 0.3125, 1e-12);
+    EXPECT_NEAR(shared.experience(s.b1).x, 1.6875, 1e-12);
+    // The same pass at each link's own rate (OpenRatSLAM's): a0 0.5, a1
+    // 1.5; both 0.25; both 1.75; b0->b1 0.5 m off, half each: 0.5 and 1.5.
+    ExperienceMap each(half_rates());
+    const TwoParallelSteps e(each);
+    each.relax(1);
+    EXPECT_NEAR(each.experience(e.a0).x, 0.25, 1e-12);
+    EXPECT_NEAR(each.experience(e.a1).x, 1.75, 1e-12);
+    EXPECT_NEAR(each.experience(e.b0).x, 0.5, 1e-12);
+    EXPECT_NEAR(each.experience(e.b1).x, 1.5, 1e-12);
+}
+
+TEST(ExperienceMap, ParallelLinksAreCountedAcrossEveryJoinedRobotAndNeverInOneRobotsMap) {
+    ExperienceMap em(params());
+    // One robot: a triangle and a closure back onto the start; each pair of
+    // experiences is linked once, so every link counts 1.
+    const std::uint32_t s0 = add_of(em, 0, 0, 0, 0, 0), s1 = add_of(em, 0, 1, 1, 0, 0), s2 = add_of(em, 0, 2, 1, 1, 0);
+    em.add_link(GlobalId{0, 0}, s0, s1, LinkGeometry{1.0, 0.0, 0.0}, 1.0);
+    em.add_link(GlobalId{0, 1}, s1, s2, LinkGeometry{1.0, 1.5, 0.0}, 1.0);
+    em.add_link(GlobalId{0, 2}, s2, s0, LinkGeometry{1.4, -2.3, 0.0}, 1.0);
+    // A zero-length link of one robot's own is a closure, not a join.
+    const std::uint32_t s3 = add_of(em, 0, 3, 0, 0, 0);
+    em.add_link(GlobalId{0, 3}, s3, s0, LinkGeometry{}, 0.0);
+    EXPECT_NE(em.place(s0), em.place(s3));
+    for (std::uint32_t i = 0; i < em.link_count(); ++i) EXPECT_EQ(em.link(i).parallel, 1u) << "link " << i;
+    // Three robots 1..3 each drive from place P to place Q; P's three
+    // experiences are joined in a chain, Q's two of them at first.
+    std::uint32_t p[3], q[3], l[3];
+    for (std::uint16_t r = 0; r < 3; ++r) {
+        p[r] = add_of(em, static_cast<std::uint16_t>(r + 1), 0, 5, 0, 0);
+        q[r] = add_of(em, static_cast<std::uint16_t>(r + 1), 1, 6, 0, 0);
+        l[r] = em.add_link(GlobalId{static_cast<std::uint16_t>(r + 1), 0}, p[r], q[r], LinkGeometry{1.0, 0.0, 0.0}, 1.0);
+    }
+    join(em, p[0], p[1]);
+    join(em, p[2], p[1]);
+    join(em, q[0], q[1]);
+    EXPECT_EQ(em.link(l[0]).parallel, 2u);
+    EXPECT_EQ(em.link(l[1]).parallel, 2u);
+    EXPECT_EQ(em.link(l[2]).parallel, 1u);  // robot 3's Q is not joined yet
+    join(em, q[1], q[2]);
+    for (std::uint32_t r = 0; r < 3; ++r) EXPECT_EQ(em.link(l[r]).parallel, 3u) << "robot " << r + 1;
+    // A link back from Q to P (robot 1 turning round) runs between the same
+    // two places: it counts too, whichever way it points.
+    const std::uint32_t back = em.add_link(GlobalId{1, 1}, q[0], p[0], LinkGeometry{1.0, 3.14, 3.14}, 1.0);
+    EXPECT_EQ(em.link(back).parallel, 4u);
+    EXPECT_EQ(em.link(l[2]).parallel, 4u);
+    // The single robot's links are untouched by the others' joins.
+    for (std::uint32_t i = 0; i < 4; ++i) EXPECT_EQ(em.link(i).parallel, 1u) << "link " << i;
+}
+
 TEST(ExperienceMap, RelaxationClosesASquareLoopDrivenWithDrift) {
     // A 10 m square, 40 experiences, each 1 m apart; the odometry reads
     // 1.05 m per metre and turns 95 degrees at each corner, so dead

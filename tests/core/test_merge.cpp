@@ -363,6 +363,42 @@ TEST(Merge, RealRobotsMergeOntoTheirTwinsAndBothWaysGiveTheSameMap) {
     expect_lists_consistent(ba);
 }
 
+TEST(Merge, TwinsJoinedAlongTheOverlapMakeParallelLinksAndAMapFileKeepsTheirCounts) {
+    TwoRobots r;
+    SharedMap ab = r.a->map();
+    std::string error;
+    const MergeTransform t =
+        compute_transform(ab, r.a_template(), r.b->map(), r.b_template(), r.b_experience(), kDimXy, kDimTh, 0.0f);
+    MergeResult res;
+    ASSERT_TRUE(merge_into(ab, r.b->map(), r.a_template(), r.b_template(), r.b_experience(), r.a_experience(), t, res,
+                           error))
+        << error;
+    // The merge joins the match only (place 20): no two links share places.
+    ExperienceMap& em = ab.experiences();
+    for (std::uint32_t i = 0; i < em.link_count(); ++i) EXPECT_EQ(em.link(i).parallel, 1u) << "link " << i;
+    // Joining the other shared places too (as add_consistent_joins does) makes
+    // each step of places 20..29 two links, A's and B's.
+    for (std::uint32_t j = 1; j < 10; ++j)
+        ASSERT_NE(em.add_link(GlobalId{kMergeRobot, 100 + j}, res.experience_map[j], 20 + j, LinkGeometry{}, 0.0), kNone);
+    std::vector<std::uint32_t> counts(em.link_count());
+    std::uint32_t doubled = 0;
+    for (std::uint32_t i = 0; i < em.link_count(); ++i) {
+        counts[i] = em.link(i).parallel;
+        doubled += counts[i] == 2 ? 1u : 0u;
+    }
+    EXPECT_EQ(doubled, 18u);  // A's 20->21 .. 28->29 and B's 0->1 .. 8->9
+    // The counts are derived, not stored: a robot that loads the map has them.
+    Engine robot(r.params, 0, r.world.width, r.world.height);
+    robot.map() = ab;
+    const std::vector<std::uint8_t> file = encode_map(robot.robot(), r.world.width, r.world.height);
+    Engine loaded(r.params, 0, r.world.width, r.world.height);
+    ASSERT_TRUE(decode_map(file.data(), file.size(), loaded.robot(), r.world.width, r.world.height, error)) << error;
+    const ExperienceMap& back = loaded.map().experiences();
+    ASSERT_EQ(back.link_count(), em.link_count());
+    for (std::uint32_t i = 0; i < back.link_count(); ++i) EXPECT_EQ(back.link(i).parallel, counts[i]) << "link " << i;
+    EXPECT_EQ(encode_map(loaded.robot(), r.world.width, r.world.height), file);
+}
+
 TEST(Merge, NeverDuplicatesATemplateAndRemergingAddsNothing) {
     TwoRobots r;
     const SharedMap& a = r.a->map();

@@ -46,23 +46,6 @@ double merge_place_error(const FleetRun& f, const nlohmann::json& merge, const s
     return std::hypot(a.first - b.first, a.second - b.second);
 }
 
-nlohmann::json experience_eval(const TempDir& t, const std::vector<std::string>& args, const std::string& name) {
-    std::vector<std::string> all = {"eval"};
-    all.insert(all.end(), args.begin(), args.end());
-    all.insert(all.end(), {"--json", (t / (name + ".json")).string()});
-    const RunResult r = run_ratslam(all, t / "logs");
-    EXPECT_EQ(r.code, 0) << r.err;
-    return read_json(t / (name + ".json")).at("experience_map");
-}
-
-double rmse(const nlohmann::json& e) { return e.at("ate_se2").at("rmse").get<double>(); }
-
-double part_rmse(const nlohmann::json& e, int robot) {
-    for (const auto& r : e.at("robots"))
-        if (r.at("robot").get<int>() == robot) return r.at("rmse_own_alignment").get<double>();
-    return -1.0;
-}
-
 TEST(ToolsFleet, CircleRobotsMergeWhereTheyMeetAndEndWithOneStructure) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build";
@@ -95,19 +78,19 @@ TEST(ToolsFleet, CircleRobotsMergeWhereTheyMeetAndEndWithOneStructure) {
                     logs);
     ASSERT_EQ(r.code, 0) << r.err;
     const nlohmann::json single =
-        experience_eval(t, {(t / "single").string(), "--truth", (f.sim / "single").string()}, "single");
-    const nlohmann::json alone = experience_eval(t, {(t / "alone").string(), "--truth", (f.sim / "A").string()}, "alone");
+        experience_eval(t.path(), {(t / "single").string(), "--truth", (f.sim / "single").string()}, "single");
+    const nlohmann::json alone = experience_eval(t.path(), {(t / "alone").string(), "--truth", (f.sim / "A").string()}, "alone");
     const nlohmann::json merged = experience_eval(
-        t, {(f.out / "A").string(), "--truth", (f.sim / "A").string(), "--truth-of", "1=" + (f.sim / "B").string()},
+        t.path(), {(f.out / "A").string(), "--truth", (f.sim / "A").string(), "--truth-of", "1=" + (f.sim / "B").string()},
         "merged");
-    RecordProperty("single_rmse", std::to_string(rmse(single)));
-    RecordProperty("fleet_rmse", std::to_string(rmse(merged)));
+    RecordProperty("single_rmse", std::to_string(map_rmse(single)));
+    RecordProperty("fleet_rmse", std::to_string(map_rmse(merged)));
     // Measured 0.066 m against 0.056 m (+17%): the fleet merges from half a
     // map, so it is held to 25% here (the sequential session is within 10%).
-    EXPECT_LE(rmse(merged), 1.1 * rmse(single)) << "fleet " << rmse(merged) << " m, single " << rmse(single) << " m";
+    EXPECT_LE(map_rmse(merged), 1.1 * map_rmse(single)) << "fleet " << map_rmse(merged) << " m, single " << map_rmse(single) << " m";
     const double a_after = part_rmse(merged, 0);
     ASSERT_GE(a_after, 0.0);
-    EXPECT_LT(a_after, 0.8 * rmse(alone)) << "A's part " << rmse(alone) << " m alone, " << a_after << " m after";
+    EXPECT_LT(a_after, 0.8 * map_rmse(alone)) << "A's part " << map_rmse(alone) << " m alone, " << a_after << " m after";
 }
 
 TEST(ToolsFleet, LabFleetMapIsWithinTenPercentOfTheSingleRobotAndCorrectsEachRobotsPart) {
@@ -130,22 +113,22 @@ TEST(ToolsFleet, LabFleetMapIsWithinTenPercentOfTheSingleRobotAndCorrectsEachRob
         ASSERT_EQ(r.code, 0) << r.err;
     }
     const nlohmann::json single =
-        experience_eval(t, {(t / "alonesingle").string(), "--truth", (f.sim / "single").string()}, "single");
+        experience_eval(t.path(), {(t / "alonesingle").string(), "--truth", (f.sim / "single").string()}, "single");
     for (int i = 0; i < 2; ++i) {
         const std::string robot = robots[i];
         const std::string other = i == 0 ? "1=" + (f.sim / "B").string() : "0=" + (f.sim / "A").string();
         const nlohmann::json merged = experience_eval(
-            t, {(f.out / robot).string(), "--truth", (f.sim / robot).string(), "--truth-of", other}, "merged" + robot);
-        RecordProperty("fleet_rmse_" + robot, std::to_string(rmse(merged)));
-        EXPECT_LE(rmse(merged), 1.1 * rmse(single)) << robot << ": fleet " << rmse(merged) << " m, single "
-                                                     << rmse(single) << " m";
+            t.path(), {(f.out / robot).string(), "--truth", (f.sim / robot).string(), "--truth-of", other}, "merged" + robot);
+        RecordProperty("fleet_rmse_" + robot, std::to_string(map_rmse(merged)));
+        EXPECT_LE(map_rmse(merged), 1.1 * map_rmse(single)) << robot << ": fleet " << map_rmse(merged) << " m, single "
+                                                     << map_rmse(single) << " m";
         // Each robot's part has a truer shape in the fleet's map than in its
         // own: measured A 0.086 -> 0.069 m, B 0.114 -> 0.099 m (with every
         // link at exp_correction, A's part was worse: 0.099 m).
         const nlohmann::json alone = experience_eval(
-            t, {(t / ("alone" + robot)).string(), "--truth", (f.sim / robot).string()}, "alone" + robot);
-        EXPECT_LT(part_rmse(merged, i), 0.95 * rmse(alone))
-            << robot << "'s part: " << rmse(alone) << " m alone, " << part_rmse(merged, i) << " m in the fleet";
+            t.path(), {(t / ("alone" + robot)).string(), "--truth", (f.sim / robot).string()}, "alone" + robot);
+        EXPECT_LT(part_rmse(merged, i), 0.95 * map_rmse(alone))
+            << robot << "'s part: " << map_rmse(alone) << " m alone, " << part_rmse(merged, i) << " m in the fleet";
     }
 }
 

@@ -40,6 +40,29 @@ double merge_place_error(const TwoMaps& m, const nlohmann::json& j, const std::s
     return std::hypot(pa.first - pb.first, pa.second - pb.second);
 }
 
+// The figures of an offline merge left in T/AB by `--out-dir`: the merged
+// map (each robot against its own ground truth), the single robot's map of
+// the whole route, and A's and B's maps alone.
+struct OfflineFigures {
+    nlohmann::json merged, single, a_alone, b_alone;
+};
+
+OfflineFigures offline_figures(const TempDir& t, const TwoMaps& m) {
+    const RunResult r = run_ratslam(
+        {"replay", (m.sim / "single").string(), "--out", (t / "S").string(), "--quiet", "--no-progress"}, t / "logs");
+    EXPECT_EQ(r.code, 0) << r.err;
+    OfflineFigures f;
+    f.merged = experience_eval(
+        t.path(), {(t / "AB").string(), "--truth", (m.sim / "A").string(), "--truth-of", "1=" + (m.sim / "B").string()},
+        "merged");
+    f.single = experience_eval(t.path(), {(t / "S").string(), "--truth", (m.sim / "single").string()}, "single");
+    f.a_alone = experience_eval(t.path(), {m.a.string(), "--truth", (m.sim / "A").string()}, "a_alone");
+    f.b_alone = experience_eval(t.path(), {m.b.string(), "--truth", (m.sim / "B").string()}, "b_alone");
+    ::testing::Test::RecordProperty("merged_map_rmse", std::to_string(map_rmse(f.merged)));
+    ::testing::Test::RecordProperty("single_map_rmse", std::to_string(map_rmse(f.single)));
+    return f;
+}
+
 TEST(ToolsMerge, LabMapsMergeWhereThePathsMeetAndTheMapBeatsTheSingleRobot) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
@@ -69,24 +92,39 @@ TEST(ToolsMerge, LabMapsMergeWhereThePathsMeetAndTheMapBeatsTheSingleRobot) {
 
     // The merged map, each robot's experiences against its own ground truth,
     // is no worse than 10% above the single robot's map of the whole route.
-    r = run_ratslam({"replay", (m.sim / "single").string(), "--out", (t / "S").string(), "--quiet", "--no-progress"},
-                    logs);
+    const OfflineFigures f = offline_figures(t, m);
+    EXPECT_EQ(f.merged.at("matched").get<unsigned>(), j.at("experiences").get<unsigned>());
+    EXPECT_LT(map_rmse(f.merged), 1.1 * map_rmse(f.single))
+        << "merged " << map_rmse(f.merged) << " m, single robot " << map_rmse(f.single) << " m";
+}
+
+// An offline merge joins every place both robots saw, so the overlap is two
+// parallel chains of links; relaxed with their corrections shared, one
+// robot's drift does not bend the other's part (circle: A turns ~0.6 degrees
+// a step too much and only B closes the loop). Each link at its own rate
+// this map was 0.074 m against the single robot's 0.056 m, B's part 0.075 m
+// against 0.061 m alone.
+TEST(ToolsMerge, CircleMergedMapIsWithinTenPercentOfTheSingleRobotAndCorrectsBothParts) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
+#endif
+    TempDir t;
+    const TwoMaps m = map_apart(t, "circle");
+    const RunResult r = run_ratslam({"merge", (m.a / "map.rsm").string(), (m.b / "map.rsm").string(), "-o",
+                                     (t / "AB.map").string(), "--out-dir", (t / "AB").string(), "--json",
+                                     (t / "ab.json").string(), "--quiet"},
+                                    t / "logs");
     ASSERT_EQ(r.code, 0) << r.err;
-    r = run_ratslam({"eval", (t / "S").string(), "--truth", (m.sim / "single").string(), "--json",
-                     (t / "s.json").string()},
-                    logs);
-    ASSERT_EQ(r.code, 0) << r.err;
-    r = run_ratslam({"eval", (t / "AB").string(), "--truth", (m.sim / "A").string(), "--truth-of",
-                     "1=" + (m.sim / "B").string(), "--json", (t / "e.json").string()},
-                    logs);
-    ASSERT_EQ(r.code, 0) << r.err;
-    const nlohmann::json e = read_json(t / "e.json"), s = read_json(t / "s.json");
-    const double merged = e.at("experience_map").at("ate_se2").at("rmse").get<double>();
-    const double single = s.at("experience_map").at("ate_se2").at("rmse").get<double>();
-    RecordProperty("merged_map_rmse", std::to_string(merged));
-    RecordProperty("single_map_rmse", std::to_string(single));
-    EXPECT_EQ(e.at("experience_map").at("matched").get<unsigned>(), j.at("experiences").get<unsigned>());
-    EXPECT_LT(merged, 1.1 * single) << "merged " << merged << " m, single robot " << single << " m";
+    const double err = merge_place_error(m, read_json(t / "ab.json"), "A", "B");
+    RecordProperty("merge_place_error_m", std::to_string(err));
+    EXPECT_LT(err, 1.0) << "the merge is not at a place both robots saw";
+    const OfflineFigures f = offline_figures(t, m);
+    EXPECT_LT(map_rmse(f.merged), 1.1 * map_rmse(f.single))
+        << "merged " << map_rmse(f.merged) << " m, single robot " << map_rmse(f.single) << " m";
+    EXPECT_LT(part_rmse(f.merged, 0), 0.8 * map_rmse(f.a_alone))
+        << "A's part: " << map_rmse(f.a_alone) << " m alone, " << part_rmse(f.merged, 0) << " m merged";
+    EXPECT_LT(part_rmse(f.merged, 1), map_rmse(f.b_alone))
+        << "B's part: " << map_rmse(f.b_alone) << " m alone, " << part_rmse(f.merged, 1) << " m merged";
 }
 
 TEST(ToolsMerge, EitherOrderFindsTheSamePlace) {

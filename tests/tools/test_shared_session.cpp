@@ -115,17 +115,6 @@ TEST(ToolsSharedSession, LabRobotBMergesIntoRobotAsMapWhereThePathsMeet) {
               0.5 * e.at("odometry").at("ate_se2").at("rmse").get<double>());
 }
 
-// The map over its experiences (eval's experience_map) of a replay directory.
-nlohmann::json experience_eval(const TempDir& t, const fs::path& result, const std::vector<std::string>& truths,
-                               const std::string& name) {
-    std::vector<std::string> args = {"eval", result.string()};
-    args.insert(args.end(), truths.begin(), truths.end());
-    args.insert(args.end(), {"--json", (t / (name + ".json")).string()});
-    const RunResult r = run_ratslam(args, t / "logs");
-    EXPECT_EQ(r.code, 0) << r.err;
-    return read_json(t / (name + ".json")).at("experience_map");
-}
-
 TEST(ToolsSharedSession, CircleMergedMapIsWithinTenPercentOfTheSingleRobotAndBCorrectsA) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
@@ -139,20 +128,17 @@ TEST(ToolsSharedSession, CircleMergedMapIsWithinTenPercentOfTheSingleRobotAndBCo
     const RunResult r = run_ratslam(
         {"replay", (sim / "single").string(), "--out", (t / "single").string(), "--quiet", "--no-progress"}, t / "logs");
     ASSERT_EQ(r.code, 0) << r.err;
-    const nlohmann::json single = experience_eval(t, t / "single", {"--truth", (sim / "single").string()}, "single");
-    const nlohmann::json alone = experience_eval(t, t / "mapA", {"--truth", (sim / "A").string()}, "alone");
-    const nlohmann::json merged = experience_eval(
-        t, t / "mapAB", {"--truth", (sim / "B").string(), "--truth-of", "0=" + (sim / "A").string()}, "merged");
-    const double single_rmse = single.at("ate_se2").at("rmse").get<double>();
-    const double merged_rmse = merged.at("ate_se2").at("rmse").get<double>();
+    const nlohmann::json single = experience_eval(t.path(), {(t / "single").string(), "--truth", (sim / "single").string()}, "single");
+    const nlohmann::json alone = experience_eval(t.path(), {(t / "mapA").string(), "--truth", (sim / "A").string()}, "alone");
+    const nlohmann::json merged = experience_eval(t.path(), {(t / "mapAB").string(), "--truth", (sim / "B").string(), "--truth-of", "0=" + (sim / "A").string()}, "merged");
+    const double single_rmse = map_rmse(single);
+    const double merged_rmse = map_rmse(merged);
     RecordProperty("single_rmse", std::to_string(single_rmse));
     RecordProperty("merged_rmse", std::to_string(merged_rmse));
     EXPECT_LE(merged_rmse, 1.1 * single_rmse) << "merged " << merged_rmse << " m, single robot " << single_rmse << " m";
     // Robot A's part, aligned on its own: closer to the truth once B's
     // experiences joined it than in A's map alone.
-    double a_before = alone.at("ate_se2").at("rmse").get<double>(), a_after = -1.0;
-    for (const auto& robot : merged.at("robots"))
-        if (robot.at("robot").get<int>() == 0) a_after = robot.at("rmse_own_alignment").get<double>();
+    const double a_before = map_rmse(alone), a_after = part_rmse(merged, 0);
     RecordProperty("a_part_before", std::to_string(a_before));
     RecordProperty("a_part_after", std::to_string(a_after));
     ASSERT_GE(a_after, 0.0);
@@ -186,19 +172,18 @@ TEST(ToolsSharedSession, RoadsFiveRobotsMergeInTurnWithinTenPercentOfTheSingleRo
     r = run_ratslam({"replay", (sim / "single").string(), "--out", (t / "single").string(), "--quiet", "--no-progress"},
                     logs);
     ASSERT_EQ(r.code, 0) << r.err;
-    truths.insert(truths.begin(), {"--truth", (sim / "E").string()});
-    const nlohmann::json merged = experience_eval(t, t / "E", truths, "merged");
-    const nlohmann::json single = experience_eval(t, t / "single", {"--truth", (sim / "single").string()}, "single");
-    const nlohmann::json alone = experience_eval(t, t / "A", {"--truth", (sim / "A").string()}, "alone");
+    truths.insert(truths.begin(), {(t / "E").string(), "--truth", (sim / "E").string()});
+    const nlohmann::json merged = experience_eval(t.path(), truths, "merged");
+    const nlohmann::json single = experience_eval(t.path(), {(t / "single").string(), "--truth", (sim / "single").string()}, "single");
+    const nlohmann::json alone = experience_eval(t.path(), {(t / "A").string(), "--truth", (sim / "A").string()}, "alone");
     EXPECT_EQ(merged.at("robots").size(), 5u);
-    const double merged_rmse = merged.at("ate_se2").at("rmse").get<double>();
-    const double single_rmse = single.at("ate_se2").at("rmse").get<double>();
+    const double merged_rmse = map_rmse(merged);
+    const double single_rmse = map_rmse(single);
     RecordProperty("merged_rmse", std::to_string(merged_rmse));
     RecordProperty("single_rmse", std::to_string(single_rmse));
     EXPECT_LE(merged_rmse, 1.1 * single_rmse) << "merged " << merged_rmse << " m, single robot " << single_rmse << " m";
     // The later robots' experiences correct A's part of the map.
-    const double a_after = merged.at("robots").at(0).at("rmse_own_alignment").get<double>();
-    EXPECT_LT(a_after, 0.8 * alone.at("ate_se2").at("rmse").get<double>());
+    EXPECT_LT(part_rmse(merged, 0), 0.8 * map_rmse(alone));
 }
 
 TEST(ToolsSharedSession, AliasedWorldDoesNotMergeFalsely) {

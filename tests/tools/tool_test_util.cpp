@@ -230,4 +230,23 @@ std::pair<double, double> truth_position(const fs::path& dataset, double t) {
     return {x, y};
 }
 
+nlohmann::json experience_eval(const fs::path& work, const std::vector<std::string>& args, const std::string& name) {
+    std::vector<std::string> all = {"eval"};
+    all.insert(all.end(), args.begin(), args.end());
+    all.insert(all.end(), {"--json", (work / (name + ".json")).string()});
+    const RunResult r = run_ratslam(all, work / "logs");
+    EXPECT_EQ(r.code, 0) << r.err;
+    return read_json(work / (name + ".json")).at("experience_map");
+}
+
+double map_rmse(const nlohmann::json& experience_map) {
+    return experience_map.at("ate_se2").at("rmse").get<double>();
+}
+
+double part_rmse(const nlohmann::json& experience_map, int robot) {
+    for (const auto& r : experience_map.at("robots"))
+        if (r.at("robot").get<int>() == robot) return r.at("rmse_own_alignment").get<double>();
+    return -1.0;
+}
+
 }  // namespace ratslam::tools_test

@@ -46,6 +46,14 @@ void write_text(const fs::path& file, const std::string& text);
 std::vector<std::string> read_lines(const fs::path& file);  // without the '\n'
 nlohmann::json read_json(const fs::path& file);              // null if unreadable
 
+// `ratslam eval ARGS... --json WORK/NAME.json` (ARGS: a map directory and its
+// --truth options); returns the map over its experiences (experience_map).
+nlohmann::json experience_eval(const fs::path& work, const std::vector<std::string>& args, const std::string& name);
+// Its RMSE after one alignment, and robot `robot`'s part aligned on its own
+// (-1 when the map holds none of that robot's experiences).
+double map_rmse(const nlohmann::json& experience_map);
+double part_rmse(const nlohmann::json& experience_map, int robot);
+
 // Every path below `dir` (relative, sorted), to check that a failed run created nothing.
 std::vector<std::string> list_tree(const fs::path& dir);
 
