@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "bench_world.hpp"
+#include "ratslam/delta.hpp"
 #include "ratslam/engine.hpp"
 
 namespace ratslam::bench {
@@ -254,6 +255,47 @@ void BM_Engine_Process(benchmark::State& state) {
         benchmark::Counter(after.loop_closures - before.loop_closures, benchmark::Counter::kAvgIterations);
 }
 BENCHMARK(BM_Engine_Process)->Unit(benchmark::kMicrosecond);
+
+// A peer's deltas looked up by GlobalId in a map of N experiences (one
+// robot's chain, N - 1 links): each iteration applies a resent experience
+// (found: Duplicate), a resent link between two unlinked experiences
+// (Duplicate by its id) and a link from an experience not held yet (Missing:
+// the lookup misses), as a robot does for retransmissions and for the
+// deltas it keeps pending and retries.
+void BM_Delta_ApplyLookups(benchmark::State& state) {
+    const auto n = static_cast<std::uint32_t>(state.range(0));
+    Params p = st_lucia_params();
+    p.em.exp_max_experiences = n;
+    p.em.exp_max_links = n;
+    p.lv.vt_max_templates = 1;
+    auto map = std::make_unique<SharedMap>(p);
+    const std::vector<std::uint8_t> pixels(static_cast<std::size_t>(map->templates().cells()), 128);
+    map->templates().add(GlobalId{0, 0}, pixels.data(), TemplateStore::Info{});
+    for (std::uint32_t i = 0; i < n; ++i) {
+        Experience e;
+        e.id = GlobalId{0, i};
+        e.template_index = 0;
+        map->add_experience(e);
+        if (i > 0) map->experiences().add_link(GlobalId{0, i - 1}, i - 1, i, LinkGeometry{0.3, 0.0, 0.0}, 1.0);
+    }
+    Delta resent_experience;
+    resent_experience.kind = DeltaKind::Experience;
+    resent_experience.experience.id = GlobalId{0, n - 1};
+    resent_experience.experience.template_id = GlobalId{0, 0};
+    Delta resent_link;
+    resent_link.kind = DeltaKind::Link;
+    resent_link.link = LinkDelta{GlobalId{0, n - 2}, GlobalId{0, 0}, GlobalId{0, n / 2}, 1.0, 0.0, 0.0, 1.0};
+    Delta early_link = resent_link;
+    early_link.link = LinkDelta{GlobalId{1, 0}, GlobalId{1, 7}, GlobalId{0, 0}, 1.0, 0.0, 0.0, 1.0};
+    const MergeTransform t = identity_transform(p.pc.pc_dim_xy, p.pc.pc_dim_th);
+    for (auto _ : state) {
+        benchmark::DoNotOptimize(apply_delta(*map, resent_experience, t));
+        benchmark::DoNotOptimize(apply_delta(*map, resent_link, t));
+        benchmark::DoNotOptimize(apply_delta(*map, early_link, t));
+    }
+    state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * 3);
+}
+BENCHMARK(BM_Delta_ApplyLookups)->ArgName("experiences")->Arg(1000)->Arg(10000)->Arg(40000)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace ratslam::bench

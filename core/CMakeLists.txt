@@ -4,6 +4,7 @@ add_library(ratslam_core STATIC
   src/engine.cpp
   src/fleet.cpp
   src/experience_map.cpp
+  src/id_index.cpp
   src/local_view.cpp
   src/map_file.cpp
   src/merge.cpp

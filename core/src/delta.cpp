@@ -64,7 +64,7 @@ ApplyStatus apply_template(SharedMap& map, const TemplateDelta& d, const MergeTr
 }
 
 ApplyStatus apply_experience(SharedMap& map, const ExperienceDelta& d, const MergeTransform& t) {
-    if (find_experience(map.experiences(), d.id) != kNone) return ApplyStatus::Duplicate;
+    if (map.experiences().find_experience(d.id) != kNone) return ApplyStatus::Duplicate;
     const std::uint32_t templ = map.templates().find(d.template_id);
     if (templ == kNone) return ApplyStatus::Missing;
     Experience e;
@@ -92,34 +92,17 @@ void place_by_link(ExperienceMap& em, std::uint32_t from, std::uint32_t to, cons
 
 ApplyStatus apply_link(SharedMap& map, const LinkDelta& d) {
     ExperienceMap& em = map.experiences();
-    const std::uint32_t from = find_experience(em, d.from), to = find_experience(em, d.to);
+    const std::uint32_t from = em.find_experience(d.from), to = em.find_experience(d.to);
     if (from == kNone || to == kNone) return ApplyStatus::Missing;
     if (from == to || em.linked(from, to)) return ApplyStatus::Duplicate;
-    for (std::uint32_t i = 0; i < em.link_count(); ++i)
-        if (em.link(i).id == d.id) return ApplyStatus::Duplicate;
+    if (em.find_link(d.id) != kNone) return ApplyStatus::Duplicate;
     place_by_link(em, from, to, d);
     return em.add_link(d.id, from, to, LinkGeometry{d.d, d.heading, d.facing}, d.dt) == kNone ? ApplyStatus::Full
                                                                                               : ApplyStatus::Applied;
 }
 
-std::uint64_t mix(std::uint64_t x) {
-    // splitmix64's finaliser: a good avalanche, so summing hashes is a fair
-    // order-independent set digest.
-    x += 0x9E3779B97F4A7C15ull;
-    x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-    x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-    return x ^ (x >> 31);
-}
-
-std::uint64_t key(GlobalId id) { return (std::uint64_t{id.robot} << 32) | id.seq; }
 
 }  // namespace
-
-std::uint32_t find_experience(const ExperienceMap& map, GlobalId id) {
-    for (std::uint32_t i = 0; i < map.size(); ++i)
-        if (map.experience(i).id == id) return i;
-    return kNone;
-}
 
 void collect_deltas(const SharedMap& map, std::uint16_t robot, DeltaCursor& cursor, std::vector<Delta>& out) {
     const TemplateStore& store = map.templates();
@@ -146,13 +129,13 @@ std::uint64_t structure_digest(const SharedMap& map) {
     std::uint64_t sum = 0;
     const TemplateStore& store = map.templates();
     const ExperienceMap& em = map.experiences();
-    for (std::uint32_t i = 0; i < em.size(); ++i) sum += mix(key(em.experience(i).id) ^ 0x2000000000000ull);
+    for (std::uint32_t i = 0; i < em.size(); ++i) sum += mix64(id_key(em.experience(i).id) ^ 0x2000000000000ull);
     for (std::uint32_t i = 0; i < em.link_count(); ++i) {
-        std::uint64_t a = key(em.experience(em.link(i).from).id), b = key(em.experience(em.link(i).to).id);
+        std::uint64_t a = id_key(em.experience(em.link(i).from).id), b = id_key(em.experience(em.link(i).to).id);
         if (a > b) std::swap(a, b);
-        sum += mix(mix(a) ^ b);
+        sum += mix64(mix64(a) ^ b);
     }
-    return mix(sum ^ (std::uint64_t{store.size()} << 40) ^ (std::uint64_t{em.size()} << 20) ^ em.link_count());
+    return mix64(sum ^ (std::uint64_t{store.size()} << 40) ^ (std::uint64_t{em.size()} << 20) ^ em.link_count());
 }
 
 }  // namespace ratslam

@@ -27,11 +27,15 @@ ExperienceMap::ExperienceMap(const ExperienceMapParams& params)
       heap_(params.exp_max_experiences),
       heap_pos_(params.exp_max_experiences),
       place_(params.exp_max_experiences),
-      next_in_place_(params.exp_max_experiences) {}
+      next_in_place_(params.exp_max_experiences),
+      experience_index_(params.exp_max_experiences),
+      link_index_(params.exp_max_links) {}
 
 void ExperienceMap::clear() {
     count_ = 0;
     link_count_ = 0;
+    experience_index_.clear();
+    link_index_.clear();
     relax_cursor_ = 0;
     unsettle();
 }
@@ -62,6 +66,7 @@ std::uint32_t ExperienceMap::add_experience(const Experience& e) {
     experiences_[count_].next_same_template = kNone;
     place_[count_] = static_cast<std::uint32_t>(count_);
     next_in_place_[count_] = kNone;
+    experience_index_.insert(e.id, static_cast<std::uint32_t>(count_));
     return static_cast<std::uint32_t>(count_++);
 }
 
@@ -91,6 +96,7 @@ std::uint32_t ExperienceMap::add_link(GlobalId id, std::uint32_t from, std::uint
     experiences_[from].first_out = index;
     l.next_in = experiences_[to].first_in;
     experiences_[to].first_in = index;
+    link_index_.insert(id, index);
     l.parallel = 1;
     if (!is_join(l, experiences_[from], experiences_[to])) {
         count_parallel(index);
@@ -104,6 +110,20 @@ std::uint32_t ExperienceMap::add_link(GlobalId id, std::uint32_t from, std::uint
         for (std::uint32_t i = experiences_[m].first_in; i != kNone; i = links_[i].next_in) count_parallel(i);
     }
     return index;
+}
+
+std::uint32_t ExperienceMap::find_experience(GlobalId id) const {
+    return experience_index_.find(id, [this](std::uint32_t i) { return experiences_[i].id; });
+}
+
+std::uint32_t ExperienceMap::find_link(GlobalId id) const {
+    return link_index_.find(id, [this](std::uint32_t i) { return links_[i].id; });
+}
+
+void ExperienceMap::rename_link(std::uint32_t i, GlobalId id) {
+    link_index_.erase(links_[i].id, i, [this](std::uint32_t j) { return links_[j].id; });
+    links_[i].id = id;
+    link_index_.insert(id, i);
 }
 
 void ExperienceMap::unite_places(std::uint32_t a, std::uint32_t b) {

@@ -374,7 +374,7 @@ void FleetMember::rename_joins(std::uint32_t first_link) {
     ExperienceMap& em = engine_.map().experiences();
     Robot::State s = engine_.robot().state();
     for (std::uint32_t i = first_link; i < em.link_count(); ++i)
-        if (em.link(i).id.robot == kMergeRobot) em.link(i).id = GlobalId{id(), s.next_link_seq++};
+        if (em.link(i).id.robot == kMergeRobot) em.rename_link(i, GlobalId{id(), s.next_link_seq++});
     engine_.robot().restore(s);
 }
 
@@ -423,8 +423,8 @@ bool FleetMember::try_merge_event(const MergeDelta& m) {
     }
     if (target == nullptr) return true;  // beyond max_peers: give up on it
     const SharedMap& theirs = *target->replica;
-    const std::uint32_t a_experience = find_experience(mine.experiences(), own_side_experience);
-    const std::uint32_t b_experience = find_experience(theirs.experiences(), other_experience);
+    const std::uint32_t a_experience = mine.experiences().find_experience(own_side_experience);
+    const std::uint32_t b_experience = theirs.experiences().find_experience(other_experience);
     const std::uint32_t a_template = template_of(mine, own_side_template, a_experience);
     const std::uint32_t b_template = template_of(theirs, other_template, b_experience);
     if (a_template == kNone || a_experience == kNone || b_template == kNone || b_experience == kNone) return false;

@@ -38,7 +38,8 @@ TemplateStore::TemplateStore(std::uint32_t capacity, int width, int height)
       width_(width),
       height_(height),
       pixels_(static_cast<std::size_t>(capacity) * static_cast<std::size_t>(width * height)),
-      info_(capacity) {}
+      info_(capacity),
+      index_(capacity) {}
 
 std::uint32_t TemplateStore::add(GlobalId id, const std::uint8_t* pixels, const Info& info) {
     if (full()) return kNone;
@@ -47,13 +48,17 @@ std::uint32_t TemplateStore::add(GlobalId id, const std::uint8_t* pixels, const 
                 pixels, static_cast<std::size_t>(cells()));
     info_[index] = info;
     info_[index].id = id;
+    index_.insert(id, index);
     return index;
 }
 
 std::uint32_t TemplateStore::find(GlobalId id) const {
-    for (std::uint32_t i = 0; i < size_; ++i)
-        if (info_[i].id == id) return i;
-    return kNone;
+    return index_.find(id, [this](std::uint32_t i) { return info_[i].id; });
+}
+
+void TemplateStore::clear() {
+    size_ = 0;
+    index_.clear();
 }
 
 LocalView::LocalView(const LocalViewParams& params, int image_width, int image_height)

@@ -11,8 +11,6 @@ namespace ratslam {
 namespace {
 constexpr double kPi = 3.14159265358979323846;
 
-std::uint64_t key(GlobalId id) { return (static_cast<std::uint64_t>(id.robot) << 32) | id.seq; }
-
 int wrap_int(long v, int n) {
     if (n <= 0) return 0;
     const long r = v % n;
@@ -81,36 +79,36 @@ void plan_merge(const SharedMap& a, const SharedMap& b, std::uint32_t a_template
     // in B's order.
     std::unordered_map<std::uint64_t, std::uint32_t> ids;
     ids.reserve(static_cast<std::size_t>(at.size()) + bt.size());
-    for (std::uint32_t i = 0; i < at.size(); ++i) ids.emplace(key(at.info(i).id), i);
+    for (std::uint32_t i = 0; i < at.size(); ++i) ids.emplace(id_key(at.info(i).id), i);
     out.template_map.assign(bt.size(), kNone);
     plan.template_new.assign(bt.size(), false);
     out.template_map[b_template] = a_template;
     for (std::uint32_t j = 0; j < bt.size(); ++j) {
         if (j == b_template) continue;
-        const auto it = ids.find(key(bt.info(j).id));
+        const auto it = ids.find(id_key(bt.info(j).id));
         if (it != ids.end()) {
             out.template_map[j] = it->second;
             continue;
         }
         const std::uint32_t index = at.size() + plan.new_templates++;
-        ids.emplace(key(bt.info(j).id), index);
+        ids.emplace(id_key(bt.info(j).id), index);
         out.template_map[j] = index;
         plan.template_new[j] = true;
     }
 
     // Experiences (eq. 3.21): the same rule by GlobalId.
     ids.clear();
-    for (std::uint32_t i = 0; i < ae.size(); ++i) ids.emplace(key(ae.experience(i).id), i);
+    for (std::uint32_t i = 0; i < ae.size(); ++i) ids.emplace(id_key(ae.experience(i).id), i);
     out.experience_map.assign(be.size(), kNone);
     plan.experience_new.assign(be.size(), false);
     for (std::uint32_t j = 0; j < be.size(); ++j) {
-        const auto it = ids.find(key(be.experience(j).id));
+        const auto it = ids.find(id_key(be.experience(j).id));
         if (it != ids.end()) {
             out.experience_map[j] = it->second;
             continue;
         }
         const std::uint32_t index = ae.size() + plan.new_experiences++;
-        ids.emplace(key(be.experience(j).id), index);
+        ids.emplace(id_key(be.experience(j).id), index);
         out.experience_map[j] = index;
         plan.experience_new[j] = true;
     }
@@ -120,7 +118,7 @@ void plan_merge(const SharedMap& a, const SharedMap& b, std::uint32_t a_template
     // their endpoints instead.
     ids.clear();
     for (std::uint32_t i = 0; i < ae.link_count(); ++i)
-        if (ae.link(i).id.robot != kMergeRobot) ids.emplace(key(ae.link(i).id), i);
+        if (ae.link(i).id.robot != kMergeRobot) ids.emplace(id_key(ae.link(i).id), i);
     out.link_map.assign(be.link_count(), kNone);
     plan.link_new.assign(be.link_count(), false);
     for (std::uint32_t j = 0; j < be.link_count(); ++j) {
@@ -129,9 +127,9 @@ void plan_merge(const SharedMap& a, const SharedMap& b, std::uint32_t a_template
         if (l.id.robot == kMergeRobot) {
             if (from < ae.size() && to < ae.size() && ae.linked(from, to)) continue;
         } else {
-            const auto it = ids.find(key(l.id));
+            const auto it = ids.find(id_key(l.id));
             if (it != ids.end()) continue;
-            ids.emplace(key(l.id), ae.link_count() + plan.new_links);
+            ids.emplace(id_key(l.id), ae.link_count() + plan.new_links);
         }
         out.link_map[j] = ae.link_count() + plan.new_links++;
         plan.link_new[j] = true;

@@ -26,6 +26,17 @@ std::uint32_t add(ExperienceMap& em, double x, double y, double th) {
     return em.add_experience(e);
 }
 
+// Robot `robot`'s experience at (x, y, th), numbered `seq`.
+std::uint32_t add_of(ExperienceMap& em, std::uint16_t robot, std::uint32_t seq, double x, double y, double th) {
+    Experience e;
+    e.id = GlobalId{robot, seq};
+    e.x = x;
+    e.y = y;
+    e.th = th;
+    e.template_index = 0;
+    return em.add_experience(e);
+}
+
 TEST(ExperienceMap, LinkGeometryIsRelativeToTheSource) {
     const LinkGeometry g = ExperienceMap::geometry(1, 1, kPi / 2, 1, 3, kPi);
     EXPECT_NEAR(g.d, 2.0, 1e-12);
@@ -54,9 +65,7 @@ TEST(ExperienceMap, ALinkBetweenTwoRobotsExperiencesCorrectsAtThePeerRate) {
     ExperienceMap em(p);
     // Robot 0's a -> b (its own link) and a -> c, c learned by robot 1: each
     // 1 m and 0.2 rad too far apart.
-    const std::uint32_t a = add(em, 0, 0, 0), b = add(em, 0, 2, 0.2), c = add(em, 2, 0, 0.2);
-    em.experience(b).id = GlobalId{0, 1};
-    em.experience(c).id = GlobalId{1, 0};
+    const std::uint32_t a = add(em, 0, 0, 0), b = add_of(em, 0, 1, 0, 2, 0.2), c = add_of(em, 1, 0, 2, 0, 0.2);
     em.add_link(GlobalId{0, 0}, a, b, LinkGeometry{1.0, kPi / 2, 0.0}, 1.0);
     em.add_link(GlobalId{0, 1}, a, c, LinkGeometry{1.0, 0.0, 0.0}, 1.0);
     em.relax(1);
@@ -73,13 +82,6 @@ TEST(ExperienceMap, ALinkBetweenTwoRobotsExperiencesCorrectsAtThePeerRate) {
     EXPECT_NEAR(em.experience(a).x, ex, 1e-12);
     EXPECT_NEAR(em.experience(a).y, 0.5 + ey, 1e-12);
     EXPECT_NEAR(em.experience(a).th, 0.1 + 0.01, 1e-12);
-}
-
-// Robot `robot`'s experience at (x, y, th), numbered `seq`.
-std::uint32_t add_of(ExperienceMap& em, std::uint16_t robot, std::uint32_t seq, double x, double y, double th) {
-    const std::uint32_t i = add(em, x, y, th);
-    em.experience(i).id = GlobalId{robot, seq};
-    return i;
 }
 
 // A join: the zero-length, zero-time link of a merge (eq. 3.23).

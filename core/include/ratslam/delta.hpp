@@ -100,11 +100,8 @@ enum class ApplyStatus {
 // more. A link to an experience that has no link yet (one just applied from a
 // delta) places that experience where the link says, relative to `from`: the
 // origin's pose at creation means little once two maps are relaxed apart.
-// Lookups by GlobalId are linear in the map (off the per-frame path).
+// Lookups by GlobalId take constant time (IdIndex).
 ApplyStatus apply_delta(SharedMap& map, const Delta& d, const MergeTransform& t);
-
-// Index of the experience with this id, or kNone (linear).
-std::uint32_t find_experience(const ExperienceMap& map, GlobalId id);
 
 // An order-independent digest of a structure: the ids of its experiences, the
 // pairs of experiences its links join (a pair once, whichever robot's link

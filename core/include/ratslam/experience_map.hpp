@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "ratslam/id_index.hpp"
 #include "ratslam/ids.hpp"
 #include "ratslam/params.hpp"
 #include "ratslam/pose_cells.hpp"
@@ -60,6 +61,12 @@ public:
     std::uint32_t add_link(GlobalId id, std::uint32_t from, std::uint32_t to, LinkGeometry g, double dt);
     // True when a link from -> to (either direction) exists already.
     bool linked(std::uint32_t a, std::uint32_t b) const;
+    // An experience's or link's index by its GlobalId, or kNone (constant
+    // time: IdIndex). Ids are fixed once added, but for rename_link.
+    std::uint32_t find_experience(GlobalId id) const;
+    std::uint32_t find_link(GlobalId id) const;
+    // Gives link i a new id (a fleet robot renumbers its joins as its own).
+    void rename_link(std::uint32_t i, GlobalId id);
 
     // Places. A merge joins two robots' experiences of one place by a link of
     // zero length and time (eq. 3.23): the experiences joins connect are one
@@ -150,6 +157,7 @@ private:
     // place_[i]: the place of experience i; next_in_place_[i]: the next
     // experience of that place (kNone ends the list). Sized with the arena.
     std::vector<std::uint32_t> place_, next_in_place_;
+    IdIndex experience_index_, link_index_;
 };
 
 double wrap_angle(double a);  // to (-pi, pi]

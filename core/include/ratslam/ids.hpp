@@ -17,4 +17,17 @@ struct GlobalId {
 
 inline constexpr std::uint32_t kNone = 0xFFFFFFFFu;
 
+// A GlobalId as one 64-bit number (robot in the high half).
+inline std::uint64_t id_key(GlobalId id) { return (std::uint64_t{id.robot} << 32) | id.seq; }
+
+// splitmix64's finaliser: every input bit changes about half the output
+// bits, so it hashes (IdIndex) and sums into a fair order-independent set
+// digest (structure_digest).
+inline std::uint64_t mix64(std::uint64_t x) {
+    x += 0x9E3779B97F4A7C15ull;
+    x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+    x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+    return x ^ (x >> 31);
+}
+
 }  // namespace ratslam

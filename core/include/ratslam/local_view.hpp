@@ -12,6 +12,7 @@
 #include <memory>
 #include <vector>
 
+#include "ratslam/id_index.hpp"
 #include "ratslam/ids.hpp"
 #include "ratslam/image.hpp"
 #include "ratslam/params.hpp"
@@ -49,10 +50,10 @@ public:
 
     // Appends a template; returns its index, or kNone when the arena is full.
     std::uint32_t add(GlobalId id, const std::uint8_t* pixels, const Info& info);
-    // Index of a template by its global identity, or kNone (linear search:
-    // used off the per-frame path, by merging and tests).
+    // Index of a template by its global identity, or kNone (constant time:
+    // IdIndex). A template's id is fixed once it is added.
     std::uint32_t find(GlobalId id) const;
-    void clear() { size_ = 0; }
+    void clear();
 
 private:
     std::uint32_t capacity_;
@@ -60,6 +61,7 @@ private:
     std::uint32_t size_ = 0;
     std::vector<std::uint8_t> pixels_;
     std::vector<Info> info_;
+    IdIndex index_;
 };
 
 struct ViewMatch {
