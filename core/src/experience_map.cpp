@@ -134,26 +134,31 @@ void ExperienceMap::unite_places(std::uint32_t a, std::uint32_t b) {
     for (std::uint32_t m = gone; m != kNone; m = next_in_place_[m]) place_[m] = keep;
 }
 
+template <class Visit>
+void ExperienceMap::for_each_link_between(std::uint32_t p, std::uint32_t q, Visit visit) {
+    // Every link between places p and q leaves a member of p towards q or
+    // enters one from q; one within p (p == q) is met both ways, so it is
+    // taken leaving only. Joins are not links between places.
+    for (std::uint32_t m = p; m != kNone; m = next_in_place_[m]) {
+        for (std::uint32_t i = experiences_[m].first_out; i != kNone; i = links_[i].next_out) {
+            const Link& o = links_[i];
+            if (place_[o.to] == q && !is_join(o, experiences_[o.from], experiences_[o.to])) visit(links_[i]);
+        }
+        if (p == q) continue;
+        for (std::uint32_t i = experiences_[m].first_in; i != kNone; i = links_[i].next_in) {
+            const Link& o = links_[i];
+            if (place_[o.from] == q && !is_join(o, experiences_[o.from], experiences_[o.to])) visit(links_[i]);
+        }
+    }
+}
+
 void ExperienceMap::count_parallel(std::uint32_t link) {
     const Link& l = links_[link];
     if (is_join(l, experiences_[l.from], experiences_[l.to])) return;
     const std::uint32_t p = place_[l.from], q = place_[l.to];
-    // Every link between p and q leaves a member of p towards q or enters one
-    // from q; one within p (p == q) would be met both ways, so only outgoing.
-    auto between = [&](std::uint32_t i, bool outgoing) {
-        const Link& o = links_[i];
-        if (is_join(o, experiences_[o.from], experiences_[o.to])) return false;
-        return outgoing ? place_[o.to] == q : (p != q && place_[o.from] == q);
-    };
     std::uint32_t n = 0;
-    for (int pass = 0; pass < 2; ++pass) {  // count, then set the count
-        for (std::uint32_t m = p; m != kNone; m = next_in_place_[m]) {
-            for (std::uint32_t i = experiences_[m].first_out; i != kNone; i = links_[i].next_out)
-                if (between(i, true)) pass == 0 ? void(++n) : void(links_[i].parallel = n);
-            for (std::uint32_t i = experiences_[m].first_in; i != kNone; i = links_[i].next_in)
-                if (between(i, false)) pass == 0 ? void(++n) : void(links_[i].parallel = n);
-        }
-    }
+    for_each_link_between(p, q, [&n](Link&) { ++n; });
+    for_each_link_between(p, q, [n](Link& o) { o.parallel = n; });
 }
 
 bool ExperienceMap::linked(std::uint32_t a, std::uint32_t b) const {

@@ -141,6 +141,8 @@ private:
     // links between place(l.from) and place(l.to) (setting each one's n).
     void unite_places(std::uint32_t a, std::uint32_t b);
     void count_parallel(std::uint32_t link);
+    template <class Visit>
+    void for_each_link_between(std::uint32_t p, std::uint32_t q, Visit visit);
 
     ExperienceMapParams p_;
     std::vector<Experience> experiences_;
