@@ -343,6 +343,48 @@ bool read_map_info(const std::uint8_t* data, std::size_t size, MapInfo& info, st
     return true;
 }
 
+namespace {
+
+// The lists a map file stores (each experience's outgoing and incoming
+// links, each template's experiences) must hold every entry once, in the
+// right list: a list that loops, or skips or repeats an entry, would make a
+// walk of it (linked(), the template lists) never end or miss links.
+bool lists_consistent(const std::vector<TemplateStore::Info>& infos, const std::vector<Experience>& exps,
+                      const std::vector<Link>& links, std::string& error) {
+    std::vector<std::uint8_t> seen_out(links.size(), 0), seen_in(links.size(), 0), seen_exp(exps.size(), 0);
+    for (std::uint32_t i = 0; i < exps.size(); ++i) {
+        for (std::uint32_t l = exps[i].first_out; l != kNone; l = links[l].next_out)
+            if (links[l].from != i || seen_out[l]++ != 0) {
+                error = "corrupted map file: experience " + std::to_string(i) + "'s outgoing links";
+                return false;
+            }
+        for (std::uint32_t l = exps[i].first_in; l != kNone; l = links[l].next_in)
+            if (links[l].to != i || seen_in[l]++ != 0) {
+                error = "corrupted map file: experience " + std::to_string(i) + "'s incoming links";
+                return false;
+            }
+    }
+    for (std::uint32_t l = 0; l < links.size(); ++l)
+        if (seen_out[l] == 0 || seen_in[l] == 0) {
+            error = "corrupted map file: link " + std::to_string(l) + " is on no list";
+            return false;
+        }
+    for (std::uint32_t t = 0; t < infos.size(); ++t)
+        for (std::uint32_t e = infos[t].first_experience; e != kNone; e = exps[e].next_same_template)
+            if (exps[e].template_index != t || seen_exp[e]++ != 0) {
+                error = "corrupted map file: template " + std::to_string(t) + "'s experiences";
+                return false;
+            }
+    for (std::uint32_t e = 0; e < exps.size(); ++e)
+        if (seen_exp[e] == 0) {
+            error = "corrupted map file: experience " + std::to_string(e) + " is on no template's list";
+            return false;
+        }
+    return true;
+}
+
+}  // namespace
+
 bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int image_width, int image_height,
                 std::string& error) {
     Reader r(nullptr, 0);
@@ -443,6 +485,7 @@ bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int im
             error = "corrupted map file: a template refers outside the map";
             return false;
         }
+    if (r.ok() && !lists_consistent(infos, exps, links, error)) return false;
     Robot::State s;
     s.pose.experience = r.u32();
     s.pose.dx = r.f64();

@@ -319,6 +319,39 @@ TEST(MapFile, ResumingOverTheRelaxationBudgetContinuesTheSweepExactly) {
     EXPECT_EQ(encode_map(resumed->robot(), world.width, world.height), uninterrupted);
 }
 
+TEST(MapFile, RefusesLinkAndTemplateListsThatLoopOrMissAnEntry) {
+    LoopWorld world;
+    const Params p = LoopWorld::params();
+    Engine source(p, 1, world.width, world.height);
+    for (int i = 0; i < 60; ++i) {
+        const Image img = world.frame(i);
+        const Odometry odo = world.odometry();
+        source.process(img.view(), i * world.dt, &odo);
+    }
+    ASSERT_GE(source.map().experiences().link_count(), 3u);
+    Engine target(p, 1, world.width, world.height);
+    const std::vector<std::uint8_t> before = encode_map(target.robot(), world.width, world.height);
+    std::string error;
+    // Each corruption is written with a valid checksum (the encoder writes
+    // the lists as they are), so only the list check can refuse it.
+    auto refused = [&](auto corrupt, const char* what) {
+        Engine copy(p, 1, world.width, world.height);
+        copy.map() = source.map();
+        corrupt(copy.map().experiences());
+        const std::vector<std::uint8_t> bad = encode_map(copy.robot(), world.width, world.height);
+        EXPECT_FALSE(decode_map(bad.data(), bad.size(), target.robot(), world.width, world.height, error)) << what;
+        EXPECT_NE(error.find(what), std::string::npos) << error;
+        EXPECT_EQ(encode_map(target.robot(), world.width, world.height), before) << "changed by a refused file";
+    };
+    refused([](ExperienceMap& em) { em.link(1).next_out = 1; }, "outgoing links");  // a loop
+    refused([](ExperienceMap& em) { em.experience(em.link(0).to).first_in = kNone; }, "is on no list");
+    refused([](ExperienceMap& em) { em.link(0).next_in = 0; }, "incoming links");
+    refused([](ExperienceMap& em) { em.experience(2).next_same_template = 2; }, "experiences");
+    // The untouched map still loads.
+    const std::vector<std::uint8_t> good = encode_map(source.robot(), world.width, world.height);
+    EXPECT_TRUE(decode_map(good.data(), good.size(), target.robot(), world.width, world.height, error)) << error;
+}
+
 TEST(MapFile, RefusesTruncatedCorruptedAndMismatchedFiles) {
     LoopWorld world;
     const std::vector<std::uint8_t> good = run_and_encode(world, 60, -1, nullptr);
