@@ -10,6 +10,7 @@
 #include "bench_world.hpp"
 #include "ratslam/delta.hpp"
 #include "ratslam/engine.hpp"
+#include "ratslam/merge.hpp"
 
 namespace ratslam::bench {
 namespace {
@@ -131,9 +132,9 @@ BENCHMARK(BM_PoseCells_Best)->Unit(benchmark::kMicrosecond);
 // A map like a car's after two laps of a 500-experience loop: 1000
 // experiences on a chain (999 links) whose dead-reckoned positions drifted,
 // plus a loop closure from every 5th experience of the second lap to its
-// twin on the first (100 links): 1099 links.
-std::unique_ptr<ExperienceMap> two_lap_map(const ExperienceMapParams& params) {
-    auto map = std::make_unique<ExperienceMap>(params);
+// twin on the first (100 links): 1099 links. Built into `map`, cleared first.
+void build_two_lap_map(ExperienceMap& map) {
+    map.clear();
     constexpr int kLap = 500, kCount = 1000;
     constexpr double kRadius = 400.0, kTwoPi = 6.28318530717958647692;
     Rng rng(99);
@@ -155,7 +156,7 @@ std::unique_ptr<ExperienceMap> two_lap_map(const ExperienceMapParams& params) {
         e.th = wrap_angle(th + drift);
         e.template_index = static_cast<std::uint32_t>(k % kLap);
         e.t_created = k * kDt;
-        map->add_experience(e);
+        map.add_experience(e);
     }
     std::uint32_t link = 0;
     auto add = [&](int from, int to) {
@@ -165,10 +166,15 @@ std::unique_ptr<ExperienceMap> two_lap_map(const ExperienceMapParams& params) {
         LinkGeometry g = ExperienceMap::geometry(fx, fy, fth, tx, ty, tth);
         g.d *= 1.0 + 0.05 * (rng.uniform() - 0.5);  // odometry noise
         g.heading += 0.01 * (rng.uniform() - 0.5);
-        map->add_link(GlobalId{0, link++}, static_cast<std::uint32_t>(from), static_cast<std::uint32_t>(to), g, 1.0);
+        map.add_link(GlobalId{0, link++}, static_cast<std::uint32_t>(from), static_cast<std::uint32_t>(to), g, 1.0);
     };
     for (int k = 0; k + 1 < kCount; ++k) add(k, k + 1);
     for (int k = kLap; k < kCount; k += 5) add(k, k - kLap);
+}
+
+std::unique_ptr<ExperienceMap> two_lap_map(const ExperienceMapParams& params) {
+    auto map = std::make_unique<ExperienceMap>(params);
+    build_two_lap_map(*map);
     return map;
 }
 
@@ -177,9 +183,12 @@ std::unique_ptr<ExperienceMap> two_lap_map(const ExperienceMapParams& params) {
 // is 1, so this measures the rule's cost alone).
 void BM_ExperienceMap_Relax20(benchmark::State& state) {
     auto map = two_lap_map(st_lucia_params().em);
-    const auto parallel = state.range(0) == 0 ? ExperienceMap::ParallelLinks::Each : ExperienceMap::ParallelLinks::Shared;
+    const std::vector<std::uint32_t> parallel = parallel_link_counts(*map);
     for (auto _ : state) {
-        map->relax(20, parallel);
+        if (state.range(0) == 0)
+            map->relax(20);
+        else
+            map->relax_shared(20, parallel);
         benchmark::ClobberMemory();
     }
     state.counters["experiences"] = map->size();
@@ -188,15 +197,24 @@ void BM_ExperienceMap_Relax20(benchmark::State& state) {
 }
 BENCHMARK(BM_ExperienceMap_Relax20)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
-// Building that map: 1000 experiences and 1099 links, each add_link keeping
-// the places and parallel-link counts (plus the arenas' allocation).
+// Building that map into arenas made once: 1000 add_experience and 1099
+// add_link calls. (Making the arenas each time measured the allocator
+// instead: 0.3 to 43 ms a map, as page faults came and went.)
 void BM_ExperienceMap_BuildTwoLapMap(benchmark::State& state) {
+    ExperienceMap map(st_lucia_params().em);
     for (auto _ : state) {
-        auto map = two_lap_map(st_lucia_params().em);
-        benchmark::DoNotOptimize(map->link(0).parallel);
+        build_two_lap_map(map);
+        benchmark::DoNotOptimize(map.link(0).d);
     }
 }
 BENCHMARK(BM_ExperienceMap_BuildTwoLapMap)->Unit(benchmark::kMicrosecond);
+
+// The offline merge's count of parallel links, once per merge, on that map.
+void BM_ParallelLinkCounts(benchmark::State& state) {
+    auto map = two_lap_map(st_lucia_params().em);
+    for (auto _ : state) benchmark::DoNotOptimize(parallel_link_counts(*map));
+}
+BENCHMARK(BM_ParallelLinkCounts)->Unit(benchmark::kMicrosecond);
 
 // VisualOdometry::process: two column profiles (280x160 and 280x165 pixels)
 // and two profile comparisons over +-40 columns.

@@ -70,7 +70,7 @@ bool merge_offline(Robot& base, const Robot& other, const Params& params, const 
                     report.result, error))
         return false;
     report.joins = 1 + add_consistent_joins(a, candidates, run, m, report.result);
-    a.experiences().relax(relax_loops, ExperienceMap::ParallelLinks::Shared);
+    a.experiences().relax_shared(relax_loops, parallel_link_counts(a.experiences()));
     report.merged = true;
     report.templates = a.templates().size();
     report.experiences = a.experiences().size();

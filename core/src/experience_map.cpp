@@ -26,8 +26,6 @@ ExperienceMap::ExperienceMap(const ExperienceMapParams& params)
       prev_(params.exp_max_experiences),
       heap_(params.exp_max_experiences),
       heap_pos_(params.exp_max_experiences),
-      place_(params.exp_max_experiences),
-      next_in_place_(params.exp_max_experiences),
       experience_index_(params.exp_max_experiences),
       link_index_(params.exp_max_links) {}
 
@@ -64,8 +62,6 @@ std::uint32_t ExperienceMap::add_experience(const Experience& e) {
     experiences_[count_].first_out = kNone;
     experiences_[count_].first_in = kNone;
     experiences_[count_].next_same_template = kNone;
-    place_[count_] = static_cast<std::uint32_t>(count_);
-    next_in_place_[count_] = kNone;
     experience_index_.insert(e.id, static_cast<std::uint32_t>(count_));
     return static_cast<std::uint32_t>(count_++);
 }
@@ -97,18 +93,6 @@ std::uint32_t ExperienceMap::add_link(GlobalId id, std::uint32_t from, std::uint
     l.next_in = experiences_[to].first_in;
     experiences_[to].first_in = index;
     link_index_.insert(id, index);
-    l.parallel = 1;
-    if (!is_join(l, experiences_[from], experiences_[to])) {
-        count_parallel(index);
-        return index;
-    }
-    if (place_[from] == place_[to]) return index;
-    unite_places(from, to);
-    // The united place's links may now run parallel to others: recount them.
-    for (std::uint32_t m = place_[from]; m != kNone; m = next_in_place_[m]) {
-        for (std::uint32_t i = experiences_[m].first_out; i != kNone; i = links_[i].next_out) count_parallel(i);
-        for (std::uint32_t i = experiences_[m].first_in; i != kNone; i = links_[i].next_in) count_parallel(i);
-    }
     return index;
 }
 
@@ -126,41 +110,6 @@ void ExperienceMap::rename_link(std::uint32_t i, GlobalId id) {
     link_index_.insert(id, i);
 }
 
-void ExperienceMap::unite_places(std::uint32_t a, std::uint32_t b) {
-    const std::uint32_t keep = place_[a], gone = place_[b];
-    std::uint32_t tail = keep;
-    while (next_in_place_[tail] != kNone) tail = next_in_place_[tail];
-    next_in_place_[tail] = gone;
-    for (std::uint32_t m = gone; m != kNone; m = next_in_place_[m]) place_[m] = keep;
-}
-
-template <class Visit>
-void ExperienceMap::for_each_link_between(std::uint32_t p, std::uint32_t q, Visit visit) {
-    // Every link between places p and q leaves a member of p towards q or
-    // enters one from q; one within p (p == q) is met both ways, so it is
-    // taken leaving only. Joins are not links between places.
-    for (std::uint32_t m = p; m != kNone; m = next_in_place_[m]) {
-        for (std::uint32_t i = experiences_[m].first_out; i != kNone; i = links_[i].next_out) {
-            const Link& o = links_[i];
-            if (place_[o.to] == q && !is_join(o, experiences_[o.from], experiences_[o.to])) visit(links_[i]);
-        }
-        if (p == q) continue;
-        for (std::uint32_t i = experiences_[m].first_in; i != kNone; i = links_[i].next_in) {
-            const Link& o = links_[i];
-            if (place_[o.from] == q && !is_join(o, experiences_[o.from], experiences_[o.to])) visit(links_[i]);
-        }
-    }
-}
-
-void ExperienceMap::count_parallel(std::uint32_t link) {
-    const Link& l = links_[link];
-    if (is_join(l, experiences_[l.from], experiences_[l.to])) return;
-    const std::uint32_t p = place_[l.from], q = place_[l.to];
-    std::uint32_t n = 0;
-    for_each_link_between(p, q, [&n](Link&) { ++n; });
-    for_each_link_between(p, q, [n](Link& o) { o.parallel = n; });
-}
-
 bool ExperienceMap::linked(std::uint32_t a, std::uint32_t b) const {
     for (std::uint32_t l = experiences_[a].first_out; l != kNone; l = links_[l].next_out)
         if (links_[l].to == b) return true;
@@ -169,13 +118,13 @@ bool ExperienceMap::linked(std::uint32_t a, std::uint32_t b) const {
     return false;
 }
 
-template <bool kMeasure, bool kShared>
-double ExperienceMap::relax_link(std::size_t i) {
+template <bool kMeasure>
+double ExperienceMap::relax_link(std::size_t i, std::uint32_t share) {
     const Link& l = links_[i];
     Experience& a = experiences_[l.from];
     Experience& b = experiences_[l.to];
     double k = a.id.robot == b.id.robot ? p_.exp_correction : p_.exp_peer_correction;
-    if constexpr (kShared) k /= l.parallel;
+    if (share != 1) k /= share;
     // Where the link says `b` should be, seen from `a`.
     const double lx = a.x + l.d * std::cos(a.th + l.heading);
     const double ly = a.y + l.d * std::sin(a.th + l.heading);
@@ -191,11 +140,18 @@ double ExperienceMap::relax_link(std::size_t i) {
     return kMeasure ? ex * ex + ey * ey + eth * eth : 0.0;
 }
 
-std::uint64_t ExperienceMap::relax(int loops, ParallelLinks parallel) {
+std::uint64_t ExperienceMap::relax(int loops) {
     unsettle();  // a frame's relaxation is not measured
     for (int pass = 0; pass < loops; ++pass)
+        for (std::size_t i = 0; i < link_count_; ++i) relax_link<false>(i);
+    return static_cast<std::uint64_t>(std::max(loops, 0)) * link_count_;
+}
+
+std::uint64_t ExperienceMap::relax_shared(int loops, const std::vector<std::uint32_t>& parallel) {
+    unsettle();
+    for (int pass = 0; pass < loops; ++pass)
         for (std::size_t i = 0; i < link_count_; ++i)
-            parallel == ParallelLinks::Shared ? relax_link<false, true>(i) : relax_link<false, false>(i);
+            relax_link<false>(i, i < parallel.size() ? std::max<std::uint32_t>(parallel[i], 1) : 1);
     return static_cast<std::uint64_t>(std::max(loops, 0)) * link_count_;
 }
 

@@ -534,8 +534,8 @@ bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int im
         map.templates().add(infos[i].id, pixels.data() + static_cast<std::size_t>(i) * cells, infos[i]);
     ExperienceMap& em = map.experiences();
     for (const Experience& e : exps) em.experience(em.add_experience(e)).next_same_template = e.next_same_template;
-    // add_link threads the link lists (and counts parallel links on them) in
-    // its own order; the stored order is restored once all are in.
+    // add_link threads the link lists in its own order; the stored order is
+    // restored once all are in.
     for (const Link& l : links) em.add_link(l.id, l.from, l.to, LinkGeometry{l.d, l.heading, l.facing}, l.dt);
     for (std::uint32_t i = 0; i < h.links; ++i) {
         em.link(i).next_out = links[i].next_out;

@@ -433,4 +433,34 @@ bool move_robot(const Robot& from, Robot& to, const MergeTransform& t, const Mer
     return true;
 }
 
+bool is_join(const ExperienceMap& map, const Link& l) {
+    return l.d == 0.0 && l.dt == 0.0 && map.experience(l.from).id.robot != map.experience(l.to).id.robot;
+}
+
+std::vector<std::uint32_t> parallel_link_counts(const ExperienceMap& map) {
+    // Places by union-find over the joins (path halving), then each link's
+    // two places as an unordered pair, counted.
+    std::vector<std::uint32_t> place(map.size());
+    for (std::uint32_t i = 0; i < map.size(); ++i) place[i] = i;
+    auto find = [&place](std::uint32_t i) {
+        while (place[i] != i) i = place[i] = place[place[i]];
+        return i;
+    };
+    for (std::uint32_t i = 0; i < map.link_count(); ++i) {
+        const Link& l = map.link(i);
+        if (is_join(map, l)) place[find(l.from)] = find(l.to);
+    }
+    auto pair_key = [&find](const Link& l) {
+        const std::uint64_t p = find(l.from), q = find(l.to);
+        return p < q ? p << 32 | q : q << 32 | p;
+    };
+    std::unordered_map<std::uint64_t, std::uint32_t> between;
+    for (std::uint32_t i = 0; i < map.link_count(); ++i)
+        if (!is_join(map, map.link(i))) ++between[pair_key(map.link(i))];
+    std::vector<std::uint32_t> counts(map.link_count(), 1);
+    for (std::uint32_t i = 0; i < map.link_count(); ++i)
+        if (!is_join(map, map.link(i))) counts[i] = between[pair_key(map.link(i))];
+    return counts;
+}
+
 }  // namespace ratslam

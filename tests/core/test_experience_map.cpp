@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "ratslam/experience_map.hpp"
+#include "ratslam/merge.hpp"
 
 namespace ratslam {
 namespace {
@@ -100,7 +101,6 @@ struct TwoParallelSteps {
         b0 = add_of(em, 1, 0, 0, 0, 0);
         b1 = add_of(em, 1, 1, 2, 0, 0);
         la = em.add_link(GlobalId{0, 0}, a0, a1, LinkGeometry{1.0, 0.0, 0.0}, 1.0);
-        EXPECT_EQ(em.link(la).parallel, 1u);  // no join yet: two places of their own
         j0 = join(em, a0, b0);
         j1 = join(em, b1, a1);
         lb = em.add_link(GlobalId{1, 0}, b0, b1, LinkGeometry{1.0, 0.0, 0.0}, 1.0);
@@ -114,23 +114,24 @@ ExperienceMapParams half_rates() {
     return p;
 }
 
-TEST(ExperienceMap, TwoRobotsLinksBetweenTheSamePlacesAreCountedAsParallel) {
+TEST(ParallelLinks, TwoRobotsLinksBetweenTheSamePlacesAreCountedAsParallel) {
     ExperienceMap em(half_rates());
     const TwoParallelSteps s(em);
-    EXPECT_EQ(em.place(s.a0), em.place(s.b0));
-    EXPECT_EQ(em.place(s.a1), em.place(s.b1));
-    EXPECT_NE(em.place(s.a0), em.place(s.a1));
-    EXPECT_EQ(em.link(s.la).parallel, 2u);
-    EXPECT_EQ(em.link(s.lb).parallel, 2u);
-    EXPECT_EQ(em.link(s.j0).parallel, 1u);  // joins are not counted, nor divided
-    EXPECT_EQ(em.link(s.j1).parallel, 1u);
+    const std::vector<std::uint32_t> n = parallel_link_counts(em);
+    ASSERT_EQ(n.size(), 4u);
+    EXPECT_EQ(n[s.la], 2u);
+    EXPECT_EQ(n[s.lb], 2u);
+    EXPECT_EQ(n[s.j0], 1u);  // joins are not counted, nor divided
+    EXPECT_EQ(n[s.j1], 1u);
+    EXPECT_TRUE(is_join(em, em.link(s.j0)));
+    EXPECT_FALSE(is_join(em, em.link(s.la)));
 }
 
-TEST(ExperienceMap, SharedRelaxationDividesAParallelLinksCorrectionAndEachDoesNot) {
+TEST(ParallelLinks, SharedRelaxationDividesAParallelLinksCorrectionAndEachDoesNot) {
     // One pass, link by link (every rate 0.5; a parallel step's 0.25 shared).
     ExperienceMap shared(half_rates());
     const TwoParallelSteps s(shared);
-    shared.relax(1, ExperienceMap::ParallelLinks::Shared);
+    EXPECT_EQ(shared.relax_shared(1, parallel_link_counts(shared)), 4u);
     // a0->a1: 1 m off, a quarter each: a0 0.25, a1 1.75. Join a0-b0, 0.25
     // apart, undivided: both 0.125. Join b1-a1: 0.25 apart: both 1.875.
     // b0->b1: 0.75 m off, a quarter each: b0 0.3125, b1 1.6875.
@@ -149,7 +150,7 @@ TEST(ExperienceMap, SharedRelaxationDividesAParallelLinksCorrectionAndEachDoesNo
     EXPECT_NEAR(each.experience(e.b1).x, 1.5, 1e-12);
 }
 
-TEST(ExperienceMap, ParallelLinksAreCountedAcrossEveryJoinedRobotAndNeverInOneRobotsMap) {
+TEST(ParallelLinks, AreCountedAcrossEveryJoinedRobotAndNeverInOneRobotsMap) {
     ExperienceMap em(params());
     // One robot: a triangle and a closure back onto the start; each pair of
     // experiences is linked once, so every link counts 1.
@@ -157,11 +158,14 @@ TEST(ExperienceMap, ParallelLinksAreCountedAcrossEveryJoinedRobotAndNeverInOneRo
     em.add_link(GlobalId{0, 0}, s0, s1, LinkGeometry{1.0, 0.0, 0.0}, 1.0);
     em.add_link(GlobalId{0, 1}, s1, s2, LinkGeometry{1.0, 1.5, 0.0}, 1.0);
     em.add_link(GlobalId{0, 2}, s2, s0, LinkGeometry{1.4, -2.3, 0.0}, 1.0);
-    // A zero-length link of one robot's own is a closure, not a join.
+    // A zero-length link of one robot's own is a closure, not a join: s3
+    // stays a place of its own, so s1 -> s3 is not parallel to s1 -> s0.
     const std::uint32_t s3 = add_of(em, 0, 3, 0, 0, 0);
     em.add_link(GlobalId{0, 3}, s3, s0, LinkGeometry{}, 0.0);
-    EXPECT_NE(em.place(s0), em.place(s3));
-    for (std::uint32_t i = 0; i < em.link_count(); ++i) EXPECT_EQ(em.link(i).parallel, 1u) << "link " << i;
+    em.add_link(GlobalId{0, 4}, s1, s3, LinkGeometry{1.0, 3.14, 0.0}, 1.0);
+    EXPECT_FALSE(is_join(em, em.link(3)));
+    std::vector<std::uint32_t> n = parallel_link_counts(em);
+    for (std::uint32_t i = 0; i < em.link_count(); ++i) EXPECT_EQ(n[i], 1u) << "link " << i;
     // Three robots 1..3 each drive from place P to place Q; P's three
     // experiences are joined in a chain, Q's two of them at first.
     std::uint32_t p[3], q[3], l[3];
@@ -173,18 +177,21 @@ TEST(ExperienceMap, ParallelLinksAreCountedAcrossEveryJoinedRobotAndNeverInOneRo
     join(em, p[0], p[1]);
     join(em, p[2], p[1]);
     join(em, q[0], q[1]);
-    EXPECT_EQ(em.link(l[0]).parallel, 2u);
-    EXPECT_EQ(em.link(l[1]).parallel, 2u);
-    EXPECT_EQ(em.link(l[2]).parallel, 1u);  // robot 3's Q is not joined yet
+    n = parallel_link_counts(em);
+    EXPECT_EQ(n[l[0]], 2u);
+    EXPECT_EQ(n[l[1]], 2u);
+    EXPECT_EQ(n[l[2]], 1u);  // robot 3's Q is not joined yet
     join(em, q[1], q[2]);
-    for (std::uint32_t r = 0; r < 3; ++r) EXPECT_EQ(em.link(l[r]).parallel, 3u) << "robot " << r + 1;
+    n = parallel_link_counts(em);
+    for (std::uint32_t r = 0; r < 3; ++r) EXPECT_EQ(n[l[r]], 3u) << "robot " << r + 1;
     // A link back from Q to P (robot 1 turning round) runs between the same
     // two places: it counts too, whichever way it points.
     const std::uint32_t back = em.add_link(GlobalId{1, 1}, q[0], p[0], LinkGeometry{1.0, 3.14, 3.14}, 1.0);
-    EXPECT_EQ(em.link(back).parallel, 4u);
-    EXPECT_EQ(em.link(l[2]).parallel, 4u);
+    n = parallel_link_counts(em);
+    EXPECT_EQ(n[back], 4u);
+    EXPECT_EQ(n[l[2]], 4u);
     // The single robot's links are untouched by the others' joins.
-    for (std::uint32_t i = 0; i < 4; ++i) EXPECT_EQ(em.link(i).parallel, 1u) << "link " << i;
+    for (std::uint32_t i = 0; i < 5; ++i) EXPECT_EQ(n[i], 1u) << "link " << i;
 }
 
 TEST(ExperienceMap, RelaxationClosesASquareLoopDrivenWithDrift) {

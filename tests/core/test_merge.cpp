@@ -375,17 +375,16 @@ TEST(Merge, TwinsJoinedAlongTheOverlapMakeParallelLinksAndAMapFileKeepsTheirCoun
         << error;
     // The merge joins the match only (place 20): no two links share places.
     ExperienceMap& em = ab.experiences();
-    for (std::uint32_t i = 0; i < em.link_count(); ++i) EXPECT_EQ(em.link(i).parallel, 1u) << "link " << i;
+    std::vector<std::uint32_t> counts = parallel_link_counts(em);
+    ASSERT_EQ(counts.size(), em.link_count());
+    for (std::uint32_t i = 0; i < em.link_count(); ++i) EXPECT_EQ(counts[i], 1u) << "link " << i;
     // Joining the other shared places too (as add_consistent_joins does) makes
     // each step of places 20..29 two links, A's and B's.
     for (std::uint32_t j = 1; j < 10; ++j)
         ASSERT_NE(em.add_link(GlobalId{kMergeRobot, 100 + j}, res.experience_map[j], 20 + j, LinkGeometry{}, 0.0), kNone);
-    std::vector<std::uint32_t> counts(em.link_count());
+    counts = parallel_link_counts(em);
     std::uint32_t doubled = 0;
-    for (std::uint32_t i = 0; i < em.link_count(); ++i) {
-        counts[i] = em.link(i).parallel;
-        doubled += counts[i] == 2 ? 1u : 0u;
-    }
+    for (std::uint32_t i = 0; i < em.link_count(); ++i) doubled += counts[i] == 2 ? 1u : 0u;
     EXPECT_EQ(doubled, 18u);  // A's 20->21 .. 28->29 and B's 0->1 .. 8->9
     // The counts are derived, not stored: a robot that loads the map has them.
     Engine robot(r.params, 0, r.world.width, r.world.height);
@@ -395,7 +394,7 @@ TEST(Merge, TwinsJoinedAlongTheOverlapMakeParallelLinksAndAMapFileKeepsTheirCoun
     ASSERT_TRUE(decode_map(file.data(), file.size(), loaded.robot(), r.world.width, r.world.height, error)) << error;
     const ExperienceMap& back = loaded.map().experiences();
     ASSERT_EQ(back.link_count(), em.link_count());
-    for (std::uint32_t i = 0; i < back.link_count(); ++i) EXPECT_EQ(back.link(i).parallel, counts[i]) << "link " << i;
+    EXPECT_EQ(parallel_link_counts(back), counts);
     EXPECT_EQ(encode_map(loaded.robot(), r.world.width, r.world.height), file);
 }
 

@@ -31,9 +31,6 @@ struct Link {
     double facing = 0.0;   // to.th - from.th
     double dt = 0.0;       // travel time between them
     std::uint32_t next_out = kNone, next_in = kNone;
-    // How many links (this one included) run between the same two places;
-    // ParallelLinks::Shared relaxation divides its correction by it.
-    std::uint32_t parallel = 1;
 };
 
 // Relative motion from one pose to another expressed as a link's geometry.
@@ -68,37 +65,16 @@ public:
     // Gives link i a new id (a fleet robot renumbers its joins as its own).
     void rename_link(std::uint32_t i, GlobalId id);
 
-    // Places. A merge joins two robots' experiences of one place by a link of
-    // zero length and time (eq. 3.23): the experiences joins connect are one
-    // place. Each experience is a place of its own until a join unites two.
-    // add_link keeps the places and each link's `parallel` count.
-    static bool is_join(const Link& l, const Experience& from, const Experience& to) {
-        return l.d == 0.0 && l.dt == 0.0 && from.id.robot != to.id.robot;
-    }
-    // The place experience i belongs to (an experience index standing for it).
-    std::uint32_t place(std::uint32_t i) const { return place_[i]; }
-
     // Graph relaxation: `loops` passes; in each, every link moves both of its
     // ends towards agreement by exp_correction of the disagreement (position
     // and heading; exp_peer_correction when the ends are two robots'
     // experiences), in place, in link order. Returns the link updates made
     // (loops x links).
-    //
-    // ParallelLinks::Shared (beyond OpenRatSLAM; the offline merge uses it)
-    // divides the correction of a link that is one of n links between the
-    // same two places (joins aside) by n. A single robot links two
-    // experiences once; an offline merge joins every place both robots saw,
-    // so the whole overlap is two chains of links, each step measured by
-    // both robots' odometry. Counted twice, the overlap is twice as stiff as
-    // the rest of a loop: the loop's closure bends the rest to spare it, and
-    // one robot's drift pulls the other's part off its shape (circle: 0.074
-    // m, +31% on the single robot's map, against 0.056 m shared). Without
-    // joins every n is 1 and the two rules are the same. The on-line maps
-    // (a robot, a fleet member) relax each link at its own rate: there a
-    // robot re-localises on its peer's experiences instead of doubling them,
-    // and sharing measured no better (docs/fleet.md).
-    enum class ParallelLinks { Each, Shared };
-    std::uint64_t relax(int loops, ParallelLinks parallel = ParallelLinks::Each);
+    std::uint64_t relax(int loops);
+    // The same with link i's correction divided by parallel[i] (the offline
+    // merge's rule, beyond OpenRatSLAM: see parallel_link_counts in
+    // merge.hpp for why). A link without an entry, or with 0, counts 1.
+    std::uint64_t relax_shared(int loops, const std::vector<std::uint32_t>& parallel);
     // One frame's relaxation, bounded by exp_relax_max_updates: relax(loops)
     // when loops x links is within it; otherwise exactly that many link
     // updates, continuing the cyclic link-order sweep where the previous
@@ -133,16 +109,12 @@ public:
                                  double to_th);
 
 private:
-    template <bool kMeasure, bool kShared = false>
-    double relax_link(std::size_t i);  // returns its squared correction when measuring
+    // Returns its squared correction when measuring; `share` divides the
+    // correction (1: the link's own rate).
+    template <bool kMeasure>
+    double relax_link(std::size_t i, std::uint32_t share = 1);
     void end_pass(double residual);
     void unsettle();
-    // Place bookkeeping for add_link: unite two places, and recount the
-    // links between place(l.from) and place(l.to) (setting each one's n).
-    void unite_places(std::uint32_t a, std::uint32_t b);
-    void count_parallel(std::uint32_t link);
-    template <class Visit>
-    void for_each_link_between(std::uint32_t p, std::uint32_t q, Visit visit);
 
     ExperienceMapParams p_;
     std::vector<Experience> experiences_;
@@ -156,9 +128,6 @@ private:
     // Dijkstra work arrays, sized with the arena.
     std::vector<double> dist_;
     std::vector<std::uint32_t> prev_, heap_, heap_pos_;
-    // place_[i]: the place of experience i; next_in_place_[i]: the next
-    // experience of that place (kNone ends the list). Sized with the arena.
-    std::vector<std::uint32_t> place_, next_in_place_;
     IdIndex experience_index_, link_index_;
 };
 

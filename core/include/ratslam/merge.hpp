@@ -137,6 +137,26 @@ bool merge_into(SharedMap& a, const SharedMap& b, std::uint32_t a_template, std:
                 std::uint32_t b_experience, std::uint32_t a_experience, const MergeTransform& t, MergeResult& out,
                 std::string& error);
 
+// Places and parallel links (beyond the thesis; the offline merge's
+// relaxation, ExperienceMap::relax_shared). A join (eq. 3.23: a link of zero
+// length and time between two robots' experiences) makes its two ends one
+// place; each experience is a place of its own until joined. A robot's own
+// links always take time, so one is never taken for a join.
+bool is_join(const ExperienceMap& map, const Link& l);
+// For each link of `map`, how many links (it included, joins aside) run
+// between the same two places, either way round; 1 for a join. A single
+// robot links two experiences once; an offline merge joins every place both
+// robots saw, so the whole overlap is two chains of links, each step
+// measured by both robots' odometry. Relaxed each at its own rate, the
+// overlap is twice as stiff as the rest of a loop: the loop's closure bends
+// the rest to spare it, and one robot's drift pulls the other's part off
+// its shape (circle: 0.074 m, +31% on the single robot's map, against 0.056
+// m shared). Without joins every count is 1. The on-line maps (a robot, a
+// fleet member) relax each link at its own rate: there a robot re-localises
+// on its peer's experiences instead of doubling them, and sharing measured
+// no better (docs/fleet.md). Allocates; off the per-frame path.
+std::vector<std::uint32_t> parallel_link_counts(const ExperienceMap& map);
+
 // Moves robot B's own state onto the merged map in place (eq. 3.10): its pose
 // cells are rolled by f, its best estimate shifted by f, its current
 // experience and previous template remapped, and its per-template view-cell
