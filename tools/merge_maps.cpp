@@ -70,6 +70,21 @@ bool merge_offline(Robot& base, const Robot& other, const Params& params, const 
                     report.result, error))
         return false;
     report.joins = 1 + add_consistent_joins(a, candidates, run, m, report.result);
+    std::vector<MapClosure> closures;
+    report.joins += add_closing_joins(a, candidates, evidence, m, report.result, closures);
+    for (const MapClosure& c : closures) {
+        const Experience& at = a.experiences().experience(c.peer_experience);
+        OfflineMergeReport::Closure r;
+        r.other_experience = b.experiences().experience(c.own_experience).id;
+        r.base_experience = at.id;
+        r.base_x = at.x;
+        r.base_y = at.y;
+        r.base_t = at.t_created;
+        r.other_t = b.experiences().experience(c.own_experience).t_created;
+        r.joins = c.joins;
+        r.transform = c.transform;
+        report.closures.push_back(r);
+    }
     a.experiences().relax_shared(relax_loops, parallel_link_counts(a.experiences()));
     report.merged = true;
     report.templates = a.templates().size();
@@ -88,7 +103,10 @@ void usage(std::FILE* f) {
         "  finding the place they share: B's experiences, in the order B made them, are\n"
         "  matched against A's templates, and a run of N distinct matches (--merge-matches,\n"
         "  default 5) whose map transforms agree is needed; a single or inconsistent match\n"
-        "  never merges. AB.map is in A's frame and holds A's robot state (pose cells).\n"
+        "  never merges. Every match that agrees with the merge is joined too, and so is\n"
+        "  every further run of N matches that agree among themselves but not with it\n"
+        "  (B back on A's places after both drifted: a loop closure between the maps).\n"
+        "  AB.map is in A's frame and holds A's robot state (pose cells).\n"
         "  --config  the configuration the maps were made with; default config.toml (or\n"
         "            config.ini) beside A.map, as `ratslam replay --out` leaves it\n"
         "  --relax   relaxation passes over the joined graph (default 1000); the two links of\n"
@@ -165,6 +183,17 @@ std::string report_json(const OfflineMergeOptions& o, const OfflineMergeReport& 
         j["other_t"] = r.other_t;
         j["g"] = {{"tx", r.transform.tx}, {"ty", r.transform.ty}, {"rot", r.transform.rot}};
         j["f"] = {r.transform.dx, r.transform.dy, r.transform.dth};
+        nlohmann::ordered_json closures = nlohmann::ordered_json::array();
+        for (const OfflineMergeReport::Closure& c : r.closures)
+            closures.push_back({{"other_experience", {c.other_experience.robot, c.other_experience.seq}},
+                                {"base_experience", {c.base_experience.robot, c.base_experience.seq}},
+                                {"x", c.base_x},
+                                {"y", c.base_y},
+                                {"base_t", c.base_t},
+                                {"other_t", c.other_t},
+                                {"joins", c.joins},
+                                {"g", {{"tx", c.transform.tx}, {"ty", c.transform.ty}, {"rot", c.transform.rot}}}});
+        j["closures"] = closures;
         j["added"] = {{"templates", r.result.templates_added},
                       {"experiences", r.result.experiences_added},
                       {"links", r.result.links_added}};
@@ -258,6 +287,13 @@ int run_merge(const OfflineMergeOptions& o) {
             r.base_y, r.evidence, r.rejected, r.transform.tx, r.transform.ty, r.transform.rot * 180.0 / kPi,
             r.transform.dx, r.transform.dy, r.transform.dth, r.result.templates_added, r.result.experiences_added,
             r.result.links_added, r.templates, r.experiences, r.links, (o.out_map.empty() ? o.out_dir : o.out_map).c_str());
+    if (!o.quiet)
+        for (const OfflineMergeReport::Closure& c : r.closures)
+            std::printf("closed a loop: B's experience %u:%u (t %.2f s) meets A's %u:%u again (at %.2f, %.2f), "
+                        "g there (%.3f m, %.3f m, %.1f deg) against the merge's: %u joins\n",
+                        c.other_experience.robot, c.other_experience.seq, c.other_t, c.base_experience.robot,
+                        c.base_experience.seq, c.base_x, c.base_y, c.transform.tx, c.transform.ty,
+                        c.transform.rot * 180.0 / kPi, c.joins);
     return 0;
 }
 

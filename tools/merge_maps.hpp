@@ -1,11 +1,13 @@
 // `ratslam merge A.map B.map -o AB.map`: the offline brain-to-brain merge. It
 // finds the place the two maps share by itself (B's experiences, in the order
 // B made them, matched against A's templates until a consistent run of
-// matches), merges B's structure into A's (core/merge.hpp) and relaxes it.
+// matches), merges B's structure into A's (core/merge.hpp), joins the maps
+// wherever else they meet (core/merge_evidence.hpp) and relaxes them.
 #pragma once
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "ratslam/engine.hpp"
 #include "ratslam/merge.hpp"
@@ -30,8 +32,18 @@ struct OfflineMergeReport {
     GlobalId base_template, other_template, base_experience, other_experience;
     double base_x = 0.0, base_y = 0.0, base_t = 0.0, other_t = 0.0;  // the matched experiences
     std::uint32_t evidence = 0, rejected = 0, candidates = 0;
-    std::uint32_t joins = 0;  // links joining the maps: the matched view's and every consistent match's
+    std::uint32_t joins = 0;  // links joining the maps: the matched view's, every consistent match's, closures'
     MergeTransform transform;
+    // Where B came back to A's places after drifting (add_closing_joins):
+    // B's experience where the run became enough, A's that it matched (and
+    // where that is in the merged map), the run's g and the joins it added.
+    struct Closure {
+        GlobalId other_experience, base_experience;
+        double base_x = 0.0, base_y = 0.0, base_t = 0.0, other_t = 0.0;
+        std::uint32_t joins = 0;
+        MergeTransform transform;
+    };
+    std::vector<Closure> closures;
     MergeResult result;
     std::uint32_t templates = 0, experiences = 0, links = 0;
 };

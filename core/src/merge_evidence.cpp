@@ -80,6 +80,33 @@ bool experience_candidate(const LocalView& matcher, const SharedMap& a, const Sh
     return true;
 }
 
+namespace {
+
+// Joins B's experience of every candidate whose g agrees with `g` to A's
+// experience of the matched template, but `skip` (B's, in B's map), pairs
+// already linked and what does not fit the link arena.
+std::uint32_t join_agreeing(SharedMap& merged, const std::vector<MergeCandidate>& candidates,
+                            const MergeEvidence& rule, const MergeTransform& g, std::uint32_t skip,
+                            const MergeResult& remap) {
+    ExperienceMap& em = merged.experiences();
+    std::uint32_t next_seq = 0;
+    for (std::uint32_t i = 0; i < em.link_count(); ++i)
+        if (em.link(i).id.robot == kMergeRobot) next_seq = std::max(next_seq, em.link(i).id.seq + 1);
+    std::uint32_t added = 0;
+    for (const MergeCandidate& c : candidates) {
+        if (c.own_experience == skip || !rule.agree(g, c.transform)) continue;
+        const std::uint32_t from = remap.experience_map[c.own_experience];
+        const std::uint32_t to = merged.templates().info(c.peer_template).first_experience;
+        if (from == kNone || to == kNone || from == to || em.linked(from, to)) continue;
+        if (em.add_link(GlobalId{kMergeRobot, next_seq}, from, to, LinkGeometry{0.0, 0.0, 0.0}, 0.0) == kNone) break;
+        ++next_seq;
+        ++added;
+    }
+    return added;
+}
+
+}  // namespace
+
 // The thesis joins the two maps at the one matched view (eq. 3.23). Every
 // other place the two robots both saw, matched with a transform that agrees
 // with the merge's, is as good a join: linking them all holds B's part in
@@ -87,19 +114,33 @@ bool experience_candidate(const LocalView& matcher, const SharedMap& a, const Sh
 // Returns the number of joins added.
 std::uint32_t add_consistent_joins(SharedMap& merged, const std::vector<MergeCandidate>& candidates,
                                    const MergeEvidence& rule, const MergeCandidate& used, const MergeResult& remap) {
-    ExperienceMap& em = merged.experiences();
-    std::uint32_t next_seq = 0;
-    for (std::uint32_t i = 0; i < em.link_count(); ++i)
-        if (em.link(i).id.robot == kMergeRobot) next_seq = std::max(next_seq, em.link(i).id.seq + 1);
+    return join_agreeing(merged, candidates, rule, used.transform, used.own_experience, remap);
+}
+
+std::uint32_t add_closing_joins(SharedMap& merged, const std::vector<MergeCandidate>& candidates,
+                                const MergeEvidenceParams& params, const MergeCandidate& used,
+                                const MergeResult& remap, std::vector<MapClosure>& closures) {
+    MergeEvidence run(params);
+    std::vector<MergeTransform> placed{used.transform};  // the merge's g and each closure's
     std::uint32_t added = 0;
     for (const MergeCandidate& c : candidates) {
-        if (c.own_experience == used.own_experience || !rule.agree(used.transform, c.transform)) continue;
-        const std::uint32_t from = remap.experience_map[c.own_experience];
-        const std::uint32_t to = merged.templates().info(c.peer_template).first_experience;
-        if (from == kNone || to == kNone || from == to || em.linked(from, to)) continue;
-        if (em.add_link(GlobalId{kMergeRobot, next_seq}, from, to, LinkGeometry{0.0, 0.0, 0.0}, 0.0) == kNone) break;
-        ++next_seq;
-        ++added;
+        // A match that one of the transforms explains is no new meeting (and
+        // no break in one: B may see a known place between two others).
+        if (std::any_of(placed.begin(), placed.end(), [&](const MergeTransform& t) { return run.agree(t, c.transform); }))
+            continue;
+        if (!run.add(c)) continue;
+        const MergeCandidate& last = run.latest();
+        const std::uint32_t n = join_agreeing(merged, candidates, run, last.transform, kNone, remap);
+        placed.push_back(last.transform);
+        run.reset();
+        if (n == 0) continue;
+        MapClosure m;
+        m.own_experience = last.own_experience;
+        m.peer_experience = merged.templates().info(last.peer_template).first_experience;
+        m.joins = n;
+        m.transform = last.transform;
+        closures.push_back(m);
+        added += n;
     }
     return added;
 }

@@ -107,5 +107,84 @@ TEST(MergeEvidence, RunLengthIsConfigurable) {
     EXPECT_TRUE(e.add(candidate(1, 1, 1.0)));
 }
 
+// A merged map: A's experience k (robot 0) of template k for k < 40, and
+// B's experience j (robot 1) at index 40 + j, all of template 40.
+struct MergedForJoins {
+    SharedMap map;
+    MergeResult remap;
+    MergedForJoins() : map(params()) {
+        const std::vector<std::uint8_t> pixels(8, 100);
+        for (std::uint32_t k = 0; k <= 40; ++k) map.templates().add(GlobalId{0, k}, pixels.data(), TemplateStore::Info{});
+        for (std::uint32_t k = 0; k < 80; ++k) {
+            Experience e;
+            e.id = GlobalId{static_cast<std::uint16_t>(k < 40 ? 0 : 1), k % 40};
+            e.template_index = k < 40 ? k : 40;
+            map.add_experience(e);
+        }
+        for (std::uint32_t j = 0; j < 40; ++j) remap.experience_map.push_back(40 + j);
+    }
+    static Params params() {
+        Params p;
+        p.lv.template_x_size = 4;
+        p.lv.template_y_size = 2;
+        p.lv.vt_max_templates = 64;
+        p.em.exp_max_experiences = 128;
+        p.em.exp_max_links = 128;
+        return p;
+    }
+};
+
+// B's experience j matched A's template k with a transform of tx (m) and rot.
+MergeCandidate seen(std::uint32_t j, std::uint32_t k, double tx, double rot) {
+    MergeCandidate c = candidate(j, k, tx, rot);
+    c.own_experience = j;
+    c.own_template = 40;
+    return c;
+}
+
+TEST(MapClosures, ARunThatDisagreesWithTheMergeButAgreesWithinItselfIsJoinedAsAClosure) {
+    MergedForJoins m;
+    std::vector<MergeCandidate> c;
+    for (std::uint32_t j = 0; j < 5; ++j) c.push_back(seen(j, j, 5.0, 0.3));  // the merge's run
+    // B back on A's places after drifting: 3.6 m and 51 degrees off the
+    // merge's transform, five distinct views that agree with each other.
+    for (std::uint32_t j = 10; j < 15; ++j) c.push_back(seen(j, j, 8.6 + 0.05 * (j - 10), 0.3 - 0.89));
+    c.push_back(seen(20, 20, -4.0, 0.3));          // a lone stray match
+    c.push_back(seen(30, 30, 20.0, 0.3));          // a run too short to count
+    c.push_back(seen(31, 31, 20.0, 0.3));
+    c.push_back(seen(35, 35, 8.7, 0.3 - 0.89));    // the closure's place again, later
+    const MergeCandidate& used = c[4];
+    std::vector<MapClosure> closures;
+    EXPECT_EQ(add_closing_joins(m.map, c, MergeEvidenceParams{}, used, m.remap, closures), 6u);
+    ASSERT_EQ(closures.size(), 1u);
+    EXPECT_EQ(closures[0].own_experience, 14u);  // where the run became enough
+    EXPECT_EQ(closures[0].peer_experience, 14u);
+    EXPECT_EQ(closures[0].joins, 6u);
+    EXPECT_NEAR(closures[0].transform.rot, 0.3 - 0.89, 1e-12);
+    const ExperienceMap& em = m.map.experiences();
+    for (std::uint32_t j : {10u, 11u, 12u, 13u, 14u, 35u}) EXPECT_TRUE(em.linked(40 + j, j)) << "B's " << j;
+    for (std::uint32_t j : {0u, 4u, 20u, 30u, 31u}) EXPECT_FALSE(em.linked(40 + j, j)) << "B's " << j;
+    for (std::uint32_t i = 0; i < em.link_count(); ++i) {
+        EXPECT_EQ(em.link(i).id.robot, kMergeRobot);
+        EXPECT_EQ(em.link(i).d, 0.0);
+        EXPECT_EQ(em.link(i).dt, 0.0);
+    }
+    // Found again, the closure adds nothing and is not reported twice.
+    EXPECT_EQ(add_closing_joins(m.map, c, MergeEvidenceParams{}, used, m.remap, closures), 0u);
+    EXPECT_EQ(closures.size(), 1u);
+}
+
+TEST(MapClosures, MatchesThatTheMergesTransformExplainsAreNoClosure) {
+    MergedForJoins m;
+    std::vector<MergeCandidate> c;
+    // Every match within the merge's tolerance (1 m, 15 degrees) of its
+    // transform: the merge's own overlap, however long.
+    for (std::uint32_t j = 0; j < 30; ++j) c.push_back(seen(j, j, 5.0 + 0.03 * j, 0.3 + 0.008 * j));
+    std::vector<MapClosure> closures;
+    EXPECT_EQ(add_closing_joins(m.map, c, MergeEvidenceParams{}, c[4], m.remap, closures), 0u);
+    EXPECT_TRUE(closures.empty());
+    EXPECT_EQ(m.map.experiences().link_count(), 0u);
+}
+
 }  // namespace
 }  // namespace ratslam

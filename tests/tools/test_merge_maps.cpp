@@ -127,6 +127,49 @@ TEST(ToolsMerge, CircleMergedMapIsWithinTenPercentOfTheSingleRobotAndCorrectsBot
         << "B's part: " << map_rmse(f.b_alone) << " m alone, " << part_rmse(f.merged, 1) << " m merged";
 }
 
+// True distance between B's and A's experiences where a closure met again.
+double closure_place_error(const TwoMaps& m, const nlohmann::json& closure) {
+    const auto pa = truth_position(m.sim / "A", closure.at("base_t").get<double>());
+    const auto pb = truth_position(m.sim / "B", closure.at("other_t").get<double>());
+    return std::hypot(pa.first - pb.first, pa.second - pb.second);
+}
+
+// Roads: B starts on A's last two roads (the merge) and ends on A's first,
+// where both maps have drifted: the matches there disagree with the merge's
+// transform (3.6 m, 51 degrees on seed 1) but agree among themselves, and
+// joined as a closure they correct A's part. Without it A's part was 0.341 m
+// merged against 0.337 m alone, and the map 0.862 m.
+TEST(ToolsMerge, RoadsMapsMeetAgainAfterDriftingAndTheClosureCorrectsBothParts) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
+#endif
+    TempDir t;
+    const TwoMaps m = map_apart(t, "roads");
+    const RunResult r = run_ratslam({"merge", (m.a / "map.rsm").string(), (m.b / "map.rsm").string(), "-o",
+                                     (t / "AB.map").string(), "--out-dir", (t / "AB").string(), "--json",
+                                     (t / "ab.json").string(), "--merge-matches", "3"},
+                                    t / "logs");
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_THAT(r.out, HasSubstr("closed a loop"));
+    const nlohmann::json j = read_json(t / "ab.json");
+    EXPECT_LT(merge_place_error(m, j, "A", "B"), 1.0);
+    ASSERT_GE(j.at("closures").size(), 1u);
+    for (const nlohmann::json& c : j.at("closures")) {
+        const double err = closure_place_error(m, c);
+        RecordProperty("closure_place_error_m", std::to_string(err));
+        EXPECT_LT(err, 1.0) << "a closure at places the robots did not share: " << c;
+        EXPECT_GE(c.at("joins").get<int>(), 3);
+    }
+    const OfflineFigures f = offline_figures(t, m);
+    EXPECT_LT(part_rmse(f.merged, 0), 0.8 * map_rmse(f.a_alone))
+        << "A's part: " << map_rmse(f.a_alone) << " m alone, " << part_rmse(f.merged, 0) << " m merged";
+    EXPECT_LT(part_rmse(f.merged, 1), 0.8 * map_rmse(f.b_alone))
+        << "B's part: " << map_rmse(f.b_alone) << " m alone, " << part_rmse(f.merged, 1) << " m merged";
+    // The two robots drove 29 m of the single robot's 52; their map is far
+    // truer than its whole route (0.24 against 1.0 m on seed 1).
+    EXPECT_LT(map_rmse(f.merged), map_rmse(f.single));
+}
+
 TEST(ToolsMerge, EitherOrderFindsTheSamePlace) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
@@ -172,6 +215,9 @@ TEST(ToolsMerge, AliasedMapsDoNotMergeFalsely) {
     const double err = merge_place_error(m, j, "A", "B");
     RecordProperty("merge_place_error_m", std::to_string(err));
     EXPECT_LT(err, 1.0) << "a false merge";
+    for (const nlohmann::json& c : j.at("closures"))
+        EXPECT_LT(closure_place_error(m, c), 1.0)
+            << "a false closure: " << c;
 }
 
 TEST(ToolsMerge, BadInputIsRefusedAndWritesNothing) {

@@ -86,4 +86,28 @@ bool experience_candidate(const LocalView& matcher, const SharedMap& a, const Sh
 std::uint32_t add_consistent_joins(SharedMap& merged, const std::vector<MergeCandidate>& candidates,
                                    const MergeEvidence& rule, const MergeCandidate& used, const MergeResult& remap);
 
+// Where two merged maps meet again (beyond the thesis). A match whose g
+// disagrees with the merge's may still be true: B came back to places of
+// A's after both had drifted, and the merge's g, right where the maps met,
+// is wrong there by the drift (roads seed 1: B's last 3 m run along A's
+// first road, 3.6 m and 51 degrees from where the merge's g puts them). A
+// run of such matches that agree among themselves, by the rule of the
+// merge's own evidence (`params`: min_matches distinct views whose g agree,
+// no ambiguous view), is a loop closure between the maps.
+struct MapClosure {
+    std::uint32_t own_experience = kNone;   // in B's map: where the run became enough
+    std::uint32_t peer_experience = kNone;  // in the merged map: A's experience it matched
+    std::uint32_t joins = 0;                // zero-length links added for it
+    MergeTransform transform;               // the run's g
+};
+// Finds such runs among `candidates` (B's matches in the order B made them,
+// as for add_consistent_joins) that agree with neither the merge's g (`used`)
+// nor an earlier closure's, and joins every candidate that agrees with each
+// run as add_consistent_joins does; relaxation then closes the loops. Appends
+// each closure that added a join to `closures`; returns the joins added.
+// Off the per-frame path (allocates).
+std::uint32_t add_closing_joins(SharedMap& merged, const std::vector<MergeCandidate>& candidates,
+                                const MergeEvidenceParams& params, const MergeCandidate& used,
+                                const MergeResult& remap, std::vector<MapClosure>& closures);
+
 }  // namespace ratslam
