@@ -150,6 +150,26 @@ TEST(ParallelLinks, SharedRelaxationDividesAParallelLinksCorrectionAndEachDoesNo
     EXPECT_NEAR(each.experience(e.b1).x, 1.5, 1e-12);
 }
 
+TEST(ParallelLinks, ALinkWithoutACountOrWithZeroRelaxesAtItsOwnRate) {
+    ExperienceMap each(half_rates()), none(half_rates()), zeros(half_rates()), shared(half_rates());
+    const TwoParallelSteps e(each), n(none), z(zeros), s(shared);
+    each.relax(1);
+    EXPECT_EQ(none.relax_shared(1, {}), 4u);
+    EXPECT_EQ(zeros.relax_shared(1, {0, 0, 0, 0}), 4u);
+    shared.relax_shared(1, {2});  // only the first link has a count
+    for (std::uint32_t i : {e.a0, e.a1, e.b0, e.b1}) {
+        EXPECT_EQ(none.experience(i).x, each.experience(i).x) << "experience " << i;
+        EXPECT_EQ(zeros.experience(i).x, each.experience(i).x) << "experience " << i;
+    }
+    // a0->a1 at a quarter (0.25, 1.75); the joins then pull b0 and b1 as
+    // in the shared pass; b0->b1 at its own half rate.
+    EXPECT_NEAR(shared.experience(s.a0).x, 0.125, 1e-12);
+    EXPECT_NEAR(shared.experience(s.a1).x, 1.875, 1e-12);
+    EXPECT_NEAR(shared.experience(s.b0).x, 0.5, 1e-12);
+    EXPECT_NEAR(shared.experience(s.b1).x, 1.5, 1e-12);
+    EXPECT_TRUE(parallel_link_counts(ExperienceMap(params())).empty());
+}
+
 TEST(ParallelLinks, AreCountedAcrossEveryJoinedRobotAndNeverInOneRobotsMap) {
     ExperienceMap em(params());
     // One robot: a triangle and a closure back onto the start; each pair of
