@@ -438,8 +438,7 @@ bool is_join(const ExperienceMap& map, const Link& l) {
 }
 
 std::vector<std::uint32_t> parallel_link_counts(const ExperienceMap& map) {
-    // Places by union-find over the joins (path halving), then each link's
-    // two places as an unordered pair, counted.
+    // Places by union-find over the joins (path halving).
     std::vector<std::uint32_t> place(map.size());
     for (std::uint32_t i = 0; i < map.size(); ++i) place[i] = i;
     auto find = [&place](std::uint32_t i) {
@@ -450,16 +449,20 @@ std::vector<std::uint32_t> parallel_link_counts(const ExperienceMap& map) {
         const Link& l = map.link(i);
         if (is_join(map, l)) place[find(l.from)] = find(l.to);
     }
-    auto pair_key = [&find](const Link& l) {
-        const std::uint64_t p = find(l.from), q = find(l.to);
-        return p < q ? p << 32 | q : q << 32 | p;
-    };
+    // Each link's unordered pair of places (joins: none), counted.
+    constexpr std::uint64_t kJoin = ~std::uint64_t{0};
+    std::vector<std::uint64_t> pair(map.link_count(), kJoin);
     std::unordered_map<std::uint64_t, std::uint32_t> between;
-    for (std::uint32_t i = 0; i < map.link_count(); ++i)
-        if (!is_join(map, map.link(i))) ++between[pair_key(map.link(i))];
+    for (std::uint32_t i = 0; i < map.link_count(); ++i) {
+        const Link& l = map.link(i);
+        if (is_join(map, l)) continue;
+        const std::uint64_t p = find(l.from), q = find(l.to);
+        pair[i] = p < q ? p << 32 | q : q << 32 | p;
+        ++between[pair[i]];
+    }
     std::vector<std::uint32_t> counts(map.link_count(), 1);
     for (std::uint32_t i = 0; i < map.link_count(); ++i)
-        if (!is_join(map, map.link(i))) counts[i] = between[pair_key(map.link(i))];
+        if (pair[i] != kJoin) counts[i] = between[pair[i]];
     return counts;
 }
 

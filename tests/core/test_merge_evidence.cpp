@@ -17,15 +17,20 @@ MergeCandidate candidate(std::uint64_t frame, std::uint32_t peer_template, doubl
     return c;
 }
 
-// A map with template 0 seen at the given x positions (y = 0) and template 1 once.
-SharedMap map_with_template_seen_at(const std::vector<double>& xs) {
+// Parameters of a small map of 4x2-pixel templates.
+Params small_map(std::uint32_t templates, std::uint32_t experiences) {
     Params p;
     p.lv.template_x_size = 4;
     p.lv.template_y_size = 2;
-    p.lv.vt_max_templates = 4;
-    p.em.exp_max_experiences = 16;
-    p.em.exp_max_links = 16;
-    SharedMap m(p);
+    p.lv.vt_max_templates = templates;
+    p.em.exp_max_experiences = experiences;
+    p.em.exp_max_links = experiences;
+    return p;
+}
+
+// A map with template 0 seen at the given x positions (y = 0) and template 1 once.
+SharedMap map_with_template_seen_at(const std::vector<double>& xs) {
+    SharedMap m(small_map(4, 16));
     const std::vector<std::uint8_t> pixels(8, 100);
     m.templates().add(GlobalId{0, 0}, pixels.data(), TemplateStore::Info{});
     m.templates().add(GlobalId{0, 1}, pixels.data(), TemplateStore::Info{});
@@ -112,7 +117,7 @@ TEST(MergeEvidence, RunLengthIsConfigurable) {
 struct MergedForJoins {
     SharedMap map;
     MergeResult remap;
-    MergedForJoins() : map(params()) {
+    MergedForJoins() : map(small_map(64, 128)) {
         const std::vector<std::uint8_t> pixels(8, 100);
         for (std::uint32_t k = 0; k <= 40; ++k) map.templates().add(GlobalId{0, k}, pixels.data(), TemplateStore::Info{});
         for (std::uint32_t k = 0; k < 80; ++k) {
@@ -122,15 +127,6 @@ struct MergedForJoins {
             map.add_experience(e);
         }
         for (std::uint32_t j = 0; j < 40; ++j) remap.experience_map.push_back(40 + j);
-    }
-    static Params params() {
-        Params p;
-        p.lv.template_x_size = 4;
-        p.lv.template_y_size = 2;
-        p.lv.vt_max_templates = 64;
-        p.em.exp_max_experiences = 128;
-        p.em.exp_max_links = 128;
-        return p;
     }
 };
 

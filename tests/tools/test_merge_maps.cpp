@@ -40,6 +40,15 @@ double merge_place_error(const TwoMaps& m, const nlohmann::json& j, const std::s
     return std::hypot(pa.first - pb.first, pa.second - pb.second);
 }
 
+// `ratslam merge A B -o T/AB.map --out-dir T/AB --json T/ab.json EXTRA...`.
+RunResult merge_a_and_b(const TempDir& t, const TwoMaps& m, const std::vector<std::string>& extra = {}) {
+    std::vector<std::string> args{"merge", (m.a / "map.rsm").string(), (m.b / "map.rsm").string(), "-o",
+                                  (t / "AB.map").string(), "--out-dir", (t / "AB").string(), "--json",
+                                  (t / "ab.json").string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return run_ratslam(args, t / "logs");
+}
+
 // The figures of an offline merge left in T/AB by `--out-dir`: the merged
 // map (each robot against its own ground truth), the single robot's map of
 // the whole route, and A's and B's maps alone.
@@ -68,12 +77,8 @@ TEST(ToolsMerge, LabMapsMergeWhereThePathsMeetAndTheMapBeatsTheSingleRobot) {
     GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
 #endif
     TempDir t;
-    const fs::path logs = t / "logs";
     const TwoMaps m = map_apart(t, "lab");
-    RunResult r = run_ratslam({"merge", (m.a / "map.rsm").string(), (m.b / "map.rsm").string(), "-o",
-                               (t / "AB.map").string(), "--out-dir", (t / "AB").string(), "--json",
-                               (t / "ab.json").string()},
-                              logs);
+    const RunResult r = merge_a_and_b(t, m);
     ASSERT_EQ(r.code, 0) << r.err;
     EXPECT_THAT(r.out, HasSubstr("merged robot 1's map into robot 0's"));
     const nlohmann::json j = read_json(t / "ab.json");
@@ -110,10 +115,7 @@ TEST(ToolsMerge, CircleMergedMapIsWithinTenPercentOfTheSingleRobotAndCorrectsBot
 #endif
     TempDir t;
     const TwoMaps m = map_apart(t, "circle");
-    const RunResult r = run_ratslam({"merge", (m.a / "map.rsm").string(), (m.b / "map.rsm").string(), "-o",
-                                     (t / "AB.map").string(), "--out-dir", (t / "AB").string(), "--json",
-                                     (t / "ab.json").string(), "--quiet"},
-                                    t / "logs");
+    const RunResult r = merge_a_and_b(t, m, {"--quiet"});
     ASSERT_EQ(r.code, 0) << r.err;
     const double err = merge_place_error(m, read_json(t / "ab.json"), "A", "B");
     RecordProperty("merge_place_error_m", std::to_string(err));
@@ -127,13 +129,6 @@ TEST(ToolsMerge, CircleMergedMapIsWithinTenPercentOfTheSingleRobotAndCorrectsBot
         << "B's part: " << map_rmse(f.b_alone) << " m alone, " << part_rmse(f.merged, 1) << " m merged";
 }
 
-// True distance between B's and A's experiences where a closure met again.
-double closure_place_error(const TwoMaps& m, const nlohmann::json& closure) {
-    const auto pa = truth_position(m.sim / "A", closure.at("base_t").get<double>());
-    const auto pb = truth_position(m.sim / "B", closure.at("other_t").get<double>());
-    return std::hypot(pa.first - pb.first, pa.second - pb.second);
-}
-
 // Roads: B starts on A's last two roads (the merge) and ends on A's first,
 // where both maps have drifted: the matches there disagree with the merge's
 // transform (3.6 m, 51 degrees on seed 1) but agree among themselves, and
@@ -145,17 +140,14 @@ TEST(ToolsMerge, RoadsMapsMeetAgainAfterDriftingAndTheClosureCorrectsBothParts) 
 #endif
     TempDir t;
     const TwoMaps m = map_apart(t, "roads");
-    const RunResult r = run_ratslam({"merge", (m.a / "map.rsm").string(), (m.b / "map.rsm").string(), "-o",
-                                     (t / "AB.map").string(), "--out-dir", (t / "AB").string(), "--json",
-                                     (t / "ab.json").string(), "--merge-matches", "3"},
-                                    t / "logs");
+    const RunResult r = merge_a_and_b(t, m, {"--merge-matches", "3"});
     ASSERT_EQ(r.code, 0) << r.err;
     EXPECT_THAT(r.out, HasSubstr("closed a loop"));
     const nlohmann::json j = read_json(t / "ab.json");
     EXPECT_LT(merge_place_error(m, j, "A", "B"), 1.0);
     ASSERT_GE(j.at("closures").size(), 1u);
     for (const nlohmann::json& c : j.at("closures")) {
-        const double err = closure_place_error(m, c);
+        const double err = merge_place_error(m, c, "A", "B");  // a closure has base_t and other_t too
         RecordProperty("closure_place_error_m", std::to_string(err));
         EXPECT_LT(err, 1.0) << "a closure at places the robots did not share: " << c;
         EXPECT_GE(c.at("joins").get<int>(), 3);
@@ -216,7 +208,7 @@ TEST(ToolsMerge, AliasedMapsDoNotMergeFalsely) {
     RecordProperty("merge_place_error_m", std::to_string(err));
     EXPECT_LT(err, 1.0) << "a false merge";
     for (const nlohmann::json& c : j.at("closures"))
-        EXPECT_LT(closure_place_error(m, c), 1.0)
+        EXPECT_LT(merge_place_error(m, c, "A", "B"), 1.0)
             << "a false closure: " << c;
 }
 
