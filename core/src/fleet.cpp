@@ -21,6 +21,9 @@ struct FleetMember::Peer {
     // A run of evidence that was enough, standing for confirm_m of travel.
     bool confirming = false;
     double confirm_travel = 0.0;
+    // When the last match that agreed with the run came: travel and frame.
+    double confirm_last_agreeing = 0.0;
+    std::uint64_t confirm_last_agreeing_frame = 0;
     std::uint32_t confirm_agreeing = 0, confirm_disagreeing = 0;  // matches meanwhile
     // The closest match (lowest view error) of the run and of those that
     // agreed meanwhile: the merge is made on it.
@@ -250,19 +253,17 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
         c.transform = compute_transform(mine, own_template, theirs, m.index, c.own_experience,
                                         params_.pc.pc_dim_xy, params_.pc.pc_dim_th, c.relative_heading);
         if (p.confirming) confirm_match(p, c);
-        if (p.evidence.add(c) && !p.confirming) {
-            // Enough evidence: now it must stand while we travel on.
-            p.confirming = true;
-            p.confirm_travel = 0.0;
-            p.confirm_agreeing = p.confirm_disagreeing = 0;
-            p.candidate = p.evidence.latest();
-            p.best = p.candidate;
-            for (std::size_t i = 0; i < p.evidence.count(); ++i)
-                if (p.evidence.at(i).error < p.best.error) p.best = p.evidence.at(i);
-            p.run.clear();
-            for (std::size_t i = 0; i < p.evidence.count(); ++i) p.run.push_back(p.evidence.at(i));
-        }
+        const bool enough = p.evidence.add(c);
+        // Not cancel_candidate: the rival is evidence of its own.
+        if (p.confirming && rival_stands(p)) stop_confirming(p);
+        if (enough && !p.confirming) start_confirming(p);
     }
+    // A run that has gone unseen has not stood the travel, only not been
+    // contradicted. A fast robot covers the gap in a few frames; missing as
+    // many frames as a run may (max_gap_frames) is no silence.
+    if (p.confirming && p.confirm_travel - p.confirm_last_agreeing > fleet_.confirm_gap_m &&
+        frame_ - p.confirm_last_agreeing_frame > static_cast<std::uint64_t>(p.evidence.params().max_gap_frames))
+        cancel_candidate(p);
     if (!p.confirming || p.confirm_travel < fleet_.confirm_m) return;
     const MergeCandidate e = p.best;
     // This robot never rolls its pose cells, so f need not be whole cells:
@@ -276,20 +277,50 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
                static_cast<std::uint32_t>(p.run.size()));
 }
 
+void FleetMember::start_confirming(Peer& p) {
+    // Enough evidence: now it must stand while we travel on.
+    p.confirming = true;
+    p.confirm_travel = p.confirm_last_agreeing = 0.0;
+    p.confirm_last_agreeing_frame = frame_;
+    p.confirm_agreeing = p.confirm_disagreeing = 0;
+    p.candidate = p.evidence.latest();
+    p.best = p.candidate;
+    for (std::size_t i = 0; i < p.evidence.count(); ++i)
+        if (p.evidence.at(i).error < p.best.error) p.best = p.evidence.at(i);
+    p.run.clear();
+    for (std::size_t i = 0; i < p.evidence.count(); ++i) p.run.push_back(p.evidence.at(i));
+}
+
 void FleetMember::confirm_match(Peer& p, const MergeCandidate& c) {
     const bool agrees = p.evidence.agree(p.candidate.transform, c.transform);
     (agrees ? p.confirm_agreeing : p.confirm_disagreeing)++;
-    if (agrees && c.error < p.best.error) p.best = c;
+    if (agrees) {
+        p.confirm_last_agreeing = p.confirm_travel;
+        p.confirm_last_agreeing_frame = frame_;
+        if (c.error < p.best.error) p.best = c;
+    }
     // One stray match among many that agree is noise (a view met twice on a
     // long route); more than the allowed share says the run was an alias.
     if (p.confirm_disagreeing > fleet_.confirm_max_disagreeing * p.confirm_agreeing) cancel_candidate(p);
 }
 
-void FleetMember::cancel_candidate(Peer& p) {
+bool FleetMember::rival_stands(const Peer& p) const {
+    // A disagreeing match restarts the evidence (MergeEvidence::add), so
+    // while its first match disagrees with the run, the evidence is the rival.
+    const MergeEvidence& e = p.evidence;
+    return fleet_.confirm_rival_views > 0 && e.count() >= fleet_.confirm_rival_views &&
+           !e.agree(p.candidate.transform, e.at(0).transform);
+}
+
+void FleetMember::stop_confirming(Peer& p) {
     p.confirming = false;
     p.run.clear();
-    p.evidence.reset();
     ++counters_.merges_cancelled;
+}
+
+void FleetMember::cancel_candidate(Peer& p) {
+    stop_confirming(p);
+    p.evidence.reset();
 }
 
 bool FleetMember::merge_peer(Peer& p, std::uint32_t own_template, std::uint32_t own_experience,

@@ -427,5 +427,81 @@ TEST(Fleet, ASingleMatchNeverMerges) {
     EXPECT_TRUE(b.merges().empty());
 }
 
+// Robot A maps the loop; robot B, at the same time, sees at its frame i the
+// view of A's place b_place(i), or a view of a world of its own where that is
+// negative. B hears A's deltas; A hears nothing of B.
+struct Follower {
+    LoopWorld world, other;
+    Params params = LoopWorld::params();
+    std::unique_ptr<FleetMember> a, b;
+    int merge_frame = -1;
+
+    explicit Follower(const FleetParams& fleet) {
+        for (int k = 0; k < other.places; ++k)
+            other.views[static_cast<std::size_t>(k)] = testing::random_image(32, 8, 5000 + static_cast<std::uint64_t>(k));
+        a = std::make_unique<FleetMember>(params, 0, world.width, world.height, fleet);
+        b = std::make_unique<FleetMember>(params, 1, world.width, world.height, fleet);
+    }
+    template <typename Place>
+    void run(int frames, Place b_place) {
+        const Odometry odo = world.odometry();
+        for (int i = 0; i < frames; ++i) {
+            const Image fa = world.frame(i);
+            a->process(fa.view(), i * world.dt, &odo);
+            std::vector<Delta> out;
+            a->publish(out);
+            for (const Delta& d : out) b->receive(d);
+            const int place = b_place(i);
+            const Image fb = place >= 0 ? world.frame(place) : other.frame(i);
+            b->process(fb.view(), i * world.dt, &odo);
+            if (merge_frame < 0 && b->merged_with(0)) merge_frame = i;
+        }
+    }
+};
+
+TEST(Fleet, ARunThatGoesUnseenIsCancelledNotMerged) {
+    // B sees A's places 5..11 (7 views, half a metre apart: the run is enough
+    // at the fifth, frame 14), then only its own world. Merging needs 8 m of
+    // travel (frame 30); after 1 m and 10 frames (max_gap_frames) without a
+    // match that agrees (frame 27), the run is over.
+    FleetParams fleet;
+    fleet.confirm_m = 8.0;
+    auto b_place = [](int i) { return i >= 10 && i < 17 ? i - 5 : -1; };
+    Follower f(fleet);
+    f.run(40, b_place);
+    EXPECT_FALSE(f.b->merged_with(0));
+    EXPECT_GE(f.b->counters().merges_cancelled, 1u);
+
+    // Without the rule, silence stands for confirmation: B merges.
+    fleet.confirm_gap_m = 1e9;
+    Follower unruled(fleet);
+    unruled.run(40, b_place);
+    EXPECT_TRUE(unruled.b->merged_with(0));
+    EXPECT_EQ(unruled.b->counters().merges_cancelled, 0u);
+}
+
+TEST(Fleet, TwoViewsThatAgreeOnAnotherPlaceCancelTheRun) {
+    // B follows A five places behind (A's places 5..30), sees two views of
+    // A's places 0 and 1 in a row (a second place its views could be, 31
+    // places round the loop), then follows A again. 21 agreeing matches
+    // against 2 is within the allowed share of strays; the two agree with
+    // each other, and that is what cancels the run.
+    FleetParams fleet;
+    fleet.confirm_m = 15.0;
+    auto b_place = [](int i) { return i >= 10 && i < 36 ? i - 5 : i < 38 ? i - 36 : i - 5; };
+    Follower f(fleet);
+    f.run(50, b_place);
+    EXPECT_FALSE(f.b->merged_with(0)) << "merged at frame " << f.merge_frame;
+    EXPECT_GE(f.b->counters().merges_cancelled, 1u);
+
+    fleet.confirm_rival_views = 0;
+    Follower unruled(fleet);
+    unruled.run(50, b_place);
+    ASSERT_TRUE(unruled.b->merged_with(0));
+    // The first run merged: 15 m after it was enough (frame 14).
+    EXPECT_GE(unruled.merge_frame, 14 + 29);
+    EXPECT_EQ(unruled.b->counters().merges_cancelled, 0u);
+}
+
 }  // namespace
 }  // namespace ratslam

@@ -132,15 +132,19 @@ TEST(ToolsFleet, LabFleetMapIsWithinTenPercentOfTheSingleRobotAndCorrectsEachRob
     }
 }
 
-TEST(ToolsFleet, AliasedWorldDoesNotMergeFalsely) {
+// Each seed lays out the repeated textures anew: a merge, if any, is where
+// the paths really share a place. Before a confirming run had to keep being
+// seen (FleetParams::confirm_gap_m) and could be cancelled by a rival
+// (confirm_rival_views), seeds 7, 16, 20, 22 and 24 merged 4.7 to 6.1 m off.
+class ToolsFleetAliased : public ::testing::TestWithParam<int> {};
+
+TEST_P(ToolsFleetAliased, SixSeedsFromThisOneDoNotMergeFalsely) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build";
 #endif
-    // Six seeds, six layouts of the repeated textures: a merge, if any, is
-    // where the paths really share a place.
     const std::vector<std::string> robots = {"A", "B"};
     int merges = 0;
-    for (int seed = 1; seed <= 6; ++seed) {
+    for (int seed = GetParam(); seed < GetParam() + 6; ++seed) {
         TempDir t;
         const FleetRun f = run_fleet(t, "aliased", robots, seed);
         ASSERT_EQ(f.run.code, 0) << f.run.err;
@@ -152,6 +156,8 @@ TEST(ToolsFleet, AliasedWorldDoesNotMergeFalsely) {
     }
     RecordProperty("merges", merges);
 }
+
+INSTANTIATE_TEST_SUITE_P(Seeds, ToolsFleetAliased, ::testing::Values(1, 7, 13, 19));
 
 TEST(ToolsFleet, AMergeEventOnAViewUnitedWithItsTwinStillMergesTheThirdRobot) {
     // roads A, B, C with deltas 0.3 s late: A and C drive off together and

@@ -46,6 +46,15 @@ struct FleetParams {
     // once they are more than this share of those that agree (0: the first
     // disagreeing match cancels).
     double confirm_max_disagreeing = 0.1;
+    // The run must keep being seen: travelling this far (m), and for more
+    // than the evidence's max_gap_frames, without a match that agrees with it
+    // cancels it. Silence is no evidence: in a world of repeated places a
+    // false run goes quiet where the places differ.
+    double confirm_gap_m = 1.0;
+    // This many distinct views in a row that agree among themselves but not
+    // with the run are a second place the run's views could be: they cancel
+    // it, and carry on as a run of their own (0: off).
+    std::uint32_t confirm_rival_views = 2;
 };
 
 struct FleetMerge {
@@ -119,7 +128,10 @@ private:
     void keep_pending(const Delta& d);
     void retry_pending(std::size_t budget);
     void gather_evidence(Peer& p, const FrameResult& r);
+    void start_confirming(Peer& p);
     void confirm_match(Peer& p, const MergeCandidate& c);
+    bool rival_stands(const Peer& p) const;
+    void stop_confirming(Peer& p);
     void cancel_candidate(Peer& p);
     // Does the current view match templates of `map` learned at places
     // further apart than `spread`?
