@@ -238,6 +238,8 @@ void usage(std::FILE* f) {
         "            and DIR/fleet.json (merges, digests, counters)\n"
         "  --merge-matches N  distinct consistent matches needed to merge (default 5)\n"
         "  --confirm-m M      metres a run of evidence must stand before the merge (default 5)\n"
+        "  --confirm-gap-m M  metres (and 10 frames) without a match that agrees with the run\n"
+        "                     that end it (default 1)\n"
         "  --latency S        seconds a delta takes to reach the peers (default 0)\n"
         "  --settle-frames N  at most N ticks of relaxation at rest once all recordings are\n"
         "                     over, until every map is settled (default 2000); a robot\n"
@@ -430,6 +432,16 @@ int fleet_main(int argc, char** argv) {
                 return 2;
             }
             o.fleet.confirm_m = m;
+        } else if (a == "--confirm-gap-m") {
+            const char* v = value("--confirm-gap-m");
+            if (v == nullptr) return 2;
+            char* end = nullptr;
+            const double m = std::strtod(v, &end);
+            if (end == v || *end != '\0' || !(m >= 0.0) || m > 1000.0) {
+                std::fprintf(stderr, "ratslam fleet: --confirm-gap-m expects metres in 0..1000, got '%s'\n", v);
+                return 2;
+            }
+            o.fleet.confirm_gap_m = m;
         } else if (a == "--settle-frames") {
             const char* v = value("--settle-frames");
             if (v == nullptr) return 2;

@@ -292,7 +292,8 @@ TEST(DaemonConfig, TheFleetTableIsReadAndItsRulesChecked) {
     const std::string head = "[daemon]\nstate_directory = \"/s\"\nsource = \"sim\"\n";
     Loaded l = load(dir, head + "[fleet]\nenabled = true\nport = 5000\nmulticast = false\n"
                                 "peers = [\"127.0.0.1:5001\", \"10.0.0.2:5000\"]\nkey_file = \"/etc/k\"\n"
-                                "merge_matches = 3\nconfirm_m = 2.5\nrate_bytes_per_s = 50000\nmax_peers = 4\n"
+                                "merge_matches = 3\nconfirm_m = 2.5\nconfirm_gap_m = 0.5\nrate_bytes_per_s = 50000\n"
+                                "max_peers = 4\n"
                                 "multicast_interface = \"wlan0\"\n");
     ASSERT_TRUE(l.ok) << l.error;
     const FleetConfig& f = l.config.fleet;
@@ -304,6 +305,7 @@ TEST(DaemonConfig, TheFleetTableIsReadAndItsRulesChecked) {
     EXPECT_EQ(f.key_file, "/etc/k");
     EXPECT_EQ(f.merge_matches, 3);
     EXPECT_EQ(f.confirm_m, 2.5);
+    EXPECT_EQ(f.confirm_gap_m, 0.5);
     EXPECT_EQ(f.rate_bytes_per_s, 50000.0);
     EXPECT_EQ(f.max_peers, 4);
     // Off by default; the engine's tables are unaffected by [fleet].
@@ -312,6 +314,7 @@ TEST(DaemonConfig, TheFleetTableIsReadAndItsRulesChecked) {
     EXPECT_FALSE(l.config.fleet.enabled);
     EXPECT_EQ(l.config.fleet.multicast_interface, "0.0.0.0");
     EXPECT_EQ(l.config.fleet.confirm_m, 5.0);
+    EXPECT_EQ(l.config.fleet.confirm_gap_m, 1.0);
 
     const struct {
         const char* table;
@@ -324,6 +327,7 @@ TEST(DaemonConfig, TheFleetTableIsReadAndItsRulesChecked) {
         {"port = 0\n", "port", ""},
         {"peers = [5]\n", "peers", "a.b.c.d:port"},
         {"confirm_m = -1\n", "confirm_m", ""},
+        {"confirm_gap_m = -0.5\n", "confirm_gap_m", ""},
         {"merge_matches = 0\n", "merge_matches", ""},
         {"key = \"00\"\n", "key", "unknown key in table [fleet]"},
     };

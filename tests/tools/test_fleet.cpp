@@ -195,6 +195,9 @@ TEST(ToolsFleet, BadInputIsRefusedAndWritesNothing) {
     EXPECT_EQ(r.code, 2);
     r = run_ratslam({"fleet", a.string(), a.string(), "--merge-matches", "0"}, logs);
     EXPECT_EQ(r.code, 2);
+    r = run_ratslam({"fleet", a.string(), a.string(), "--confirm-gap-m", "-1"}, logs);
+    EXPECT_EQ(r.code, 2);
+    EXPECT_THAT(r.err, HasSubstr("--confirm-gap-m"));
     EXPECT_FALSE(fs::exists(t / "o"));
 }
 
