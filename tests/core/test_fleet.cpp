@@ -484,11 +484,16 @@ TEST(Fleet, TwoViewsThatAgreeOnAnotherPlaceCancelTheRun) {
     // B follows A five places behind (A's places 5..30), sees two views of
     // A's places 0 and 1 in a row (a second place its views could be, 31
     // places round the loop), then follows A again. 21 agreeing matches
-    // against 2 is within the allowed share of strays; the two agree with
-    // each other, and that is what cancels the run.
+    // against 2 is within the allowed share of strays, and 3 frames without
+    // an agreeing match within max_gap_frames; the two agree with each
+    // other, and that is what cancels the run.
     FleetParams fleet;
     fleet.confirm_m = 15.0;
-    auto b_place = [](int i) { return i >= 10 && i < 36 ? i - 5 : i < 38 ? i - 36 : i - 5; };
+    auto b_place = [](int i) {
+        if (i < 10) return -1;                  // its own world
+        if (i == 36 || i == 37) return i - 36;  // A's places 0 and 1
+        return i - 5;                           // five places behind A
+    };
     Follower f(fleet);
     f.run(50, b_place);
     EXPECT_FALSE(f.b->merged_with(0)) << "merged at frame " << f.merge_frame;
