@@ -133,6 +133,10 @@ nlohmann::ordered_json robot_json(const FleetRobotSummary& r) {
                         {"pending", r.counters.pending},       {"pending_dropped", r.counters.pending_dropped},
                         {"full", r.counters.full},             {"invalid", r.counters.invalid},
                         {"merges_cancelled", r.counters.merges_cancelled},
+                        {"cancelled_disagreeing", r.counters.cancelled_disagreeing},
+                        {"cancelled_rival", r.counters.cancelled_rival},
+                        {"cancelled_unseen", r.counters.cancelled_unseen},
+                        {"cancelled_ambiguous", r.counters.cancelled_ambiguous},
                         {"peers_refused", r.counters.peers_refused}};
         nlohmann::ordered_json merges = nlohmann::ordered_json::array();
         for (const FleetMerge& m : r.merges)

@@ -221,7 +221,7 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
         // seen at another place was no evidence after all.
         for (const MergeCandidate& c : p.run)
             if (template_is_ambiguous(theirs, c.peer_template, spread)) {
-                cancel_candidate(p);
+                cancel_candidate(p, counters_.cancelled_ambiguous);
                 break;
             }
     }
@@ -255,7 +255,7 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
         if (p.confirming) confirm_match(p, c);
         const bool enough = p.evidence.add(c);
         // Not cancel_candidate: the rival is evidence of its own.
-        if (p.confirming && rival_stands(p)) stop_confirming(p);
+        if (p.confirming && rival_stands(p)) stop_confirming(p, counters_.cancelled_rival);
         if (enough && !p.confirming) start_confirming(p);
     }
     // A run that has gone unseen has not stood the travel, only not been
@@ -263,7 +263,7 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
     // many frames as a run may (max_gap_frames) is no silence.
     if (p.confirming && p.confirm_travel - p.confirm_last_agreeing > fleet_.confirm_gap_m &&
         frame_ - p.confirm_last_agreeing_frame > static_cast<std::uint64_t>(p.evidence.params().max_gap_frames))
-        cancel_candidate(p);
+        cancel_candidate(p, counters_.cancelled_unseen);
     if (!p.confirming || p.confirm_travel < fleet_.confirm_m) return;
     const MergeCandidate e = p.best;
     // This robot never rolls its pose cells, so f need not be whole cells:
@@ -301,7 +301,8 @@ void FleetMember::confirm_match(Peer& p, const MergeCandidate& c) {
     }
     // One stray match among many that agree is noise (a view met twice on a
     // long route); more than the allowed share says the run was an alias.
-    if (p.confirm_disagreeing > fleet_.confirm_max_disagreeing * p.confirm_agreeing) cancel_candidate(p);
+    if (p.confirm_disagreeing > fleet_.confirm_max_disagreeing * p.confirm_agreeing)
+        cancel_candidate(p, counters_.cancelled_disagreeing);
 }
 
 bool FleetMember::rival_stands(const Peer& p) const {
@@ -312,14 +313,15 @@ bool FleetMember::rival_stands(const Peer& p) const {
            !e.agree(p.candidate.transform, e.at(0).transform);
 }
 
-void FleetMember::stop_confirming(Peer& p) {
+void FleetMember::stop_confirming(Peer& p, std::uint64_t& why) {
     p.confirming = false;
     p.run.clear();
     ++counters_.merges_cancelled;
+    ++why;
 }
 
-void FleetMember::cancel_candidate(Peer& p) {
-    stop_confirming(p);
+void FleetMember::cancel_candidate(Peer& p, std::uint64_t& why) {
+    stop_confirming(p, why);
     p.evidence.reset();
 }
 

@@ -470,7 +470,8 @@ TEST(Fleet, ARunThatGoesUnseenIsCancelledNotMerged) {
     Follower f(fleet);
     f.run(40, b_place);
     EXPECT_FALSE(f.b->merged_with(0));
-    EXPECT_GE(f.b->counters().merges_cancelled, 1u);
+    EXPECT_GE(f.b->counters().cancelled_unseen, 1u);
+    EXPECT_EQ(f.b->counters().merges_cancelled, f.b->counters().cancelled_unseen);
 
     // Without the rule, silence stands for confirmation: B merges.
     fleet.confirm_gap_m = 1e9;
@@ -497,7 +498,9 @@ TEST(Fleet, TwoViewsThatAgreeOnAnotherPlaceCancelTheRun) {
     Follower f(fleet);
     f.run(50, b_place);
     EXPECT_FALSE(f.b->merged_with(0)) << "merged at frame " << f.merge_frame;
-    EXPECT_GE(f.b->counters().merges_cancelled, 1u);
+    EXPECT_GE(f.b->counters().cancelled_rival, 1u);
+    EXPECT_EQ(f.b->counters().cancelled_disagreeing, 0u);
+    EXPECT_EQ(f.b->counters().cancelled_unseen, 0u);
 
     fleet.confirm_rival_views = 0;
     Follower unruled(fleet);

@@ -79,7 +79,11 @@ struct FleetCounters {
     std::uint64_t applied = 0, duplicates = 0, pending = 0, full = 0, invalid = 0;
     std::uint64_t pending_dropped = 0;  // the pending queue was full
     std::uint64_t peers_refused = 0;    // deltas from a peer beyond max_peers
-    std::uint64_t merges_cancelled = 0; // runs of evidence that did not stand (confirm_m)
+    std::uint64_t merges_cancelled = 0; // runs of evidence that did not stand (confirm_m), of which:
+    std::uint64_t cancelled_disagreeing = 0;  // more disagreeing matches than confirm_max_disagreeing allows
+    std::uint64_t cancelled_rival = 0;        // confirm_rival_views agreed on another place
+    std::uint64_t cancelled_unseen = 0;       // confirm_gap_m without an agreeing match
+    std::uint64_t cancelled_ambiguous = 0;    // the peer's map showed a view of the run at a second place
 };
 
 class FleetMember {
@@ -131,8 +135,10 @@ private:
     void start_confirming(Peer& p);
     void confirm_match(Peer& p, const MergeCandidate& c);
     bool rival_stands(const Peer& p) const;
-    void stop_confirming(Peer& p);
-    void cancel_candidate(Peer& p);
+    // Ends a confirming run, counting why (one of counters_.cancelled_*);
+    // cancel_candidate also drops the evidence.
+    void stop_confirming(Peer& p, std::uint64_t& why);
+    void cancel_candidate(Peer& p, std::uint64_t& why);
     // Does the current view match templates of `map` learned at places
     // further apart than `spread`?
     bool view_is_ambiguous(const SharedMap& map, float threshold, double spread);
