@@ -14,4 +14,13 @@ inline bool parse_int(const char* v, int lo, int hi, int& out) {
     return true;
 }
 
+// A decimal number in [lo, hi] (not NaN), nothing after it.
+inline bool parse_real(const char* v, double lo, double hi, double& out) {
+    char* end = nullptr;
+    const double x = std::strtod(v, &end);
+    if (end == v || *end != '\0' || !(x >= lo) || !(x <= hi)) return false;
+    out = x;
+    return true;
+}
+
 }  // namespace ratslam::tools

@@ -132,7 +132,7 @@ nlohmann::ordered_json robot_json(const FleetRobotSummary& r) {
         jr["deltas"] = {{"applied", r.counters.applied},       {"duplicates", r.counters.duplicates},
                         {"pending", r.counters.pending},       {"pending_dropped", r.counters.pending_dropped},
                         {"full", r.counters.full},             {"invalid", r.counters.invalid},
-                        {"merges_cancelled", r.counters.merges_cancelled},
+                        {"merges_cancelled", r.counters.merges_cancelled()},
                         {"cancelled_disagreeing", r.counters.cancelled_disagreeing},
                         {"cancelled_rival", r.counters.cancelled_rival},
                         {"cancelled_unseen", r.counters.cancelled_unseen},
@@ -419,33 +419,17 @@ int fleet_main(int argc, char** argv) {
         } else if (a == "--latency") {
             const char* v = value("--latency");
             if (v == nullptr) return 2;
-            char* end = nullptr;
-            const double s = std::strtod(v, &end);
-            if (end == v || *end != '\0' || !(s >= 0.0) || s > 3600.0) {
+            if (!parse_real(v, 0.0, 3600.0, o.latency_s)) {
                 std::fprintf(stderr, "ratslam fleet: --latency expects seconds in 0..3600, got '%s'\n", v);
                 return 2;
             }
-            o.latency_s = s;
-        } else if (a == "--confirm-m") {
-            const char* v = value("--confirm-m");
+        } else if (a == "--confirm-m" || a == "--confirm-gap-m") {
+            const char* v = value(a.c_str());
             if (v == nullptr) return 2;
-            char* end = nullptr;
-            const double m = std::strtod(v, &end);
-            if (end == v || *end != '\0' || !(m >= 0.0) || m > 1000.0) {
-                std::fprintf(stderr, "ratslam fleet: --confirm-m expects metres in 0..1000, got '%s'\n", v);
+            if (!parse_real(v, 0.0, 1000.0, a == "--confirm-m" ? o.fleet.confirm_m : o.fleet.confirm_gap_m)) {
+                std::fprintf(stderr, "ratslam fleet: %s expects metres in 0..1000, got '%s'\n", a.c_str(), v);
                 return 2;
             }
-            o.fleet.confirm_m = m;
-        } else if (a == "--confirm-gap-m") {
-            const char* v = value("--confirm-gap-m");
-            if (v == nullptr) return 2;
-            char* end = nullptr;
-            const double m = std::strtod(v, &end);
-            if (end == v || *end != '\0' || !(m >= 0.0) || m > 1000.0) {
-                std::fprintf(stderr, "ratslam fleet: --confirm-gap-m expects metres in 0..1000, got '%s'\n", v);
-                return 2;
-            }
-            o.fleet.confirm_gap_m = m;
         } else if (a == "--settle-frames") {
             const char* v = value("--settle-frames");
             if (v == nullptr) return 2;

@@ -316,7 +316,6 @@ bool FleetMember::rival_stands(const Peer& p) const {
 void FleetMember::stop_confirming(Peer& p, std::uint64_t& why) {
     p.confirming = false;
     p.run.clear();
-    ++counters_.merges_cancelled;
     ++why;
 }
 

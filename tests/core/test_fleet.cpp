@@ -471,14 +471,14 @@ TEST(Fleet, ARunThatGoesUnseenIsCancelledNotMerged) {
     f.run(40, b_place);
     EXPECT_FALSE(f.b->merged_with(0));
     EXPECT_GE(f.b->counters().cancelled_unseen, 1u);
-    EXPECT_EQ(f.b->counters().merges_cancelled, f.b->counters().cancelled_unseen);
+    EXPECT_EQ(f.b->counters().merges_cancelled(), f.b->counters().cancelled_unseen);
 
     // Without the rule, silence stands for confirmation: B merges.
     fleet.confirm_gap_m = 1e9;
     Follower unruled(fleet);
     unruled.run(40, b_place);
     EXPECT_TRUE(unruled.b->merged_with(0));
-    EXPECT_EQ(unruled.b->counters().merges_cancelled, 0u);
+    EXPECT_EQ(unruled.b->counters().merges_cancelled(), 0u);
 }
 
 TEST(Fleet, TwoViewsThatAgreeOnAnotherPlaceCancelTheRun) {
@@ -508,7 +508,7 @@ TEST(Fleet, TwoViewsThatAgreeOnAnotherPlaceCancelTheRun) {
     ASSERT_TRUE(unruled.b->merged_with(0));
     // The first run merged: 15 m after it was enough (frame 14).
     EXPECT_GE(unruled.merge_frame, 14 + 29);
-    EXPECT_EQ(unruled.b->counters().merges_cancelled, 0u);
+    EXPECT_EQ(unruled.b->counters().merges_cancelled(), 0u);
 }
 
 }  // namespace

@@ -79,11 +79,14 @@ struct FleetCounters {
     std::uint64_t applied = 0, duplicates = 0, pending = 0, full = 0, invalid = 0;
     std::uint64_t pending_dropped = 0;  // the pending queue was full
     std::uint64_t peers_refused = 0;    // deltas from a peer beyond max_peers
-    std::uint64_t merges_cancelled = 0; // runs of evidence that did not stand (confirm_m), of which:
+    // Runs of evidence that did not stand (confirm_m), by why:
     std::uint64_t cancelled_disagreeing = 0;  // more disagreeing matches than confirm_max_disagreeing allows
     std::uint64_t cancelled_rival = 0;        // confirm_rival_views agreed on another place
     std::uint64_t cancelled_unseen = 0;       // confirm_gap_m without an agreeing match
     std::uint64_t cancelled_ambiguous = 0;    // the peer's map showed a view of the run at a second place
+    std::uint64_t merges_cancelled() const {
+        return cancelled_disagreeing + cancelled_rival + cancelled_unseen + cancelled_ambiguous;
+    }
 };
 
 class FleetMember {
@@ -135,7 +138,7 @@ private:
     void start_confirming(Peer& p);
     void confirm_match(Peer& p, const MergeCandidate& c);
     bool rival_stands(const Peer& p) const;
-    // Ends a confirming run, counting why (one of counters_.cancelled_*);
+    // Ends a confirming run, counting why (`why`: one of counters_.cancelled_*);
     // cancel_candidate also drops the evidence.
     void stop_confirming(Peer& p, std::uint64_t& why);
     void cancel_candidate(Peer& p, std::uint64_t& why);
