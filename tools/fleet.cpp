@@ -333,7 +333,7 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
         next->times.push_back(f.t);
         next->poses.push_back(next->member->robot().relative_pose());
         if (r.loop_closure)
-            next->closures.push_back(ClosureRecord{f.t, f.index, r.closure_from, r.experience});
+            next->closures.push_back(ClosureRecord{f.t, f.index, r.closure_from, r.closure_to});
         report_merges(*next, o.quiet);
 
         // Every robot publishes: the one that moved, and any that merged

@@ -322,7 +322,7 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
         timer.end_frame();
         times.push_back(frame.t);
         poses.push_back(robot->relative_pose());
-        if (r.loop_closure) closures.push_back(ClosureRecord{frame.t, frame.index, r.closure_from, r.experience});
+        if (r.loop_closure) closures.push_back(ClosureRecord{frame.t, frame.index, r.closure_from, r.closure_to});
         if (!o.shared_map.empty() && !session.merged()) {
             if (session.after_frame(*robot, r, frame.t, error)) {
                 // Everything recorded so far refers to the own map: move it

@@ -168,6 +168,7 @@ void Robot::link_to(std::uint32_t target, FrameResult& result) {
         ++counters_.loop_closures;
         result.loop_closure = true;
         result.closure_from = from;
+        result.closure_to = target;
     }
     pose_ = RelativePose{target, 0.0, 0.0, 0.0};
     time_since_experience_ = 0.0;
@@ -184,16 +185,75 @@ bool Robot::closure_passes_gate(std::uint32_t target) const {
     return correction <= p_.em.exp_closure_gate_m + p_.em.exp_closure_gate_per_m * travel_since_known_;
 }
 
-Action Robot::choose_action(std::uint32_t templ, double t, FrameResult& result) {
-    if (templ == kNone) return Action::None;
+bool Robot::pending_waits(const FrameResult& result) {
+    // Waits while the matched template's view error keeps falling, whichever
+    // template matches best meanwhile; a novel view ends the wait.
+    if (result.new_template) return false;
+    if (pending_.frames >= static_cast<std::uint32_t>(p_.em.exp_settle_frames)) return false;
+    const float error = local_view_.error_against(map_.templates(), pending_.templ);
+    if (!(error < pending_.error)) return false;
+    ++pending_.frames;
+    pending_.error = error;
+    pending_.at_best = pose_;
+    pending_.time_at_best = time_since_experience_;
+    return true;
+}
+
+bool Robot::still_here(std::uint32_t templ) const {
+    // The frame's view matches the current experience's own template best:
+    // the robot has not left that place yet.
+    return templ != kNone && templ == map_.experiences().experience(pose_.experience).template_index;
+}
+
+Action Robot::settle_switch(FrameResult& result) {
+    // The motion since the best match, in the robot's frame at that match,
+    // carries over onto the target experience.
+    const RelativePose best = pending_.at_best;
+    const double c = std::cos(best.dth), s = std::sin(best.dth);
+    const double ex = pose_.dx - best.dx, ey = pose_.dy - best.dy;
+    const RelativePose after{pending_.target, c * ex + s * ey, -s * ex + c * ey, wrap_angle(pose_.dth - best.dth)};
+    const double time_after = time_since_experience_ - pending_.time_at_best;
+    const std::uint32_t target = pending_.target;
+    pose_ = best;
+    time_since_experience_ = pending_.time_at_best;
+    pending_ = PendingSwitch{};
+    link_to(target, result);
+    pose_ = after;
+    time_since_experience_ = time_after;
+    travel_since_known_ = std::hypot(after.dx, after.dy);  // on known ground since the best match
+    return result.loop_closure ? Action::LinkExperience : Action::SetExperience;
+}
+
+Action Robot::switch_to(std::uint32_t target, std::uint32_t templ, float error, FrameResult& result) {
+    if (p_.em.exp_settle_frames <= 0) {
+        link_to(target, result);
+        return result.loop_closure ? Action::LinkExperience : Action::SetExperience;
+    }
+    pending_ = PendingSwitch{target, templ, error, pose_, time_since_experience_, 0};
+    return Action::None;
+}
+
+Action Robot::choose_action(std::uint32_t templ, float error, double t, FrameResult& result) {
+    // A waiting switch is settled (or dropped) first; the frame's own template
+    // is then handled as usual from where that leaves the robot.
+    Action settled = Action::None;
+    if (pending_.target != kNone) {
+        if (pending_waits(result)) return Action::None;
+        if (still_here(templ)) {
+            pending_ = PendingSwitch{};
+        } else {
+            settled = settle_switch(result);
+        }
+    }
+    if (templ == kNone) return settled;
     const ExperienceMap& em = map_.experiences();
     const std::uint32_t first = map_.templates().info(templ).first_experience;
     if (pose_.experience == kNone || first == kNone) {
-        return create_experience(templ, t) != kNone ? Action::CreateExperience : Action::None;
+        return create_experience(templ, t) != kNone ? Action::CreateExperience : settled;
     }
     const float threshold = static_cast<float>(p_.pc.exp_delta_pc_threshold);
     const float delta = pose_cells_.distance(best_, em.experience(pose_.experience).pc);
-    if (delta <= threshold && templ == prev_template_) return Action::None;
+    if (delta <= threshold && templ == prev_template_) return settled;
 
     // The template's experience nearest in pose-cell space.
     std::uint32_t nearest = kNone;
@@ -206,15 +266,15 @@ Action Robot::choose_action(std::uint32_t templ, double t, FrameResult& result) 
         }
     }
     if (nearest_delta < threshold) {
-        if (nearest == pose_.experience) return Action::None;
+        if (nearest == pose_.experience) return settled;
         if (closure_passes_gate(nearest)) {
-            link_to(nearest, result);
-            return result.loop_closure ? Action::LinkExperience : Action::SetExperience;
+            const Action a = switch_to(nearest, templ, error, result);
+            return a != Action::None ? a : settled;
         }
         ++counters_.closures_gated;
         result.closure_gated = true;
     }
-    return create_experience(templ, t) != kNone ? Action::CreateExperience : Action::None;
+    return create_experience(templ, t) != kNone ? Action::CreateExperience : settled;
 }
 
 FrameResult Robot::process(const ImageView& image, double t, const Odometry* wheel, StageObserver* observer) {
@@ -249,7 +309,7 @@ FrameResult Robot::process(const ImageView& image, double t, const Odometry* whe
     notify(observer, Stage::PoseCells);
 
     dead_reckon(result.odometry, result.dt);
-    result.action = choose_action(templ, t, result);
+    result.action = choose_action(templ, result.view.error, t, result);
     result.link_updates = map_.experiences().relax_bounded(p_.em.exp_loops);
     result.experience = pose_.experience;
     prev_template_ = templ;
@@ -274,6 +334,7 @@ Robot::State Robot::state() const {
     s.next_template_seq = next_template_seq_;
     s.next_experience_seq = next_experience_seq_;
     s.next_link_seq = next_link_seq_;
+    s.pending = pending_;
     return s;
 }
 
@@ -290,6 +351,7 @@ void Robot::restore(const State& s) {
     next_template_seq_ = s.next_template_seq;
     next_experience_seq_ = s.next_experience_seq;
     next_link_seq_ = s.next_link_seq;
+    pending_ = s.pending;
 }
 
 }  // namespace ratslam

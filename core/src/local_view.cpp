@@ -200,6 +200,13 @@ float LocalView::difference(const std::uint8_t* current, const std::uint8_t* sto
     return static_cast<float>(sad) / (255.0f * static_cast<float>(width * ty_));
 }
 
+float LocalView::error_against(const TemplateStore& store, std::uint32_t index) const {
+    float best = 2.0f;
+    for (int k = 0; k < offset_count(); ++k)
+        best = std::min(best, difference(current_.data(), store.pixels(index), offset_value(k)));
+    return best;
+}
+
 bool LocalView::passes_mean_filter(float view_mean, float stored_mean) const {
     const float gate = static_cast<float>(p_.vt_match_threshold) + kMeanFilterMargin;
     return !(std::fabs(stored_mean - view_mean) > gate);

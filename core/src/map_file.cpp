@@ -147,6 +147,31 @@ RobotCounters read_counters(Reader& r) {
     return c;
 }
 
+// The pending switch's best pose is relative to the robot's current
+// experience (pose.experience), so that index is not written twice.
+void write_pending(Writer& w, const PendingSwitch& p) {
+    w.u32(p.target);
+    w.u32(p.templ);
+    w.f32(p.error);
+    w.f64(p.at_best.dx);
+    w.f64(p.at_best.dy);
+    w.f64(p.at_best.dth);
+    w.f64(p.time_at_best);
+    w.u32(p.frames);
+}
+PendingSwitch read_pending(Reader& r) {
+    PendingSwitch p;
+    p.target = r.u32();
+    p.templ = r.u32();
+    p.error = r.f32();
+    p.at_best.dx = r.f64();
+    p.at_best.dy = r.f64();
+    p.at_best.dth = r.f64();
+    p.time_at_best = r.f64();
+    p.frames = r.u32();
+    return p;
+}
+
 void write_floats(Writer& w, const std::vector<float>& v) {
     w.u32(static_cast<std::uint32_t>(v.size()));
     for (float f : v) w.f32(f);
@@ -309,6 +334,7 @@ std::vector<std::uint8_t> encode_map(const Robot& robot, int image_width, int im
     w.u32(s.next_template_seq);
     w.u32(s.next_experience_seq);
     w.u32(s.next_link_seq);
+    write_pending(w, s.pending);
     const PoseCells& pc = robot.pose_cells();
     for (std::size_t i = 0; i < pc.cell_count(); ++i) w.f32(pc.activity()[i]);
     for (std::uint32_t i = 0; i < store.size(); ++i) {
@@ -501,6 +527,8 @@ bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int im
     s.next_template_seq = r.u32();
     s.next_experience_seq = r.u32();
     s.next_link_seq = r.u32();
+    s.pending = read_pending(r);
+    s.pending.at_best.experience = s.pose.experience;
     s.frame = s.counters.frames;
     const std::size_t n_cells = robot.pose_cells().cell_count();
     std::vector<float> activity(n_cells);
@@ -523,7 +551,10 @@ bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int im
         error = "corrupted map file: " + std::to_string(r.remaining()) + " unexpected bytes at the end";
         return false;
     }
-    if (bad_index(s.pose.experience, h.experiences) || bad_index(s.prev_template, h.templates)) {
+    if (bad_index(s.pose.experience, h.experiences) || bad_index(s.prev_template, h.templates) ||
+        bad_index(s.pending.target, h.experiences) || bad_index(s.pending.templ, h.templates) ||
+        (s.pending.target == kNone) != (s.pending.templ == kNone) ||
+        (s.pending.target != kNone && s.pose.experience == kNone)) {
         error = "corrupted map file: the robot state refers outside the map";
         return false;
     }

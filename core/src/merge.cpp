@@ -162,6 +162,9 @@ bool check_remap(const Robot::State& s, std::size_t decay_size, const PoseCells&
         return fail(error, "shift_robot: the robot's current experience is not in the merge's remap");
     if (s.prev_template != kNone && s.prev_template >= remap.template_map.size())
         return fail(error, "shift_robot: the robot's previous template is not in the merge's remap");
+    if (s.pending.target != kNone &&
+        (s.pending.target >= remap.experience_map.size() || s.pending.templ >= remap.template_map.size()))
+        return fail(error, "shift_robot: the robot's pending switch is not in the merge's remap");
     for (std::uint32_t index : remap.template_map)
         if (index != kNone && index >= decay_size)
             return fail(error, "shift_robot: a merged template index exceeds the robot's template capacity");
@@ -181,6 +184,13 @@ void apply_shift(Robot& robot, Robot::State s, const std::vector<float>& decay,
     s.best = moved;
     if (s.pose.experience != kNone) s.pose.experience = remap.experience_map[s.pose.experience];
     if (s.prev_template != kNone) s.prev_template = remap.template_map[s.prev_template];
+    if (s.pending.target != kNone) {
+        // The switch waits on in the merged map: its pose is relative to the
+        // current experience, which keeps its own frame.
+        s.pending.target = remap.experience_map[s.pending.target];
+        s.pending.templ = remap.template_map[s.pending.templ];
+        s.pending.at_best.experience = s.pose.experience;
+    }
     robot.restore(s);
 
     // View-cell activity: the robot's values for its old templates go to

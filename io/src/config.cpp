@@ -172,6 +172,10 @@ const ConfigKey kKeys[] = {
     real_key("exp_closure_gate_per_m", kRatslam, &em_field<&EM::exp_closure_gate_per_m>, 0, kInf,
              "loop-closure gate: metres of correction allowed per metre travelled since known ground",
              kOurs),
+    int_key("exp_settle_frames", kRatslam, &em_field<&EM::exp_settle_frames>, 0, kIntMax,
+            "most frames a switch onto a known experience waits for its view to match better "
+            "(0 = switch at the first match, as OpenRatSLAM)",
+            kOurs),
     u32_key("exp_relax_max_updates", kRatslam, &em_field<&EM::exp_relax_max_updates>, 0,
             "most relaxation link updates per frame, 0 = no limit (see \"Relaxation on large maps\")",
             kOurs),

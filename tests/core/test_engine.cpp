@@ -167,6 +167,158 @@ TEST(Engine, ClosesANoisyLoopFarBelowTheOdometryError) {
     EXPECT_LT(map_err, 0.35 * odo_err) << "map " << map_err << " odometry " << odo_err;
 }
 
+// A loop whose view changes smoothly along it: `substeps` frames per place,
+// each frame's view a blend of the two places it lies between. With a wide
+// match threshold a template is learned only every few frames and matches the
+// frames around it too, so a robot coming back along the loop first matches
+// the next template before it is where that template was learned, and the
+// template's error falls until it is there.
+struct SmoothLoop {
+    LoopWorld world;
+    int substeps = 4;
+    int frames_per_lap() const { return world.places * substeps; }
+    Image frame(int i) const {
+        const int k = (i / substeps) % world.places;
+        const double f = static_cast<double>(i % substeps) / substeps;
+        const Image& a = world.views[static_cast<std::size_t>(k)];
+        const Image& b = world.views[static_cast<std::size_t>((k + 1) % world.places)];
+        Image out = a;
+        for (std::size_t p = 0; p < out.pixels.size(); ++p)
+            out.pixels[p] = static_cast<std::uint8_t>(std::lround((1.0 - f) * a.pixels[p] + f * b.pixels[p]));
+        return testing::add_noise(out, 91 + static_cast<std::uint64_t>(i), 1);
+    }
+    Odometry odometry() const {
+        return Odometry{world.vtrans() / substeps, world.vrot() / substeps};
+    }
+    void truth(int i, double& x, double& y) const {
+        const double a = 2.0 * kPi * i / frames_per_lap();
+        x = world.radius * std::sin(a);
+        y = world.radius * (1.0 - std::cos(a));
+    }
+    static Params params(int settle_frames) {
+        Params p = LoopWorld::params();
+        p.lv.vt_match_threshold = 0.16;
+        p.em.exp_settle_frames = settle_frames;
+        return p;
+    }
+};
+
+struct SmoothRun {
+    double lap2_error = 0.0;  // RMS distance of the robot's map pose from the truth on lap 2, aligned
+    std::uint32_t loop_closures = 0, experiences = 0, experiences_after_first_lap = 0;
+};
+
+SmoothRun drive_smooth(const SmoothLoop& loop, const Params& params) {
+    Engine engine(params, 0, loop.world.width, loop.world.height);
+    const Odometry odo = loop.odometry();
+    SmoothRun run;
+    std::vector<std::pair<double, double>> map, truth;
+    const int lap = loop.frames_per_lap();
+    for (int i = 0; i <= 2 * lap; ++i) {
+        engine.process(loop.frame(i).view(), i * loop.world.dt, &odo);
+        if (i == lap) run.experiences_after_first_lap = engine.map().experiences().size();
+        if (i <= lap) continue;
+        const RelativePose r = engine.robot().relative_pose();
+        const MapPose m = compose(engine.map().experiences().experience(r.experience), r);
+        double tx = 0, ty = 0;
+        loop.truth(i, tx, ty);
+        map.emplace_back(m.x, m.y);
+        truth.emplace_back(tx, ty);
+    }
+    run.lap2_error = aligned_rmse(map, truth);
+    run.loop_closures = engine.robot().counters().loop_closures;
+    run.experiences = engine.map().experiences().size();
+    return run;
+}
+
+// exp_settle_frames: a switch onto a known experience is made where its view
+// matches best, not at the first frame it matches.
+TEST(SettleSwitch, TheRobotSwitchesWhereTheViewMatchesBestNotOnApproach) {
+    const SmoothLoop loop;
+    const SmoothRun first = drive_smooth(loop, SmoothLoop::params(0));
+    const SmoothRun settled = drive_smooth(loop, SmoothLoop::params(10));
+    RecordProperty("lap2_error_first_match", std::to_string(first.lap2_error));
+    RecordProperty("lap2_error_settled", std::to_string(settled.lap2_error));
+    // Both close the loop and then follow lap 1's experiences (the new ones
+    // are made before the pose cells come round to the start) ...
+    EXPECT_GE(first.loop_closures, 1u);
+    EXPECT_EQ(settled.loop_closures, first.loop_closures);
+    EXPECT_EQ(settled.experiences, first.experiences);
+    EXPECT_LT(first.experiences - first.experiences_after_first_lap, first.experiences_after_first_lap / 4);
+    // ... but switching at the first match puts the robot ahead of itself
+    // (a frame is 0.125 m here); waiting for the best match does not.
+    EXPECT_GT(first.lap2_error, 0.03) << "settled " << settled.lap2_error;
+    EXPECT_LT(settled.lap2_error, 0.1 * first.lap2_error) << "first match " << first.lap2_error;
+}
+
+// Drives the smooth loop until, on lap 2 after the loop has closed, a switch
+// from one of lap 1's experiences to another is pending; returns that frame
+// (the engine has processed it), or -1. `learned_at[t]` is the frame that
+// created template t.
+int drive_until_pending(const SmoothLoop& loop, Engine& engine, std::vector<int>& learned_at) {
+    const Odometry odo = loop.odometry();
+    std::uint32_t lap1_experiences = 0;
+    for (int i = 0; i <= 2 * loop.frames_per_lap(); ++i) {
+        const FrameResult r = engine.process(loop.frame(i).view(), i * loop.world.dt, &odo);
+        if (r.new_template) {
+            learned_at.resize(r.view.index + 1, -1);
+            learned_at[r.view.index] = i;
+        }
+        if (i == loop.frames_per_lap()) lap1_experiences = engine.map().experiences().size();
+        const PendingSwitch& pending = engine.robot().state().pending;
+        if (i > loop.frames_per_lap() && engine.robot().counters().loop_closures > 0 && pending.target != kNone &&
+            pending.target < lap1_experiences && engine.robot().relative_pose().experience < lap1_experiences)
+            return i;
+    }
+    return -1;
+}
+
+TEST(SettleSwitch, AViewOfThePlaceTheRobotIsLeavingCancelsTheSwitch) {
+    // The view flickers back to the current experience's own template while a
+    // switch waits: the robot is not at the next place yet, so it stays where
+    // it is (switching would put it ahead, and the next frame back again).
+    const SmoothLoop loop;
+    Engine engine(SmoothLoop::params(10), 0, loop.world.width, loop.world.height);
+    std::vector<int> learned_at;
+    const int k = drive_until_pending(loop, engine, learned_at);
+    ASSERT_GT(k, 0);
+    const std::uint32_t here = engine.robot().relative_pose().experience;
+    const std::uint32_t target = engine.robot().state().pending.target;
+    ASSERT_NE(here, target);
+    const std::uint32_t here_template = engine.map().experiences().experience(here).template_index;
+    ASSERT_LT(here_template, learned_at.size());
+    const Odometry odo = loop.odometry();
+    engine.process(loop.frame(learned_at[here_template]).view(), (k + 1) * loop.world.dt, &odo);
+    EXPECT_EQ(engine.robot().relative_pose().experience, here);
+    EXPECT_EQ(engine.robot().state().pending.target, kNone);
+    // Back on the loop, the robot then switches on as before.
+    for (int i = k + 2; i < k + 8; ++i) engine.process(loop.frame(i).view(), i * loop.world.dt, &odo);
+    EXPECT_NE(engine.robot().relative_pose().experience, here);
+}
+
+TEST(MapFile, AMapSavedWhileASwitchWaitsResumesExactly) {
+    const SmoothLoop loop;
+    const Params p = SmoothLoop::params(10);
+    Engine engine(p, 0, loop.world.width, loop.world.height);
+    std::vector<int> learned_at;
+    const int k = drive_until_pending(loop, engine, learned_at);
+    ASSERT_GT(k, 0);
+    const std::vector<std::uint8_t> snapshot = encode_map(engine.robot(), loop.world.width, loop.world.height);
+    Engine resumed(p, 0, loop.world.width, loop.world.height);
+    std::string error;
+    ASSERT_TRUE(decode_map(snapshot.data(), snapshot.size(), resumed.robot(), loop.world.width, loop.world.height,
+                           error))
+        << error;
+    EXPECT_EQ(resumed.robot().state().pending.target, engine.robot().state().pending.target);
+    const Odometry odo = loop.odometry();
+    for (int i = k + 1; i < k + 40; ++i) {
+        engine.process(loop.frame(i).view(), i * loop.world.dt, &odo);
+        resumed.process(loop.frame(i).view(), i * loop.world.dt, &odo);
+    }
+    EXPECT_EQ(encode_map(resumed.robot(), loop.world.width, loop.world.height),
+              encode_map(engine.robot(), loop.world.width, loop.world.height));
+}
+
 // The loop-closure gate (exp_closure_gate_m, exp_closure_gate_per_m): a
 // closure whose map correction exceeds base + per_m * travel is refused.
 LoopWorld drifting_loop() {

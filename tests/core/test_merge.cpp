@@ -571,6 +571,46 @@ TEST(Merge, RobotBMovedByTheTransformContinuesOnTheMergedMap) {
     EXPECT_NE(error.find("template"), std::string::npos) << error;
 }
 
+TEST(Merge, ASwitchBWaitsOnMovesWithItIntoTheMergedMap) {
+    // B waits to switch onto one of its own experiences (exp_settle_frames)
+    // when it merges: the switch waits on, onto that experience's merged
+    // index, its best pose still relative to B's (remapped) current one.
+    TwoRobots r;
+    SharedMap ab = r.a->map();
+    const SharedMap& b = r.b->map();
+    std::string error;
+    const MergeTransform t =
+        compute_transform(ab, r.a_template(), b, r.b_template(), r.b_experience(), kDimXy, kDimTh, 0.0f);
+    MergeResult res;
+    ASSERT_TRUE(merge_into(ab, b, r.a_template(), r.b_template(), r.b_experience(), r.a_experience(), t, res, error));
+
+    SharedMap b_copy = b;
+    Robot waiting(r.params, 1, b_copy, r.world.width, r.world.height);
+    Robot::State s = r.b->robot().state();
+    const std::uint32_t target = 3;
+    ASSERT_NE(target, s.pose.experience);
+    s.pending.target = target;
+    s.pending.templ = b.experiences().experience(target).template_index;
+    s.pending.error = 0.02f;
+    s.pending.at_best = RelativePose{s.pose.experience, 0.25, -0.5, 0.1};
+    s.pending.time_at_best = 0.4;
+    s.pending.frames = 2;
+    waiting.restore(s);
+
+    SharedMap merged = ab;
+    Robot moved(r.params, 1, merged, r.world.width, r.world.height);
+    ASSERT_TRUE(move_robot(waiting, moved, t, res, error)) << error;
+    const Robot::State m = moved.state();
+    EXPECT_EQ(m.pending.target, res.experience_map[target]);
+    EXPECT_EQ(m.pending.templ, res.template_map[s.pending.templ]);
+    EXPECT_EQ(merged.experiences().experience(m.pending.target).template_index, m.pending.templ);
+    EXPECT_EQ(m.pending.at_best.experience, m.pose.experience);
+    EXPECT_EQ(m.pending.at_best.dx, 0.25);
+    EXPECT_EQ(m.pending.at_best.dy, -0.5);
+    EXPECT_EQ(m.pending.error, 0.02f);
+    EXPECT_EQ(m.pending.frames, 2u);
+}
+
 TEST(Merge, RefusesWhenAnArenaWouldOverflowAndLeavesAUnchanged) {
     struct Case {
         const char* word;

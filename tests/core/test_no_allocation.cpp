@@ -15,12 +15,13 @@ using testing::Image;
 using testing::LoopWorld;
 using testing::allocations_in;
 
-void drive_without_allocating(bool visual_odometry, int match_threads = 1) {
+void drive_without_allocating(bool visual_odometry, int match_threads = 1, int settle_frames = 0) {
     LoopWorld world;
     world.odo_scale = 1.05;
     world.vrot_bias = 0.04;
     Params params = LoopWorld::params();
     params.lv.vt_match_threads = match_threads;
+    params.em.exp_settle_frames = settle_frames;
     auto engine = std::make_unique<Engine>(params, 0, world.width, world.height);
     ASSERT_EQ(engine->robot().local_view().match_threads(), static_cast<unsigned>(match_threads));
     std::vector<Image> frames;
@@ -43,6 +44,9 @@ TEST(NoAllocation, FrameLoopWithVisualOdometry) { drive_without_allocating(true)
 // Matching on three threads: the workers, started with the engine, do not
 // allocate per frame either (the counter sees every thread's allocations).
 TEST(NoAllocation, FrameLoopMatchingOnThreeThreads) { drive_without_allocating(false, 3); }
+
+// Switches that wait for the best match (exp_settle_frames) do not allocate.
+TEST(NoAllocation, FrameLoopWithSwitchesThatSettle) { drive_without_allocating(false, 1, 10); }
 
 TEST(NoAllocation, CounterSeesAllocations) {
     // The counter itself works (so a zero above means something).

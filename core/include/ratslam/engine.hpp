@@ -59,6 +59,7 @@ struct FrameResult {
     bool loop_closure = false;         // a new link between two existing experiences
     bool closure_gated = false;        // a closure refused by the loop-closure gate
     std::uint32_t closure_from = kNone;
+    std::uint32_t closure_to = kNone;
     std::uint64_t link_updates = 0;    // relaxation's link updates (at most exp_relax_max_updates)
 };
 
@@ -75,6 +76,18 @@ struct RobotCounters {
 struct RelativePose {
     std::uint32_t experience = kNone;
     double dx = 0.0, dy = 0.0, dth = 0.0;
+};
+
+// A switch onto a known experience that waits for the robot to reach the
+// place its view matches best (exp_settle_frames): the robot keeps dead
+// reckoning from its current experience meanwhile.
+struct PendingSwitch {
+    std::uint32_t target = kNone;  // the experience to switch to
+    std::uint32_t templ = kNone;   // the template that matched it
+    float error = 0.0f;            // that template's lowest view error so far
+    RelativePose at_best;          // the robot's pose at that best match
+    double time_at_best = 0.0;     // time since the current experience then
+    std::uint32_t frames = 0;      // frames waited
 };
 
 // Map-frame pose of a relative pose: experience pose composed with the offset.
@@ -118,6 +131,7 @@ public:
         RobotCounters counters;
         // Sequence numbers of what this robot created (its own GlobalId.seq).
         std::uint32_t next_template_seq = 0, next_experience_seq = 0, next_link_seq = 0;
+        PendingSwitch pending;
     };
     State state() const;
     void restore(const State& s);
@@ -133,7 +147,11 @@ private:
     std::uint32_t select_template(const ViewMatch& match, bool& created);
     void inject_view(std::uint32_t index, float relative_heading);
     void dead_reckon(const Odometry& odo, double dt);
-    Action choose_action(std::uint32_t templ, double t, FrameResult& result);
+    Action choose_action(std::uint32_t templ, float error, double t, FrameResult& result);
+    bool pending_waits(const FrameResult& result);
+    bool still_here(std::uint32_t templ) const;
+    Action settle_switch(FrameResult& result);
+    Action switch_to(std::uint32_t target, std::uint32_t templ, float error, FrameResult& result);
     std::uint32_t create_experience(std::uint32_t templ, double t);
     void link_to(std::uint32_t target, FrameResult& result);
     bool closure_passes_gate(std::uint32_t target) const;
@@ -160,6 +178,7 @@ private:
     std::uint64_t frame_ = 0;
     RobotCounters counters_;
     std::uint32_t next_template_seq_ = 0, next_experience_seq_ = 0, next_link_seq_ = 0;
+    PendingSwitch pending_;
 };
 
 // A single robot with a map of its own.

@@ -119,6 +119,9 @@ public:
     // checking a match that was found, not for every frame.
     std::uint32_t matches_within(const std::uint8_t* view, float view_mean, const TemplateStore& store,
                                  float threshold, std::uint32_t* out, std::uint32_t max) const;
+    // The current view's error against one stored template at its best
+    // shift (no mean pre-filter): one template's worth of a match.
+    float error_against(const TemplateStore& store, std::uint32_t index) const;
     // Mean absolute difference of two templates at a given column offset
     // (forward: stored columns [o, o+X-2S) against current [S, X-S);
     // panoramic: stored column (x+o) mod X against current column x).

@@ -18,7 +18,8 @@
 
 namespace ratslam {
 
-inline constexpr std::uint32_t kMapFormatVersion = 2;
+// Version 3 added the robot's pending switch (exp_settle_frames).
+inline constexpr std::uint32_t kMapFormatVersion = 3;
 
 // What a map file says about itself, readable without a Robot.
 struct MapInfo {

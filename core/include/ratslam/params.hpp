@@ -89,6 +89,16 @@ struct ExperienceMapParams {
     // match. 0 for exp_closure_gate_m turns the gate off (OpenRatSLAM).
     double exp_closure_gate_m = 0.0;
     double exp_closure_gate_per_m = 0.1;
+    // A switch onto a known experience (a loop closure or a step along known
+    // ground) waits up to this many frames while the matched template's view
+    // error keeps falling, and is made at the frame it matched best; a view
+    // that matches the current experience's own template best meanwhile
+    // drops it. A view matches on approach, before the robot is where it was
+    // learned, so switching at the first match puts the robot, and a
+    // closure's link, short of the place (lab: 0.22 m median). 0 switches at
+    // the first match (OpenRatSLAM); see docs/configuration.md for why 0 is
+    // still the default.
+    int exp_settle_frames = 0;
     // Most link updates one frame's relaxation makes (0 = no limit). While
     // exp_loops x links fits, a frame relaxes exactly as OpenRatSLAM does;
     // beyond that, each frame continues the same link-order sweeps for this
