@@ -237,9 +237,9 @@ bool open_envelope(const std::uint8_t* data, std::size_t size, std::uint32_t& ve
     version = head.u32();
     head.u32();  // flags
     const std::uint64_t payload_size = head.u64();
-    if (version != kMapFormatVersion) {
-        error = "unsupported map file version " + std::to_string(version) + " (this build reads version " +
-                std::to_string(kMapFormatVersion) + ")";
+    if (version < kOldestMapFormatVersion || version > kMapFormatVersion) {
+        error = "unsupported map file version " + std::to_string(version) + " (this build reads versions " +
+                std::to_string(kOldestMapFormatVersion) + " to " + std::to_string(kMapFormatVersion) + ")";
         return false;
     }
     if (payload_size != size - kHeaderSize - kTrailerSize) {
@@ -527,8 +527,10 @@ bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int im
     s.next_template_seq = r.u32();
     s.next_experience_seq = r.u32();
     s.next_link_seq = r.u32();
-    s.pending = read_pending(r);
-    s.pending.at_best.experience = s.pose.experience;
+    if (version >= 3) {
+        s.pending = read_pending(r);
+        s.pending.at_best.experience = s.pose.experience;
+    }
     s.frame = s.counters.frames;
     const std::size_t n_cells = robot.pose_cells().cell_count();
     std::vector<float> activity(n_cells);

@@ -544,6 +544,46 @@ TEST(MapFile, RefusesTruncatedCorruptedAndMismatchedFiles) {
     EXPECT_EQ(info.templates, 50u);
 }
 
+// A version-2 file (before the pending switch) made from a version-3 one:
+// the 48 bytes of the pending switch, written after the robot's sequence
+// numbers, removed, and the header and checksum redone.
+std::vector<std::uint8_t> as_version_2(const std::vector<std::uint8_t>& v3, const Robot& robot, int width) {
+    constexpr std::size_t kHeader = 24, kPending = 48;
+    const std::size_t tail = robot.pose_cells().cell_count() * 4 + robot.map().templates().size() * (4 + 8) + 1 +
+                             2 * (4 + static_cast<std::size_t>(width) * 4) + 4;
+    std::vector<std::uint8_t> v2(v3.begin(), v3.end() - static_cast<std::ptrdiff_t>(tail + kPending));
+    v2.insert(v2.end(), v3.end() - static_cast<std::ptrdiff_t>(tail), v3.end() - 4);
+    v2[8] = 2;
+    const std::uint64_t payload = v2.size() - kHeader;
+    for (int i = 0; i < 8; ++i) v2[16 + i] = static_cast<std::uint8_t>(payload >> (8 * i));
+    const std::uint32_t crc = crc32(v2.data(), v2.size());
+    for (int i = 0; i < 4; ++i) v2.push_back(static_cast<std::uint8_t>(crc >> (8 * i)));
+    return v2;
+}
+
+TEST(MapFile, AVersion2FileStillLoadsWithNoSwitchWaiting) {
+    LoopWorld world;
+    const Params p = LoopWorld::params();
+    Engine source(p, 1, world.width, world.height);
+    const Odometry odo = world.odometry();
+    for (int i = 0; i < 60; ++i) source.process(world.frame(i).view(), i * world.dt, &odo);
+    ASSERT_EQ(source.robot().state().pending.target, kNone);
+    const std::vector<std::uint8_t> v3 = encode_map(source.robot(), world.width, world.height);
+    const std::vector<std::uint8_t> v2 = as_version_2(v3, source.robot(), world.width);
+    ASSERT_EQ(v2.size(), v3.size() - 48);
+    Engine target(p, 1, world.width, world.height);
+    std::string error;
+    ASSERT_TRUE(decode_map(v2.data(), v2.size(), target.robot(), world.width, world.height, error)) << error;
+    // Everything a version-2 file holds came back: re-encoded, it is the
+    // version-3 file.
+    EXPECT_EQ(encode_map(target.robot(), world.width, world.height), v3);
+    // Versions outside 2..3 are refused by name.
+    std::vector<std::uint8_t> v1 = v2;
+    v1[8] = 1;
+    EXPECT_FALSE(decode_map(v1.data(), v1.size(), target.robot(), world.width, world.height, error));
+    EXPECT_NE(error.find("unsupported map file version 1"), std::string::npos) << error;
+}
+
 TEST(Engine, TemplateArenaFullAssignsTheBestMatch) {
     Params p = LoopWorld::params();
     p.lv.vt_max_templates = 3;

@@ -18,8 +18,11 @@
 
 namespace ratslam {
 
-// Version 3 added the robot's pending switch (exp_settle_frames).
+// The version written. Version 3 added the robot's pending switch
+// (exp_settle_frames); version 2 files, which have none, still load, so a
+// robot's saved map survives the upgrade.
 inline constexpr std::uint32_t kMapFormatVersion = 3;
+inline constexpr std::uint32_t kOldestMapFormatVersion = 2;
 
 // What a map file says about itself, readable without a Robot.
 struct MapInfo {
