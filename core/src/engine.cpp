@@ -206,6 +206,10 @@ bool Robot::still_here(std::uint32_t templ) const {
 }
 
 Action Robot::settle_switch(FrameResult& result) {
+    if (pending_.target == pose_.experience) {  // only a crafted state or a merge could make it so
+        pending_ = PendingSwitch{};
+        return Action::None;
+    }
     // The motion since the best match, in the robot's frame at that match,
     // carries over onto the target experience.
     const RelativePose best = pending_.at_best;
