@@ -104,6 +104,12 @@ struct TwoRobots {
     std::uint32_t b_template() const { return 0; }
     std::uint32_t a_experience() const { return a->map().templates().info(a_template()).first_experience; }
     std::uint32_t b_experience() const { return b->map().templates().info(b_template()).first_experience; }
+    // Merges B's map into `ab` (a copy of A's) at the match, with the
+    // transform the match gives (returned in `t`).
+    bool merge_b_into(SharedMap& ab, MergeTransform& t, MergeResult& res, std::string& error) const {
+        t = compute_transform(ab, a_template(), b->map(), b_template(), b_experience(), kDimXy, kDimTh, 0.0f);
+        return merge_into(ab, b->map(), a_template(), b_template(), b_experience(), a_experience(), t, res, error);
+    }
 };
 
 TEST(Merge, TwoRobotsSetUpAsExpected) {
@@ -404,10 +410,9 @@ TEST(Merge, NeverDuplicatesATemplateAndRemergingAddsNothing) {
     const SharedMap& b = r.b->map();
     SharedMap ab = a, ba = b;
     std::string error;
-    const MergeTransform t =
-        compute_transform(ab, r.a_template(), b, r.b_template(), r.b_experience(), kDimXy, kDimTh, 0.0f);
+    MergeTransform t;
     MergeResult res;
-    ASSERT_TRUE(merge_into(ab, b, r.a_template(), r.b_template(), r.b_experience(), r.a_experience(), t, res, error));
+    ASSERT_TRUE(r.merge_b_into(ab, t, res, error)) << error;
     EXPECT_EQ(ab.templates().size(), a.templates().size() + b.templates().size() - 1);
     EXPECT_EQ(res.templates_added, b.templates().size() - 1);
     EXPECT_TRUE(ids_unique(ab.templates().size(), [&](std::uint32_t i) { return ab.templates().info(i).id; }));
@@ -456,10 +461,9 @@ TEST(Merge, ATemplateLearnedByBInjectsIntoAAtItsShiftedPlace) {
     SharedMap ab = r.a->map();
     const SharedMap& b = r.b->map();
     std::string error;
-    const MergeTransform t =
-        compute_transform(ab, r.a_template(), b, r.b_template(), r.b_experience(), kDimXy, kDimTh, 0.0f);
+    MergeTransform t;
     MergeResult res;
-    ASSERT_TRUE(merge_into(ab, b, r.a_template(), r.b_template(), r.b_experience(), r.a_experience(), t, res, error));
+    ASSERT_TRUE(r.merge_b_into(ab, t, res, error)) << error;
 
     // Place 45: only B has been there.
     const std::uint32_t only_b = 25;
@@ -502,10 +506,9 @@ TEST(Merge, RobotBMovedByTheTransformContinuesOnTheMergedMap) {
     SharedMap ab = r.a->map();
     const SharedMap& b = r.b->map();
     std::string error;
-    const MergeTransform t =
-        compute_transform(ab, r.a_template(), b, r.b_template(), r.b_experience(), kDimXy, kDimTh, 0.0f);
+    MergeTransform t;
     MergeResult res;
-    ASSERT_TRUE(merge_into(ab, b, r.a_template(), r.b_template(), r.b_experience(), r.a_experience(), t, res, error));
+    ASSERT_TRUE(r.merge_b_into(ab, t, res, error)) << error;
 
     const Robot& old_b = r.b->robot();
     SharedMap m1 = ab;
@@ -579,10 +582,9 @@ TEST(Merge, ASwitchBWaitsOnMovesWithItIntoTheMergedMap) {
     SharedMap ab = r.a->map();
     const SharedMap& b = r.b->map();
     std::string error;
-    const MergeTransform t =
-        compute_transform(ab, r.a_template(), b, r.b_template(), r.b_experience(), kDimXy, kDimTh, 0.0f);
+    MergeTransform t;
     MergeResult res;
-    ASSERT_TRUE(merge_into(ab, b, r.a_template(), r.b_template(), r.b_experience(), r.a_experience(), t, res, error));
+    ASSERT_TRUE(r.merge_b_into(ab, t, res, error)) << error;
 
     SharedMap b_copy = b;
     Robot waiting(r.params, 1, b_copy, r.world.width, r.world.height);

@@ -45,8 +45,10 @@ TEST(NoAllocation, FrameLoopWithVisualOdometry) { drive_without_allocating(true)
 // allocate per frame either (the counter sees every thread's allocations).
 TEST(NoAllocation, FrameLoopMatchingOnThreeThreads) { drive_without_allocating(false, 3); }
 
-// Switches that wait for the best match (exp_settle_frames) do not allocate.
-TEST(NoAllocation, FrameLoopWithSwitchesThatSettle) { drive_without_allocating(false, 1, 10); }
+// With exp_settle_frames on, every switch is first held as a pending switch
+// and made a frame later (this loop's views change too much between frames
+// for a longer wait): neither step allocates.
+TEST(NoAllocation, FrameLoopWithSettlingSwitchesOn) { drive_without_allocating(false, 1, 10); }
 
 TEST(NoAllocation, CounterSeesAllocations) {
     // The counter itself works (so a zero above means something).
