@@ -43,6 +43,11 @@ MapPose compose(const Experience& e, const RelativePose& r) {
     return MapPose{e.x + c * r.dx - s * r.dy, e.y + s * r.dx + c * r.dy, wrap_angle(e.th + r.dth)};
 }
 
+MapPose Robot::map_pose() const {
+    if (pose_.experience == kNone) return MapPose{};
+    return compose(map_.experiences().experience(pose_.experience), pose_);
+}
+
 Robot::Robot(const Params& params, std::uint16_t robot_id, SharedMap& map, int image_width, int image_height)
     : p_(params),
       id_(robot_id),
@@ -179,7 +184,7 @@ bool Robot::closure_passes_gate(std::uint32_t target) const {
     if (p_.em.exp_closure_gate_m <= 0.0) return true;
     const ExperienceMap& em = map_.experiences();
     if (em.linked(pose_.experience, target)) return true;  // a step along known ground
-    const MapPose here = compose(em.experience(pose_.experience), pose_);
+    const MapPose here = map_pose();
     const Experience& there = em.experience(target);
     const double correction = std::hypot(there.x - here.x, there.y - here.y);
     return correction <= p_.em.exp_closure_gate_m + p_.em.exp_closure_gate_per_m * travel_since_known_;

@@ -252,6 +252,11 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
         c.relative_heading = r.view.relative_heading - m.relative_heading;
         c.transform = compute_transform(mine, own_template, theirs, m.index, c.own_experience,
                                         params_.pc.pc_dim_xy, params_.pc.pc_dim_th, c.relative_heading);
+        // The evidence: the peer's experience placed where we are as we see it.
+        const Experience& peers = theirs.experiences().experience(c.own_experience);
+        c.seen = c.transform;
+        map_transform(MapPose{peers.x, peers.y, peers.th}, matched_view_pose(own.map_pose(), m.relative_heading),
+                      c.seen);
         if (p.confirming) confirm_match(p, c);
         const bool enough = p.evidence.add(c);
         // Not cancel_candidate: the rival is evidence of its own.
@@ -292,7 +297,7 @@ void FleetMember::start_confirming(Peer& p) {
 }
 
 void FleetMember::confirm_match(Peer& p, const MergeCandidate& c) {
-    const bool agrees = p.evidence.agree(p.candidate.transform, c.transform);
+    const bool agrees = p.evidence.agree(p.candidate.seen, c.seen);
     (agrees ? p.confirm_agreeing : p.confirm_disagreeing)++;
     if (agrees) {
         p.confirm_last_agreeing = p.confirm_travel;
@@ -310,7 +315,7 @@ bool FleetMember::rival_stands(const Peer& p) const {
     // while its first match disagrees with the run, the evidence is the rival.
     const MergeEvidence& e = p.evidence;
     return fleet_.confirm_rival_views > 0 && e.count() >= fleet_.confirm_rival_views &&
-           !e.agree(p.candidate.transform, e.at(0).transform);
+           !e.agree(p.candidate.seen, e.at(0).seen);
 }
 
 void FleetMember::stop_confirming(Peer& p, std::uint64_t& why) {

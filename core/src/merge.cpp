@@ -308,14 +308,18 @@ void fit_f_to_g(MergeTransform& t, double shift_x, double shift_y) {
     set_shift(wrap_float(shift_y + half, t.dim_xy) - half, t.dim_xy, t.dy, t.fine_y);
 }
 
-void map_transform(const Experience& e_q, const Experience& e_r, MergeTransform& t) {
+void map_transform(const MapPose& q, const MapPose& r, MergeTransform& t) {
     // H rotates by theta_r - theta_q (see merge.hpp for the sign), then
     // g(p) = H (p - p_q) + p_r = H p + (p_r - H p_q).
-    t.rot = wrap_angle(e_r.th - e_q.th);
-    double hx = e_q.x, hy = e_q.y;
+    t.rot = wrap_angle(r.th - q.th);
+    double hx = q.x, hy = q.y;
     apply_h(t, hx, hy);
-    t.tx = e_r.x - hx;
-    t.ty = e_r.y - hy;
+    t.tx = r.x - hx;
+    t.ty = r.y - hy;
+}
+
+void map_transform(const Experience& e_q, const Experience& e_r, MergeTransform& t) {
+    map_transform(MapPose{e_q.x, e_q.y, e_q.th}, MapPose{e_r.x, e_r.y, e_r.th}, t);
 }
 
 MergeTransform compute_transform(const SharedMap& a, std::uint32_t a_template, const SharedMap& b,

@@ -21,6 +21,10 @@ bool template_is_ambiguous(const SharedMap& map, std::uint32_t index, double spr
 MergeEvidence::MergeEvidence(const MergeEvidenceParams& params)
     : p_(params), run_(static_cast<std::size_t>(std::max(1, params.min_matches))) {}
 
+MapPose matched_view_pose(const MapPose& robot, float relative_heading) {
+    return MapPose{robot.x, robot.y, wrap_angle(robot.th - static_cast<double>(relative_heading))};
+}
+
 bool MergeEvidence::agree(const MergeTransform& a, const MergeTransform& b) const {
     return std::hypot(a.tx - b.tx, a.ty - b.ty) <= p_.max_translation &&
            std::fabs(wrap_angle(a.rot - b.rot)) <= p_.max_rotation;
@@ -33,7 +37,7 @@ void MergeEvidence::miss(std::uint64_t frame) {
 bool MergeEvidence::add(const MergeCandidate& c) {
     miss(c.frame);
     if (count_ > 0) {
-        if (!agree(run_[0].transform, c.transform)) {
+        if (!agree(run_[0].seen, c.seen)) {
             // A match that contradicts the run: the run was (or this is) an
             // aliased match. Start again from this one.
             ++inconsistent_;
@@ -77,6 +81,7 @@ bool experience_candidate(const LocalView& matcher, const SharedMap& a, const Sh
     c.relative_heading = m.relative_heading;
     c.transform = compute_transform(a, m.index, b, b_template, b_experience, params.pc.pc_dim_xy,
                                     params.pc.pc_dim_th, m.relative_heading);
+    c.seen = c.transform;
     return true;
 }
 

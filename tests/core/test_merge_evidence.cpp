@@ -14,6 +14,7 @@ MergeCandidate candidate(std::uint64_t frame, std::uint32_t peer_template, doubl
     c.transform.tx = tx;
     c.transform.ty = -2.0;
     c.transform.rot = rot;
+    c.seen = c.transform;  // as an experience seen as a view (offline)
     return c;
 }
 
@@ -93,6 +94,37 @@ TEST(MergeEvidence, AnInconsistentMatchRestartsTheRun) {
     EXPECT_EQ(e.inconsistent(), 2u);
 }
 
+TEST(MergeEvidence, TheRunComparesWhereEachViewWasSeenNotTheMergesTransform) {
+    // On a bend the robot's template may have been learned 20 degrees before
+    // the view that matched: the merge's transform (between the matched
+    // experiences) then swings while where the views were seen agrees.
+    MergeEvidence e(MergeEvidenceParams{});
+    for (std::uint32_t k = 0; k < 5; ++k) {
+        MergeCandidate c = candidate(k, k, 5.0);
+        c.transform.rot += (k % 2 == 0 ? 0.35 : 0.0);
+        EXPECT_EQ(e.add(c), k == 4);
+    }
+    EXPECT_EQ(e.inconsistent(), 0u);
+    // The other way round: the matched experiences agree, the views do not.
+    MergeEvidence f(MergeEvidenceParams{});
+    for (std::uint32_t k = 0; k < 5; ++k) {
+        MergeCandidate c = candidate(k, k, 5.0);
+        c.seen.rot += (k % 2 == 0 ? 0.35 : 0.0);
+        EXPECT_FALSE(f.add(c));
+    }
+    EXPECT_EQ(f.inconsistent(), 4u);
+}
+
+TEST(MergeEvidence, AViewMatchedFurtherRoundPlacesItsTemplateThatMuchBack) {
+    // A panoramic view that is the template seen 0.5 rad further round: the
+    // template was learned facing 0.5 rad less (wrapped).
+    const MapPose p = matched_view_pose(MapPose{1.0, 2.0, 0.2}, 0.5f);
+    EXPECT_DOUBLE_EQ(p.x, 1.0);
+    EXPECT_DOUBLE_EQ(p.y, 2.0);
+    EXPECT_NEAR(p.th, -0.3, 1e-6);
+    EXPECT_NEAR(matched_view_pose(MapPose{0.0, 0.0, -3.0}, 0.5f).th, 2.0 * 3.14159265358979323846 - 3.5, 1e-6);
+}
+
 TEST(MergeEvidence, ALongGapEndsTheRun) {
     MergeEvidenceParams p;
     p.max_gap_frames = 10;
@@ -131,7 +163,7 @@ struct MergedForJoins {
 };
 
 // B's experience j matched A's template k with a transform of tx (m) and rot.
-MergeCandidate seen(std::uint32_t j, std::uint32_t k, double tx, double rot) {
+MergeCandidate b_match(std::uint32_t j, std::uint32_t k, double tx, double rot) {
     MergeCandidate c = candidate(j, k, tx, rot);
     c.own_experience = j;
     c.own_template = 40;
@@ -141,14 +173,14 @@ MergeCandidate seen(std::uint32_t j, std::uint32_t k, double tx, double rot) {
 TEST(MapClosures, ARunThatDisagreesWithTheMergeButAgreesWithinItselfIsJoinedAsAClosure) {
     MergedForJoins m;
     std::vector<MergeCandidate> c;
-    for (std::uint32_t j = 0; j < 5; ++j) c.push_back(seen(j, j, 5.0, 0.3));  // the merge's run
+    for (std::uint32_t j = 0; j < 5; ++j) c.push_back(b_match(j, j, 5.0, 0.3));  // the merge's run
     // B back on A's places after drifting: 3.6 m and 51 degrees off the
     // merge's transform, five distinct views that agree with each other.
-    for (std::uint32_t j = 10; j < 15; ++j) c.push_back(seen(j, j, 8.6 + 0.05 * (j - 10), 0.3 - 0.89));
-    c.push_back(seen(20, 20, -4.0, 0.3));          // a lone stray match
-    c.push_back(seen(30, 30, 20.0, 0.3));          // a run too short to count
-    c.push_back(seen(31, 31, 20.0, 0.3));
-    c.push_back(seen(35, 35, 8.7, 0.3 - 0.89));    // the closure's place again, later
+    for (std::uint32_t j = 10; j < 15; ++j) c.push_back(b_match(j, j, 8.6 + 0.05 * (j - 10), 0.3 - 0.89));
+    c.push_back(b_match(20, 20, -4.0, 0.3));          // a lone stray match
+    c.push_back(b_match(30, 30, 20.0, 0.3));          // a run too short to count
+    c.push_back(b_match(31, 31, 20.0, 0.3));
+    c.push_back(b_match(35, 35, 8.7, 0.3 - 0.89));    // the closure's place again, later
     const MergeCandidate& used = c[4];
     std::vector<MapClosure> closures;
     EXPECT_EQ(add_closing_joins(m.map, c, MergeEvidenceParams{}, used, m.remap, closures), 6u);
@@ -175,7 +207,7 @@ TEST(MapClosures, MatchesThatTheMergesTransformExplainsAreNoClosure) {
     std::vector<MergeCandidate> c;
     // Every match within the merge's tolerance (1 m, 15 degrees) of its
     // transform: the merge's own overlap, however long.
-    for (std::uint32_t j = 0; j < 30; ++j) c.push_back(seen(j, j, 5.0 + 0.03 * j, 0.3 + 0.008 * j));
+    for (std::uint32_t j = 0; j < 30; ++j) c.push_back(b_match(j, j, 5.0 + 0.03 * j, 0.3 + 0.008 * j));
     std::vector<MapClosure> closures;
     EXPECT_EQ(add_closing_joins(m.map, c, MergeEvidenceParams{}, c[4], m.remap, closures), 0u);
     EXPECT_TRUE(closures.empty());

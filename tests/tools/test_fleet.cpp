@@ -46,6 +46,18 @@ double merge_place_error(const FleetRun& f, const nlohmann::json& merge, const s
     return std::hypot(a.first - b.first, a.second - b.second);
 }
 
+// Replays each of the simulation's recordings `names` on its own into t/alone<NAME>.
+bool replay_alone(const TempDir& t, const FleetRun& f, const std::vector<std::string>& names) {
+    for (const std::string& name : names) {
+        const RunResult r = run_ratslam({"replay", (f.sim / name).string(), "--out", (t / ("alone" + name)).string(),
+                                         "--quiet", "--no-progress"},
+                                        t / "logs");
+        EXPECT_EQ(r.code, 0) << name << ": " << r.err;
+        if (r.code != 0) return false;
+    }
+    return true;
+}
+
 TEST(ToolsFleet, CircleRobotsMergeWhereTheyMeetAndEndWithOneStructure) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build";
@@ -111,12 +123,7 @@ TEST(ToolsFleet, LabFleetMapIsWithinTenPercentOfTheSingleRobotAndCorrectsEachRob
         ASSERT_EQ(r.at("merges").size(), 1u);
         EXPECT_LT(merge_place_error(f, r.at("merges")[0], robots), 1.0);
     }
-    for (const std::string name : {"single", "A", "B"}) {
-        const RunResult r = run_ratslam({"replay", (f.sim / name).string(), "--out", (t / ("alone" + name)).string(),
-                                         "--quiet", "--no-progress"},
-                                        t / "logs");
-        ASSERT_EQ(r.code, 0) << r.err;
-    }
+    ASSERT_TRUE(replay_alone(t, f, {"single", "A", "B"}));
     const nlohmann::json single =
         experience_eval(t.path(), {(t / "alonesingle").string(), "--truth", (f.sim / "single").string()}, "single");
     for (int i = 0; i < 2; ++i) {
@@ -135,6 +142,44 @@ TEST(ToolsFleet, LabFleetMapIsWithinTenPercentOfTheSingleRobotAndCorrectsEachRob
         EXPECT_LT(part_rmse(merged, i), 0.95 * map_rmse(alone))
             << robot << "'s part: " << map_rmse(alone) << " m alone, " << part_rmse(merged, i) << " m in the fleet";
     }
+}
+
+TEST(ToolsFleet, LabSeed2MergesThoughTheRobotsTemplatesLagTheirViewsOnTheBends) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build";
+#endif
+    // On lab seed 2 robot B's template of a bend was often learned a few
+    // frames before the view that matched A's: judged by B's experience of
+    // that template, B's matches disagreed by 14 degrees among themselves
+    // and every run was cancelled (no merge, A's map 0.27 m). Judged by where
+    // B was when it saw each view, they agree.
+    TempDir t;
+    const std::vector<std::string> robots = {"A", "B"};
+    const FleetRun f = run_fleet(t, "lab", robots, 2);
+    ASSERT_EQ(f.run.code, 0) << f.run.err;
+    EXPECT_TRUE(f.fleet.at("converged").get<bool>());
+    for (const auto& r : f.fleet.at("robots")) {
+        ASSERT_EQ(r.at("merges").size(), 1u) << r.at("name");
+        const double err = merge_place_error(f, r.at("merges")[0], robots);
+        RecordProperty("merge_place_error_m_" + r.at("name").get<std::string>(), std::to_string(err));
+        EXPECT_LT(err, 0.5) << r.at("name") << " merged on views of different places";
+    }
+    ASSERT_TRUE(replay_alone(t, f, {"single", "A"}));
+    const nlohmann::json single =
+        experience_eval(t.path(), {(t / "alonesingle").string(), "--truth", (f.sim / "single").string()}, "single");
+    const nlohmann::json alone =
+        experience_eval(t.path(), {(t / "aloneA").string(), "--truth", (f.sim / "A").string()}, "aloneA");
+    const nlohmann::json merged = experience_eval(
+        t.path(), {(f.out / "A").string(), "--truth", (f.sim / "A").string(), "--truth-of", "1=" + (f.sim / "B").string()},
+        "merged");
+    RecordProperty("fleet_rmse", std::to_string(map_rmse(merged)));
+    RecordProperty("single_rmse", std::to_string(map_rmse(single)));
+    // Measured 0.188 m against the single robot's 0.259 m; A's part 0.285 m
+    // alone, 0.250 m merged (B's part is worse merged: 0.075 -> 0.095 m).
+    EXPECT_LE(map_rmse(merged), 1.1 * map_rmse(single)) << "fleet " << map_rmse(merged) << " m, single "
+                                                       << map_rmse(single) << " m";
+    EXPECT_LT(part_rmse(merged, 0), map_rmse(alone)) << "A's part: " << map_rmse(alone) << " m alone, "
+                                                     << part_rmse(merged, 0) << " m in the fleet";
 }
 
 // Each seed lays out the repeated textures anew: a merge, if any, is where

@@ -115,6 +115,9 @@ public:
     const LocalView& local_view() const { return local_view_; }
     const RobotCounters& counters() const { return counters_; }
     RelativePose relative_pose() const { return pose_; }
+    // Where the robot is in the map: its current experience composed with
+    // the motion since (the origin before its first experience).
+    MapPose map_pose() const;
     CellPose best_cell() const { return best_; }
     std::uint32_t previous_template() const { return prev_template_; }
 

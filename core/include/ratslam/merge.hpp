@@ -86,6 +86,8 @@ MergeTransform identity_transform(int dim_xy, int dim_th);
 
 // g from the two matched experiences: g(e_q) = e_r (sets rot, tx, ty only).
 void map_transform(const Experience& e_q, const Experience& e_r, MergeTransform& t);
+// The same from two map poses: g(q) = r.
+void map_transform(const MapPose& q, const MapPose& r, MergeTransform& t);
 
 // The transform relating B to A from the matched views V_k^a (a_template) and
 // V_q^b (b_template), e_q = b_experience (B's experience of the matched view,

@@ -34,8 +34,23 @@ struct MergeCandidate {
     std::uint32_t own_experience = kNone; // this robot's experience of own_template
     float error = 0.0f;
     float relative_heading = 0.0f;
+    // The merge's transform: g takes the matched experiences onto each other
+    // (the peer's experience of its template and ours of our template).
     MergeTransform transform;
+    // The same f, with g placing the peer's experience where this robot was
+    // when its view matched (matched_view_pose). The evidence compares these:
+    // our template may have been learned a turn or half a metre before the
+    // view that matched, and on a bend g from our template's experience is
+    // off by that turn (lab seed 2: 14 degrees between a robot's matches of
+    // one stretch, which broke every run). For an experience seen as a view
+    // (experience_candidate) it equals `transform`.
+    MergeTransform seen;
 };
+
+// Where this robot's match places the view it matched: the robot's map pose
+// turned back by the match's relative heading (a panoramic view is the
+// template seen that much further round; 0 for other cameras).
+MapPose matched_view_pose(const MapPose& robot, float relative_heading);
 
 // Collects the evidence; fixed memory (min_matches slots), no allocation after
 // construction.
@@ -58,7 +73,8 @@ public:
     // Matches that broke a run because their g disagreed (rejected evidence).
     std::uint32_t inconsistent() const { return inconsistent_; }
 
-    // Do two map transforms agree within the tolerances?
+    // Do two map transforms agree within the tolerances? (The run compares
+    // its candidates' `seen`.)
     bool agree(const MergeTransform& a, const MergeTransform& b) const;
 
 private:
