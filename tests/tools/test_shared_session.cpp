@@ -53,10 +53,10 @@ struct Session {
 };
 
 // Maps robot A, then robot B from A's map; measures where the merge happened.
-Session run_sequential(const TempDir& t, const std::string& scenario) {
+Session run_sequential(const TempDir& t, const std::string& scenario, int seed = 1) {
     Session s;
     const fs::path logs = t / "logs";
-    RunResult r = run_ratslam({"sim", scenario, "--out", (t / "sim").string(), "--seed", "1"}, logs);
+    RunResult r = run_ratslam({"sim", scenario, "--out", (t / "sim").string(), "--seed", std::to_string(seed)}, logs);
     EXPECT_EQ(r.code, 0) << r.err;
     const fs::path a = t / "sim" / "A", b = t / "sim" / "B";
     r = run_ratslam({"replay", a.string(), "--out", (t / "mapA").string(), "--quiet", "--no-progress"}, logs);
@@ -113,6 +113,27 @@ TEST(ToolsSharedSession, LabRobotBMergesIntoRobotAsMapWhereThePathsMeet) {
     const nlohmann::json e = read_json(json);
     EXPECT_LT(e.at("map").at("ate_se2").at("rmse").get<double>(),
               0.5 * e.at("odometry").at("ate_se2").at("rmse").get<double>());
+}
+
+TEST(ToolsSharedSession, OnLabsBendsBsMatchesAgreeWhereBSawEachView) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
+#endif
+    // On seeds 2 and 4 B's templates of the bends were learned a few frames
+    // before the views that matched A's; judged by those templates'
+    // experiences, 10 and 12 of B's matches disagreed with the run before it
+    // merged (at frames 183 and 191). Judged by where B saw each view, one.
+    for (int seed : {2, 4}) {
+        TempDir t;
+        const Session s = run_sequential(t, "lab", seed);
+        ASSERT_EQ(s.code, 0) << s.err;
+        const nlohmann::json& m = s.summary.at("merge");
+        ASSERT_TRUE(m.at("merged").get<bool>()) << "seed " << seed;
+        RecordProperty("merge_frame_seed" + std::to_string(seed), std::to_string(m.at("frame").get<int>()));
+        EXPECT_LE(m.at("rejected_matches").get<int>(), 2) << "seed " << seed;
+        EXPECT_LT(m.at("frame").get<int>(), 170) << "seed " << seed;
+        EXPECT_LT(s.merge_error_m, 0.5) << "seed " << seed << " merged on views of different places";
+    }
 }
 
 TEST(ToolsSharedSession, CircleMergedMapIsWithinTenPercentOfTheSingleRobotAndBCorrectsA) {
