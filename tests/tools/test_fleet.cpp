@@ -102,8 +102,8 @@ TEST(ToolsFleet, CircleRobotsMergeWhereTheyMeetAndEndWithOneStructure) {
         "merged");
     RecordProperty("single_rmse", std::to_string(map_rmse(single)));
     RecordProperty("fleet_rmse", std::to_string(map_rmse(merged)));
-    // Measured 0.066 m against 0.056 m (+17%): the fleet merges from half a
-    // map, so it is held to 25% here (the sequential session is within 10%).
+    // Measured 0.052 m against 0.056 m (-8%; +17% before the merge waited
+    // for a run that keeps being seen and was made on its closest match).
     EXPECT_LE(map_rmse(merged), 1.1 * map_rmse(single)) << "fleet " << map_rmse(merged) << " m, single " << map_rmse(single) << " m";
     const double a_after = part_rmse(merged, 0);
     ASSERT_GE(a_after, 0.0);
