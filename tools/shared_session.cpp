@@ -82,10 +82,10 @@ bool SharedSession::after_frame(const Robot& own, const FrameResult& r, double t
     c.transform = compute_transform(peer_->map(), m.index, own.map(), own_template, r.experience, params_.pc.pc_dim_xy,
                                     params_.pc.pc_dim_th, m.relative_heading);
     // The evidence: where we are as we see the view, onto the peer's experience.
-    const Experience& peers =
-        peer_->map().experiences().experience(peer_->map().templates().info(m.index).first_experience);
+    const SharedMap& peer = peer_->map();
     c.seen = c.transform;
-    map_transform(matched_view_pose(own.map_pose(), m.relative_heading), MapPose{peers.x, peers.y, peers.th}, c.seen);
+    map_transform(matched_view_pose(own.map_pose(), m.relative_heading),
+                  pose_of(peer.experiences().experience(peer.templates().info(m.index).first_experience)), c.seen);
     if (!evidence_->add(c)) return false;
 
     const MergeCandidate& e = evidence_->latest();

@@ -122,7 +122,6 @@ void Robot::dead_reckon(const Odometry& odo, double dt) {
 }
 
 std::uint32_t Robot::create_experience(std::uint32_t templ, double t) {
-    ExperienceMap& em = map_.experiences();
     Experience e;
     e.id = GlobalId{id_, next_experience_seq_};
     e.pc = best_;
@@ -133,7 +132,7 @@ std::uint32_t Robot::create_experience(std::uint32_t templ, double t) {
         e.y = 0.0;
         e.th = wrap_angle(p_.em.exp_initial_em_deg * kPi / 180.0 + pose_.dth);
     } else {
-        const MapPose m = compose(em.experience(pose_.experience), pose_);
+        const MapPose m = map_pose();
         e.x = m.x;
         e.y = m.y;
         e.th = m.th;

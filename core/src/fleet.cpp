@@ -253,10 +253,9 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
         c.transform = compute_transform(mine, own_template, theirs, m.index, c.own_experience,
                                         params_.pc.pc_dim_xy, params_.pc.pc_dim_th, c.relative_heading);
         // The evidence: the peer's experience placed where we are as we see it.
-        const Experience& peers = theirs.experiences().experience(c.own_experience);
         c.seen = c.transform;
-        map_transform(MapPose{peers.x, peers.y, peers.th}, matched_view_pose(own.map_pose(), m.relative_heading),
-                      c.seen);
+        map_transform(pose_of(theirs.experiences().experience(c.own_experience)),
+                      matched_view_pose(own.map_pose(), m.relative_heading), c.seen);
         if (p.confirming) confirm_match(p, c);
         const bool enough = p.evidence.add(c);
         // Not cancel_candidate: the rival is evidence of its own.

@@ -319,7 +319,7 @@ void map_transform(const MapPose& q, const MapPose& r, MergeTransform& t) {
 }
 
 void map_transform(const Experience& e_q, const Experience& e_r, MergeTransform& t) {
-    map_transform(MapPose{e_q.x, e_q.y, e_q.th}, MapPose{e_r.x, e_r.y, e_r.th}, t);
+    map_transform(pose_of(e_q), pose_of(e_r), t);
 }
 
 MergeTransform compute_transform(const SharedMap& a, std::uint32_t a_template, const SharedMap& b,
@@ -394,7 +394,7 @@ bool merge_into(SharedMap& a, const SharedMap& b, std::uint32_t a_template, std:
     for (std::uint32_t j = 0; j < be.size(); ++j) {
         if (!plan.experience_new[j]) continue;
         Experience e = be.experience(j);
-        const MapPose p = apply_g(t, MapPose{e.x, e.y, e.th});
+        const MapPose p = apply_g(t, pose_of(e));
         e.x = p.x;
         e.y = p.y;
         e.th = p.th;

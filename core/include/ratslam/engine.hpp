@@ -95,6 +95,8 @@ struct MapPose {
     double x = 0.0, y = 0.0, th = 0.0;
 };
 MapPose compose(const Experience& e, const RelativePose& r);
+// An experience's own map pose.
+inline MapPose pose_of(const Experience& e) { return MapPose{e.x, e.y, e.th}; }
 
 class Robot {
 public:
