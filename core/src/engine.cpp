@@ -282,6 +282,10 @@ Action Robot::choose_action(std::uint32_t templ, float error, double t, FrameRes
         ++counters_.closures_gated;
         result.closure_gated = true;
     }
+    // No experience of this template near: a new place, unless the view is
+    // still the current experience's own (exp_stay_on_same_view), where the
+    // robot has only moved along the stretch that view is seen from.
+    if (p_.em.exp_stay_on_same_view != 0 && still_here(templ)) return settled;
     return create_experience(templ, t) != kNone ? Action::CreateExperience : settled;
 }
 

@@ -176,6 +176,11 @@ const ConfigKey kKeys[] = {
             "most frames a switch onto a known experience waits for its view to match better "
             "(0 = switch at the first match, as OpenRatSLAM)",
             kOurs),
+    int_key("exp_stay_on_same_view", kRatslam, &em_field<&EM::exp_stay_on_same_view>, 0, 1,
+            "1: while the view still matches the current experience's template, stay on that "
+            "experience however far the pose cells move (0 = make another experience of that "
+            "template, as OpenRatSLAM)",
+            kOurs),
     u32_key("exp_relax_max_updates", kRatslam, &em_field<&EM::exp_relax_max_updates>, 0,
             "most relaxation link updates per frame, 0 = no limit (see \"Relaxation on large maps\")",
             kOurs),

@@ -144,6 +144,39 @@ TEST(Engine, NewExperienceWhenThePoseCellsMovedAway) {
     EXPECT_EQ(engine.map().templates().size(), 2u);
 }
 
+TEST(Engine, StaysOnItsExperienceWhileItsViewIsUnchanged) {
+    // exp_stay_on_same_view: driving on while the view still matches the
+    // current experience's template is not a new place; the robot keeps dead
+    // reckoning from that experience, and the next new view's experience is
+    // placed by the whole motion. OpenRatSLAM's rule (0) instead makes a
+    // second experience of the same view once the packet has moved beyond
+    // exp_delta_pc_threshold.
+    for (int stay : {1, 0}) {
+        Params p = LoopWorld::params();
+        p.pc.pc_vt_inject_energy = 0.0;  // no relocalisation in this test
+        p.em.exp_stay_on_same_view = stay;
+        Engine engine(p, 0, 32, 8);
+        const Image a = random_image(32, 8, 1);
+        const Odometry stop{0, 0}, go{10.0, 0};  // 1 m and 1 cell per frame
+        engine.process(a.view(), 0.0, &stop);
+        for (int i = 1; i <= 6; ++i) engine.process(testing::add_noise(a, 10 + i, 1).view(), 0.1 * i, &go);
+        const ExperienceMap& em = engine.map().experiences();
+        ASSERT_EQ(engine.map().templates().size(), 1u);
+        if (stay == 0) {
+            EXPECT_GT(em.size(), 1u);
+            for (std::uint32_t e = 0; e < em.size(); ++e) EXPECT_EQ(em.experience(e).template_index, 0u);
+            continue;
+        }
+        EXPECT_EQ(em.size(), 1u);
+        EXPECT_EQ(engine.robot().relative_pose().experience, 0u);
+        EXPECT_NEAR(engine.robot().relative_pose().dx, 6.0, 1e-9);
+        const FrameResult r = engine.process(random_image(32, 8, 2).view(), 0.7, &go);
+        EXPECT_EQ(r.action, Action::CreateExperience);
+        EXPECT_NEAR(em.experience(r.experience).x, 7.0, 1e-9);
+        EXPECT_NEAR(em.link(0).d, 7.0, 1e-9);
+    }
+}
+
 TEST(Engine, ReturningToAKnownPlaceLinksInsteadOfCreating) {
     // Exact odometry round a loop: on the second lap every view is known and
     // the pose cells agree, so the robot links into lap 1's experiences.

@@ -556,9 +556,13 @@ TEST(Merge, RobotBMovedByTheTransformContinuesOnTheMergedMap) {
     EXPECT_EQ(m1.experiences().size(), experiences);
 
     // Control: the same state without the pose-cell shift is lost (its pose
-    // cells disagree with the moved experiences) and creates an experience.
+    // cells disagree with the moved experiences) and, under OpenRatSLAM's
+    // rule, creates an experience (ours would keep it on its current
+    // experience, whose view it still sees).
+    Params openratslam = r.params;
+    openratslam.em.exp_stay_on_same_view = 0;
     SharedMap m3 = ab;
-    Robot unshifted(r.params, 1, m3, r.world.width, r.world.height);
+    Robot unshifted(openratslam, 1, m3, r.world.width, r.world.height);
     MergeTransform no_f = t;
     no_f.dx = no_f.dy = no_f.dth = 0;
     ASSERT_TRUE(move_robot(old_b, unshifted, no_f, res, error)) << error;

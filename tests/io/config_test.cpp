@@ -236,6 +236,7 @@ TEST(Config, TableCoversEveryParamsField) {
            "exp_delta_pc_threshold=2.6\npc_vt_no_inject_newest=27\n"
            "exp_correction=0.28\nexp_loops=29\nexp_initial_em_deg=30.5\n"
            "exp_max_experiences=31\nexp_max_links=32\nexp_relax_max_updates=45\nexp_peer_correction=0.46\n"
+           "exp_stay_on_same_view=0\n"
            "[visual_odometry]\n"
            "vtrans_image_x_min=33\nvtrans_image_x_max=34\nvtrans_image_y_min=35\n"
            "vtrans_image_y_max=36\nvrot_image_x_min=37\nvrot_image_x_max=38\n"
@@ -279,6 +280,7 @@ TEST(Config, TableCoversEveryParamsField) {
     EXPECT_EQ(p.em.exp_max_links, 32u);
     EXPECT_EQ(p.em.exp_relax_max_updates, 45u);
     EXPECT_DOUBLE_EQ(p.em.exp_peer_correction, 0.46);
+    EXPECT_EQ(p.em.exp_stay_on_same_view, 0);
     EXPECT_EQ(p.vo.vtrans_image_x_min, 33);
     EXPECT_EQ(p.vo.vtrans_image_x_max, 34);
     EXPECT_EQ(p.vo.vtrans_image_y_min, 35);

@@ -90,7 +90,21 @@ TEST(ToolsResume, SecondSessionRelocalisesIntoTheMap) {
     RecordProperty("session2_new_experiences", std::to_string(new_in_session2));
     EXPECT_LT(static_cast<double>(new_in_session2), 0.3 * static_cast<double>(e1))
         << "session 2 created " << new_in_session2 << " experiences, session 1 " << e1;
-    EXPECT_GT(s2.at("loop_closures").get<unsigned>(), 0u) << "session 2 never re-entered the existing map";
+    // Re-entered: session 2 follows session 1's experiences, so its
+    // trajectory in the map is as true as session 1's. A lost robot, holding
+    // on to one experience or building its own copy, would drift with its
+    // odometry instead.
+    const auto map_ate = [&](const std::string& session) {
+        const fs::path json = t / (session + "-eval.json");
+        const RunResult e = run_ratslam(
+            {"eval", (t / session).string(), "--truth", dataset.string(), "--json", json.string()}, logs);
+        EXPECT_EQ(e.code, 0) << e.err;
+        return read_json(json).at("map").at("ate_se2").at("rmse").get<double>();
+    };
+    const double ate1 = map_ate("s1"), ate2 = map_ate("s2");
+    RecordProperty("session1_ate", std::to_string(ate1));
+    RecordProperty("session2_ate", std::to_string(ate2));
+    EXPECT_LT(ate2, 1.2 * ate1) << "session 2 " << ate2 << " m, session 1 " << ate1 << " m";
     // The first session's experiences are still there, with the same identities.
     const std::vector<std::string> x1 = read_lines(t / "s1" / "experiences.csv");
     const std::vector<std::string> x2 = read_lines(t / "s2" / "experiences.csv");

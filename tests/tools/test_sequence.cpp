@@ -1,5 +1,6 @@
 // `ratslam sequence`: video sharing (thesis section 3.3.1) — several recordings
 // played one after another as one dataset, and virtual turns.
+#include <fstream>
 #include <string>
 
 #include <gmock/gmock.h>
@@ -67,12 +68,12 @@ TEST(ToolsSequence, SegmentsPlayOnOneContinuousTimeline) {
     ASSERT_EQ(r.code, 0) << r.err;
 }
 
-TEST(ToolsSequence, VirtualTurnCostsNoRecordingTimeAndClosesMoreLoops) {
+TEST(ToolsSequence, VirtualTurnCostsNoRecordingTimeAndRelocalisesIntoTheFirstTurn) {
     TempDir t;
     const fs::path logs = t / "logs";
     RunResult r = run_ratslam({"sim", "lab", "--out", (t / "sim").string(), "--seed", "1"}, logs);
     ASSERT_EQ(r.code, 0) << r.err;
-    const fs::path a = t / "sim" / "A";  // robot A: two small turns
+    const fs::path a = t / "sim" / "A";  // robot A: two small turns, ending where it started
     const fs::path seq = t / "seq";
     r = run_ratslam({"sequence", a.string(), a.string(), "--out", seq.string()}, logs);
     ASSERT_EQ(r.code, 0) << r.err;
@@ -81,17 +82,44 @@ TEST(ToolsSequence, VirtualTurnCostsNoRecordingTimeAndClosesMoreLoops) {
     ASSERT_EQ(rows.size(), 3u);
     EXPECT_THAT(rows[2], ::testing::EndsWith(",0,1"));  // recording 0 s, virtual
 
-    auto closures = [&](const fs::path& dataset, const std::string& name) {
-        const RunResult rr =
-            run_ratslam({"replay", dataset.string(), "--out", (t / name).string(), "--quiet", "--no-progress"}, logs);
-        EXPECT_EQ(rr.code, 0) << rr.err;
-        return read_json(t / name / "summary.json").at("loop_closures").get<unsigned>();
+    struct Mapped {
+        unsigned closures = 0, experiences = 0;
+        double ate = 0.0;
     };
-    const unsigned once = closures(a, "map-once");
-    const unsigned twice = closures(seq, "map-twice");
-    RecordProperty("closures_one_turn", std::to_string(once));
-    RecordProperty("closures_with_virtual_turn", std::to_string(twice));
-    EXPECT_GT(twice, once) << "replaying the turn should let RatSLAM recognise its places again";
+    // Replays `dataset` with `config_line` added to its config.ini.
+    auto map = [&](const fs::path& dataset, const std::string& name, const std::string& config_line) {
+        const fs::path copy = t / ("in-" + name);
+        fs::copy(dataset, copy, fs::copy_options::recursive);
+        std::ofstream(copy / "config.ini", std::ios::app) << config_line << "\n";
+        RunResult rr =
+            run_ratslam({"replay", copy.string(), "--out", (t / name).string(), "--quiet", "--no-progress"}, logs);
+        EXPECT_EQ(rr.code, 0) << rr.err;
+        const fs::path json = t / (name + "-eval.json");
+        rr = run_ratslam({"eval", (t / name).string(), "--truth", copy.string(), "--json", json.string()}, logs);
+        EXPECT_EQ(rr.code, 0) << rr.err;
+        const nlohmann::json summary = read_json(t / name / "summary.json");
+        return Mapped{summary.at("loop_closures").get<unsigned>(), summary.at("experiences").get<unsigned>(),
+                      read_json(json).at("map").at("ate_se2").at("rmse").get<double>()};
+    };
+    // The virtual turn relocalises into the first turn's experiences and
+    // follows them: no new place, and the map as true as after one turn.
+    const Mapped once = map(a, "once", "exp_stay_on_same_view=1");
+    const Mapped twice = map(seq, "twice", "exp_stay_on_same_view=1");
+    RecordProperty("experiences_one_turn", std::to_string(once.experiences));
+    RecordProperty("experiences_with_virtual_turn", std::to_string(twice.experiences));
+    EXPECT_GE(once.closures, 1u);
+    EXPECT_LE(twice.experiences, once.experiences + 2);
+    EXPECT_LE(twice.ate, 1.05 * once.ate) << "once " << once.ate << " m, twice " << twice.ate << " m";
+    // Under OpenRatSLAM's rule the second turn closes more loops, as in the
+    // thesis, by making more experiences of the views it sees again; here
+    // that makes the map worse (lab seed 1: 1 -> 7 closures, ATE 0.129 ->
+    // 0.200 m).
+    const Mapped once_or = map(a, "once-or", "exp_stay_on_same_view=0");
+    const Mapped twice_or = map(seq, "twice-or", "exp_stay_on_same_view=0");
+    RecordProperty("closures_one_turn_openratslam", std::to_string(once_or.closures));
+    RecordProperty("closures_with_virtual_turn_openratslam", std::to_string(twice_or.closures));
+    EXPECT_GT(twice_or.closures, once_or.closures);
+    EXPECT_GT(twice_or.experiences, once_or.experiences);
 }
 
 TEST(ToolsSequence, BadSegmentsFailWithoutOutput) {

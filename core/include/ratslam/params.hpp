@@ -99,6 +99,15 @@ struct ExperienceMapParams {
     // the first match (OpenRatSLAM); see docs/configuration.md for why 0 is
     // still the default.
     int exp_settle_frames = 0;
+    // While the view still matches the current experience's own template best,
+    // the robot stays on that experience however far its pose cells move
+    // (1), instead of making another experience of the same template where it
+    // has got to (0, OpenRatSLAM). A view matches along a stretch of the
+    // route (lab: up to 0.9 m), so OpenRatSLAM gives one view several
+    // experiences along it, and a later closure through that view lands on
+    // whichever is nearest in pose-cell space, up to the stretch's length
+    // from where the view was learned. See docs/configuration.md.
+    int exp_stay_on_same_view = 1;
     // Most link updates one frame's relaxation makes (0 = no limit). While
     // exp_loops x links fits, a frame relaxes exactly as OpenRatSLAM does;
     // beyond that, each frame continues the same link-order sweeps for this
