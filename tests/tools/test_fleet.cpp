@@ -135,8 +135,8 @@ TEST(ToolsFleet, LabFleetMapIsWithinTenPercentOfTheSingleRobotAndCorrectsEachRob
         EXPECT_LE(map_rmse(merged), 1.1 * map_rmse(single)) << robot << ": fleet " << map_rmse(merged) << " m, single "
                                                      << map_rmse(single) << " m";
         // Each robot's part has a truer shape in the fleet's map than in its
-        // own: measured A 0.086 -> 0.069 m, B 0.114 -> 0.099 m (with every
-        // link at exp_correction, A's part was worse: 0.099 m).
+        // own: measured A 0.086 -> 0.062 m, B 0.116 -> 0.097 m (with every
+        // link at exp_correction, A's part was worse: 0.096 m).
         const nlohmann::json alone = experience_eval(
             t.path(), {(t / ("alone" + robot)).string(), "--truth", (f.sim / robot).string()}, "alone" + robot);
         EXPECT_LT(part_rmse(merged, i), 0.95 * map_rmse(alone))
@@ -174,8 +174,11 @@ TEST(ToolsFleet, LabSeed2MergesThoughTheRobotsTemplatesLagTheirViewsOnTheBends) 
         "merged");
     RecordProperty("fleet_rmse", std::to_string(map_rmse(merged)));
     RecordProperty("single_rmse", std::to_string(map_rmse(single)));
-    // Measured 0.188 m against the single robot's 0.259 m; A's part 0.285 m
-    // alone, 0.250 m merged (B's part is worse merged: 0.075 -> 0.095 m).
+    // Measured 0.088 m against the single robot's 0.231 m; A's part 0.123 m
+    // alone, 0.092 m merged, B's 0.081 -> 0.069 m. (Under OpenRatSLAM's
+    // experience rule, exp_stay_on_same_view = 0: 0.188 against 0.259 m, A's
+    // part 0.285 -> 0.250 m, B's worse merged, 0.075 -> 0.095 m.) With
+    // `seen` set to `transform` it still does not merge (A's map, 0.122 m).
     EXPECT_LE(map_rmse(merged), 1.1 * map_rmse(single)) << "fleet " << map_rmse(merged) << " m, single "
                                                        << map_rmse(single) << " m";
     EXPECT_LT(part_rmse(merged, 0), map_rmse(alone)) << "A's part: " << map_rmse(alone) << " m alone, "

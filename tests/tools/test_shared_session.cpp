@@ -136,6 +136,37 @@ TEST(ToolsSharedSession, OnLabsBendsBsMatchesAgreeWhereBSawEachView) {
     }
 }
 
+TEST(ToolsSharedSession, LabMergedMapBeatsTheSingleRobotWithoutBendingAsPart) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
+#endif
+    // Under OpenRatSLAM's experience rule (exp_stay_on_same_view = 0) B made
+    // a second experience of one of A's views 0.5 m past A's place and later
+    // closed onto it 0.79 m off: A's part 0.086 m alone -> 0.174 m merged.
+    TempDir t;
+    const Session s = run_sequential(t, "lab");
+    ASSERT_EQ(s.code, 0) << s.err;
+    ASSERT_TRUE(s.summary.at("merge").at("merged").get<bool>());
+    const fs::path sim = t / "sim";
+    const RunResult r = run_ratslam(
+        {"replay", (sim / "single").string(), "--out", (t / "single").string(), "--quiet", "--no-progress"}, t / "logs");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const nlohmann::json single = experience_eval(t.path(), {(t / "single").string(), "--truth", (sim / "single").string()}, "single");
+    const nlohmann::json alone = experience_eval(t.path(), {(t / "mapA").string(), "--truth", (sim / "A").string()}, "alone");
+    const nlohmann::json merged = experience_eval(t.path(), {(t / "mapAB").string(), "--truth", (sim / "B").string(), "--truth-of", "0=" + (sim / "A").string()}, "merged");
+    const double single_rmse = map_rmse(single), merged_rmse = map_rmse(merged);
+    const double a_before = map_rmse(alone), a_after = part_rmse(merged, 0);
+    RecordProperty("single_rmse", std::to_string(single_rmse));
+    RecordProperty("merged_rmse", std::to_string(merged_rmse));
+    RecordProperty("a_part_before", std::to_string(a_before));
+    RecordProperty("a_part_after", std::to_string(a_after));
+    EXPECT_LE(merged_rmse, 0.9 * single_rmse) << "merged " << merged_rmse << " m, single robot " << single_rmse << " m";
+    // Measured 0.100 m against 0.086 m: not yet corrected by B (README), but
+    // no longer bent (0.174 m).
+    ASSERT_GE(a_after, 0.0);
+    EXPECT_LT(a_after, 1.25 * a_before) << "A's part " << a_before << " m alone, " << a_after << " m merged";
+}
+
 TEST(ToolsSharedSession, CircleMergedMapIsWithinTenPercentOfTheSingleRobotAndBCorrectsA) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
