@@ -94,14 +94,8 @@ TEST(ToolsResume, SecondSessionRelocalisesIntoTheMap) {
     // trajectory in the map is as true as session 1's. A lost robot, holding
     // on to one experience or building its own copy, would drift with its
     // odometry instead.
-    const auto map_ate = [&](const std::string& session) {
-        const fs::path json = t / (session + "-eval.json");
-        const RunResult e = run_ratslam(
-            {"eval", (t / session).string(), "--truth", dataset.string(), "--json", json.string()}, logs);
-        EXPECT_EQ(e.code, 0) << e.err;
-        return read_json(json).at("map").at("ate_se2").at("rmse").get<double>();
-    };
-    const double ate1 = map_ate("s1"), ate2 = map_ate("s2");
+    const double ate1 = trajectory_ate(t.path(), t / "s1", dataset, "s1-eval");
+    const double ate2 = trajectory_ate(t.path(), t / "s2", dataset, "s2-eval");
     RecordProperty("session1_ate", std::to_string(ate1));
     RecordProperty("session2_ate", std::to_string(ate2));
     EXPECT_LT(ate2, 1.2 * ate1) << "session 2 " << ate2 << " m, session 1 " << ate1 << " m";

@@ -91,15 +91,12 @@ TEST(ToolsSequence, VirtualTurnCostsNoRecordingTimeAndRelocalisesIntoTheFirstTur
         const fs::path copy = t / ("in-" + name);
         fs::copy(dataset, copy, fs::copy_options::recursive);
         std::ofstream(copy / "config.ini", std::ios::app) << config_line << "\n";
-        RunResult rr =
+        const RunResult rr =
             run_ratslam({"replay", copy.string(), "--out", (t / name).string(), "--quiet", "--no-progress"}, logs);
-        EXPECT_EQ(rr.code, 0) << rr.err;
-        const fs::path json = t / (name + "-eval.json");
-        rr = run_ratslam({"eval", (t / name).string(), "--truth", copy.string(), "--json", json.string()}, logs);
         EXPECT_EQ(rr.code, 0) << rr.err;
         const nlohmann::json summary = read_json(t / name / "summary.json");
         return Mapped{summary.at("loop_closures").get<unsigned>(), summary.at("experiences").get<unsigned>(),
-                      read_json(json).at("map").at("ate_se2").at("rmse").get<double>()};
+                      trajectory_ate(t.path(), t / name, copy, name + "-eval")};
     };
     // The virtual turn relocalises into the first turn's experiences and
     // follows them: no new place, and the map as true as after one turn.

@@ -86,6 +86,36 @@ Session run_sequential(const TempDir& t, const std::string& scenario, int seed =
     return s;
 }
 
+// The sequential map against the single robot of the whole route, and A's
+// part of it (aligned on its own) against A's map alone; recorded as the
+// test's properties. Replays the single robot into t/single.
+struct SessionFigures {
+    bool ok = false;
+    double single_rmse = 0.0, merged_rmse = 0.0, a_before = 0.0, a_after = -1.0;
+};
+
+SessionFigures session_figures(const TempDir& t) {
+    SessionFigures f;
+    const fs::path sim = t / "sim";
+    const RunResult r = run_ratslam(
+        {"replay", (sim / "single").string(), "--out", (t / "single").string(), "--quiet", "--no-progress"}, t / "logs");
+    EXPECT_EQ(r.code, 0) << r.err;
+    if (r.code != 0) return f;
+    const nlohmann::json single = experience_eval(t.path(), {(t / "single").string(), "--truth", (sim / "single").string()}, "single");
+    const nlohmann::json alone = experience_eval(t.path(), {(t / "mapA").string(), "--truth", (sim / "A").string()}, "alone");
+    const nlohmann::json merged = experience_eval(t.path(), {(t / "mapAB").string(), "--truth", (sim / "B").string(), "--truth-of", "0=" + (sim / "A").string()}, "merged");
+    f.single_rmse = map_rmse(single);
+    f.merged_rmse = map_rmse(merged);
+    f.a_before = map_rmse(alone);
+    f.a_after = part_rmse(merged, 0);
+    ::testing::Test::RecordProperty("single_rmse", std::to_string(f.single_rmse));
+    ::testing::Test::RecordProperty("merged_rmse", std::to_string(f.merged_rmse));
+    ::testing::Test::RecordProperty("a_part_before", std::to_string(f.a_before));
+    ::testing::Test::RecordProperty("a_part_after", std::to_string(f.a_after));
+    f.ok = true;
+    return f;
+}
+
 TEST(ToolsSharedSession, LabRobotBMergesIntoRobotAsMapWhereThePathsMeet) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
@@ -147,24 +177,13 @@ TEST(ToolsSharedSession, LabMergedMapBeatsTheSingleRobotWithoutBendingAsPart) {
     const Session s = run_sequential(t, "lab");
     ASSERT_EQ(s.code, 0) << s.err;
     ASSERT_TRUE(s.summary.at("merge").at("merged").get<bool>());
-    const fs::path sim = t / "sim";
-    const RunResult r = run_ratslam(
-        {"replay", (sim / "single").string(), "--out", (t / "single").string(), "--quiet", "--no-progress"}, t / "logs");
-    ASSERT_EQ(r.code, 0) << r.err;
-    const nlohmann::json single = experience_eval(t.path(), {(t / "single").string(), "--truth", (sim / "single").string()}, "single");
-    const nlohmann::json alone = experience_eval(t.path(), {(t / "mapA").string(), "--truth", (sim / "A").string()}, "alone");
-    const nlohmann::json merged = experience_eval(t.path(), {(t / "mapAB").string(), "--truth", (sim / "B").string(), "--truth-of", "0=" + (sim / "A").string()}, "merged");
-    const double single_rmse = map_rmse(single), merged_rmse = map_rmse(merged);
-    const double a_before = map_rmse(alone), a_after = part_rmse(merged, 0);
-    RecordProperty("single_rmse", std::to_string(single_rmse));
-    RecordProperty("merged_rmse", std::to_string(merged_rmse));
-    RecordProperty("a_part_before", std::to_string(a_before));
-    RecordProperty("a_part_after", std::to_string(a_after));
-    EXPECT_LE(merged_rmse, 0.9 * single_rmse) << "merged " << merged_rmse << " m, single robot " << single_rmse << " m";
+    const SessionFigures f = session_figures(t);
+    ASSERT_TRUE(f.ok);
+    EXPECT_LE(f.merged_rmse, 0.9 * f.single_rmse) << "merged " << f.merged_rmse << " m, single robot " << f.single_rmse << " m";
     // Measured 0.100 m against 0.086 m: not yet corrected by B (README), but
     // no longer bent (0.174 m).
-    ASSERT_GE(a_after, 0.0);
-    EXPECT_LT(a_after, 1.25 * a_before) << "A's part " << a_before << " m alone, " << a_after << " m merged";
+    ASSERT_GE(f.a_after, 0.0);
+    EXPECT_LT(f.a_after, 1.25 * f.a_before) << "A's part " << f.a_before << " m alone, " << f.a_after << " m merged";
 }
 
 TEST(ToolsSharedSession, CircleMergedMapIsWithinTenPercentOfTheSingleRobotAndBCorrectsA) {
@@ -176,25 +195,13 @@ TEST(ToolsSharedSession, CircleMergedMapIsWithinTenPercentOfTheSingleRobotAndBCo
     ASSERT_EQ(s.code, 0) << s.err;
     ASSERT_TRUE(s.summary.at("merge").at("merged").get<bool>());
     EXPECT_LT(s.merge_error_m, 1.0);
-    const fs::path sim = t / "sim";
-    const RunResult r = run_ratslam(
-        {"replay", (sim / "single").string(), "--out", (t / "single").string(), "--quiet", "--no-progress"}, t / "logs");
-    ASSERT_EQ(r.code, 0) << r.err;
-    const nlohmann::json single = experience_eval(t.path(), {(t / "single").string(), "--truth", (sim / "single").string()}, "single");
-    const nlohmann::json alone = experience_eval(t.path(), {(t / "mapA").string(), "--truth", (sim / "A").string()}, "alone");
-    const nlohmann::json merged = experience_eval(t.path(), {(t / "mapAB").string(), "--truth", (sim / "B").string(), "--truth-of", "0=" + (sim / "A").string()}, "merged");
-    const double single_rmse = map_rmse(single);
-    const double merged_rmse = map_rmse(merged);
-    RecordProperty("single_rmse", std::to_string(single_rmse));
-    RecordProperty("merged_rmse", std::to_string(merged_rmse));
-    EXPECT_LE(merged_rmse, 1.1 * single_rmse) << "merged " << merged_rmse << " m, single robot " << single_rmse << " m";
+    const SessionFigures f = session_figures(t);
+    ASSERT_TRUE(f.ok);
+    EXPECT_LE(f.merged_rmse, 1.1 * f.single_rmse) << "merged " << f.merged_rmse << " m, single robot " << f.single_rmse << " m";
     // Robot A's part, aligned on its own: closer to the truth once B's
     // experiences joined it than in A's map alone.
-    const double a_before = map_rmse(alone), a_after = part_rmse(merged, 0);
-    RecordProperty("a_part_before", std::to_string(a_before));
-    RecordProperty("a_part_after", std::to_string(a_after));
-    ASSERT_GE(a_after, 0.0);
-    EXPECT_LT(a_after, 0.8 * a_before) << "A's part " << a_before << " m before, " << a_after << " m after";
+    ASSERT_GE(f.a_after, 0.0);
+    EXPECT_LT(f.a_after, 0.8 * f.a_before) << "A's part " << f.a_before << " m before, " << f.a_after << " m after";
 }
 
 TEST(ToolsSharedSession, RoadsFiveRobotsMergeInTurnWithinTenPercentOfTheSingleRobot) {

@@ -243,6 +243,14 @@ double map_rmse(const nlohmann::json& experience_map) {
     return experience_map.at("ate_se2").at("rmse").get<double>();
 }
 
+double trajectory_ate(const fs::path& work, const fs::path& result, const fs::path& dataset, const std::string& name) {
+    const fs::path json = work / (name + ".json");
+    const RunResult r =
+        run_ratslam({"eval", result.string(), "--truth", dataset.string(), "--json", json.string()}, work / "logs");
+    EXPECT_EQ(r.code, 0) << r.err;
+    return read_json(json).at("map").at("ate_se2").at("rmse").get<double>();
+}
+
 double part_rmse(const nlohmann::json& experience_map, int robot) {
     for (const auto& r : experience_map.at("robots"))
         if (r.at("robot").get<int>() == robot) return r.at("rmse_own_alignment").get<double>();

@@ -53,6 +53,9 @@ nlohmann::json experience_eval(const fs::path& work, const std::vector<std::stri
 // (-1 when the map holds none of that robot's experiences).
 double map_rmse(const nlohmann::json& experience_map);
 double part_rmse(const nlohmann::json& experience_map, int robot);
+// `ratslam eval RESULT --truth DATASET --json WORK/NAME.json`: the map
+// trajectory's ATE RMSE after SE(2) alignment.
+double trajectory_ate(const fs::path& work, const fs::path& result, const fs::path& dataset, const std::string& name);
 
 // Every path below `dir` (relative, sorted), to check that a failed run created nothing.
 std::vector<std::string> list_tree(const fs::path& dir);
