@@ -38,6 +38,7 @@ struct Player {
     std::vector<RelativePose> poses;
     std::vector<ClosureRecord> closures;
     std::size_t merges_reported = 0;
+    std::uint32_t odometry_gaps = 0, tracks_lost = 0;
 };
 
 // A published delta on its way: it owns its template's pixels, since the
@@ -125,6 +126,8 @@ nlohmann::ordered_json robot_json(const FleetRobotSummary& r) {
         jr["experiences"] = r.experiences;
         jr["links"] = r.links;
         jr["loop_closures"] = r.loop_closures;
+        jr["odometry_gaps"] = r.odometry_gaps;
+        jr["tracks_lost"] = r.tracks_lost;
         jr["rejected_matches"] = r.rejected_matches;
         char digest[20];
         std::snprintf(digest, sizeof digest, "%016llx", static_cast<unsigned long long>(r.digest));
@@ -329,7 +332,12 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
         const io::Frame& f = next->frame;
         const ImageView view{f.pixels.data(), f.width, f.height, f.width};
         const Odometry wheel{f.vtrans, f.vrot};
+        if (f.odometry_gap) {
+            next->member->robot().mark_odometry_gap();
+            ++next->odometry_gaps;
+        }
         const FrameResult r = next->member->process(view, f.t, &wheel);
+        if (r.lost_track) ++next->tracks_lost;
         next->times.push_back(f.t);
         next->poses.push_back(next->member->robot().relative_pose());
         if (r.loop_closure)
@@ -376,6 +384,8 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
         r.experiences = p.member->map().experiences().size();
         r.links = p.member->map().experiences().link_count();
         r.loop_closures = static_cast<std::uint32_t>(p.closures.size());
+        r.odometry_gaps = p.odometry_gaps;
+        r.tracks_lost = p.tracks_lost;
         r.merges = p.member->merges();
         r.counters = p.member->counters();
         r.rejected_matches = p.member->rejected_matches();

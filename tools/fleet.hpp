@@ -26,6 +26,7 @@ struct FleetRobotSummary {
     std::uint16_t id = 0;
     std::size_t frames = 0;
     std::uint32_t templates = 0, experiences = 0, links = 0, loop_closures = 0;
+    std::uint32_t odometry_gaps = 0, tracks_lost = 0;  // odometry_gaps.csv frames; those that lost track
     std::vector<FleetMerge> merges;
     FleetCounters counters;
     std::uint32_t rejected_matches = 0;

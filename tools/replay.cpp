@@ -110,6 +110,9 @@ std::string summary_text(const ReplaySummary& s) {
     out += fmt("links              %u\n", s.links);
     out += fmt("loop closures      %u\n", s.loop_closures);
     if (s.closures_gated > 0) out += fmt("closures gated     %u (refused: beyond odometry's drift)\n", s.closures_gated);
+    if (s.odometry_gaps > 0)
+        out += fmt("odometry gaps      %u (lost track at %u; at the others the view went on)\n", s.odometry_gaps,
+                   s.tracks_lost);
     if (s.templates_refused + s.experiences_refused + s.links_refused > 0)
         out += fmt("refused (full)     templates %u, experiences %u, links %u\n", s.templates_refused,
                    s.experiences_refused, s.links_refused);
@@ -138,6 +141,8 @@ std::string summary_json(const ReplaySummary& s) {
     j["links"] = s.links;
     j["loop_closures"] = s.loop_closures;
     j["closures_gated"] = s.closures_gated;
+    j["odometry_gaps"] = s.odometry_gaps;
+    j["tracks_lost"] = s.tracks_lost;
     j["refused"] = {{"templates", s.templates_refused}, {"experiences", s.experiences_refused},
                     {"links", s.links_refused}};
     nlohmann::ordered_json stages = nlohmann::ordered_json::object();
@@ -313,16 +318,22 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     StageTimer timer(n);
     ProgressBar progress(n, o.progress);
     io::Frame frame;
+    std::uint32_t odometry_gaps = 0, tracks_lost = 0;
     const Clock::time_point t0 = Clock::now();
     while (reader.next(frame, error)) {
         const ImageView view{frame.pixels.data(), frame.width, frame.height, frame.width};
         const Odometry wheel{frame.vtrans, frame.vrot};
+        if (frame.odometry_gap) {
+            robot->mark_odometry_gap();
+            ++odometry_gaps;
+        }
         timer.begin_frame();
         const FrameResult r = robot->process(view, frame.t, visual_odometry ? nullptr : &wheel, &timer);
         timer.end_frame();
         times.push_back(frame.t);
         poses.push_back(robot->relative_pose());
         if (r.loop_closure) closures.push_back(ClosureRecord{frame.t, frame.index, r.closure_from, r.closure_to});
+        if (r.lost_track) ++tracks_lost;
         if (!o.shared_map.empty() && !session.merged()) {
             if (session.after_frame(*robot, r, frame.t, error)) {
                 // Everything recorded so far refers to the own map: move it
@@ -369,6 +380,8 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     s.experiences_refused = c.experiences_refused;
     s.links_refused = c.links_refused;
     s.closures_gated = c.closures_gated;
+    s.odometry_gaps = odometry_gaps;
+    s.tracks_lost = tracks_lost;
     s.stages = timer.summary();
     s.wall_s = wall;
     s.shared = !o.shared_map.empty();

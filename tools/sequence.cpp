@@ -66,15 +66,18 @@ void usage(std::FILE* f) {
         "  SEGMENT   DATASET or DATASET@FIRST:END (frames FIRST..END-1; END may be left out)\n"
         "  Writes one dataset that plays the segments one after another (thesis section\n"
         "  3.3.1, video sharing). Times are shifted to one continuous timeline; each later\n"
-        "  segment starts where the previous one ended (its first motion is zero). A segment\n"
-        "  given again is a virtual turn: replayed, with no recording time. sequence.csv lists\n"
-        "  the segments and the recording time each approach needs.\n",
+        "  segment starts one frame interval after the previous one ended. The motion across\n"
+        "  that joint is not known: odometry_gaps.csv lists it, and replay loses track there\n"
+        "  unless the view goes on (a segment that takes up its recording where the previous\n"
+        "  one stopped, DATASET@0:300 DATASET@300:, keeps its motion). A segment given again\n"
+        "  is a virtual turn: replayed, with no recording time. sequence.csv lists the\n"
+        "  segments and the recording time each approach needs.\n",
         f);
 }
 
 // Builds the sequence into `dir` (a fresh directory). False with `error` set.
 bool build(const std::vector<Segment>& segments, const fs::path& dir, SequenceReport& report, std::string& error) {
-    std::string odometry = "t,vtrans,vrot\n", truth = "t,x,y,th\n", table =
+    std::string odometry = "t,vtrans,vrot\n", truth = "t,x,y,th\n", gaps = "frame\n", table =
         "segment,dataset,first,end,out_first,frames,recording_s,virtual\n";
     bool all_truth = true;
     std::size_t out_index = 0;
@@ -112,9 +115,17 @@ bool build(const std::vector<Segment>& segments, const fs::path& dir, SequenceRe
         }
         all_truth = all_truth && reader.has_groundtruth();
         const auto& rows = reader.odometry();
-        // This segment's first frame follows the previous segment's last by
-        // one frame interval.
-        if (k > 0) t_offset = last_t + last_dt - rows[s.first].t;
+        // A segment that takes up its recording where the previous one left
+        // off keeps the motion and the time between them; after any other
+        // joint the motion is not known (a gap in the odometry: the robot
+        // "jumps" to another recording or place) and the first frame follows
+        // the previous segment's last by one frame interval.
+        const bool continues = k > 0 && fs::equivalent(segments[k - 1].dataset, s.dataset, ec) &&
+                               segments[k - 1].end == s.first;
+        if (k > 0 && !continues) {
+            t_offset = last_t + last_dt - rows[s.first].t;
+            gaps += std::to_string(out_index) + "\n";
+        }
         bool is_virtual = false;
         for (std::size_t j = 0; j < k; ++j) {
             const Segment& o = segments[j];
@@ -139,7 +150,7 @@ bool build(const std::vector<Segment>& segments, const fs::path& dir, SequenceRe
                 error = dst.string() + ": " + ec.message();
                 return false;
             }
-            const bool joint = i == s.first;  // the motion into a segment's first frame is not known
+            const bool joint = i == s.first && !continues;  // the motion into it is not known
             odometry += number(rows[i].t + t_offset) + "," + (joint ? "0" : number(rows[i].vtrans)) + "," +
                         (joint ? "0" : number(rows[i].vrot)) + "\n";
             if (all_truth) {
@@ -154,6 +165,7 @@ bool build(const std::vector<Segment>& segments, const fs::path& dir, SequenceRe
     report.frames = out_index;
     if (!io::write_file_atomic((dir / "odometry.csv").string(), odometry, error)) return false;
     if (all_truth && !io::write_file_atomic((dir / "groundtruth.csv").string(), truth, error)) return false;
+    if (!io::write_file_atomic((dir / "odometry_gaps.csv").string(), gaps, error)) return false;
     if (!io::write_file_atomic((dir / "sequence.csv").string(), table, error)) return false;
     return true;
 }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace ratslam {
 
@@ -43,9 +44,29 @@ MapPose compose(const Experience& e, const RelativePose& r) {
     return MapPose{e.x + c * r.dx - s * r.dy, e.y + s * r.dx + c * r.dy, wrap_angle(e.th + r.dth)};
 }
 
+Experience Robot::map_origin() const {
+    // Before its first experience (or after losing track) the robot dead
+    // reckons from the map's origin, facing exp_initial_em_deg.
+    Experience origin;
+    origin.th = wrap_angle(p_.em.exp_initial_em_deg * kPi / 180.0);
+    return origin;
+}
+
 MapPose Robot::map_pose() const {
-    if (pose_.experience == kNone) return MapPose{};
+    if (pose_.experience == kNone) return compose(map_origin(), pose_);
     return compose(map_.experiences().experience(pose_.experience), pose_);
+}
+
+void Robot::lose_track() {
+    // Keep the map pose the robot had (so an island it starts lies where dead
+    // reckoning left it), but as an offset from the origin: no experience.
+    const MapPose m = map_pose();
+    const Experience origin = map_origin();
+    const double c = std::cos(origin.th), s = std::sin(origin.th);
+    pose_ = RelativePose{kNone, c * m.x + s * m.y, -s * m.x + c * m.y, wrap_angle(m.th - origin.th)};
+    pending_ = PendingSwitch{};
+    time_since_experience_ = 0.0;
+    travel_since_known_ = std::numeric_limits<double>::infinity();
 }
 
 Robot::Robot(const Params& params, std::uint16_t robot_id, SharedMap& map, int image_width, int image_height)
@@ -127,16 +148,10 @@ std::uint32_t Robot::create_experience(std::uint32_t templ, double t) {
     e.pc = best_;
     e.template_index = templ;
     e.t_created = t;
-    if (pose_.experience == kNone) {
-        e.x = 0.0;
-        e.y = 0.0;
-        e.th = wrap_angle(p_.em.exp_initial_em_deg * kPi / 180.0 + pose_.dth);
-    } else {
-        const MapPose m = map_pose();
-        e.x = m.x;
-        e.y = m.y;
-        e.th = m.th;
-    }
+    const MapPose m = map_pose();
+    e.x = m.x;
+    e.y = m.y;
+    e.th = m.th;
     const std::uint32_t index = map_.add_experience(e);
     if (index == kNone) {
         ++counters_.experiences_refused;
@@ -181,6 +196,8 @@ void Robot::link_to(std::uint32_t target, FrameResult& result) {
 
 bool Robot::closure_passes_gate(std::uint32_t target) const {
     if (p_.em.exp_closure_gate_m <= 0.0) return true;
+    // Lost track since: where the map has the robot says nothing.
+    if (!std::isfinite(travel_since_known_)) return true;
     const ExperienceMap& em = map_.experiences();
     if (em.linked(pose_.experience, target)) return true;  // a step along known ground
     const MapPose here = map_pose();
@@ -241,6 +258,35 @@ Action Robot::switch_to(std::uint32_t target, std::uint32_t templ, float error, 
     return Action::None;
 }
 
+std::uint32_t Robot::nearest_experience(std::uint32_t templ, float& delta) const {
+    const ExperienceMap& em = map_.experiences();
+    std::uint32_t nearest = kNone;
+    for (std::uint32_t e = map_.templates().info(templ).first_experience; e != kNone;
+         e = em.experience(e).next_same_template) {
+        const float d = pose_cells_.distance(best_, em.experience(e).pc);
+        if (nearest == kNone || d < delta) {
+            nearest = e;
+            delta = d;
+        }
+    }
+    return nearest;
+}
+
+Action Robot::relocalise(std::uint32_t templ, double t) {
+    // No current experience (the first frame, or the robot lost track): a
+    // known view whose experience the pose cells agree with places the
+    // robot there, with no link, since no motion is known to lead there.
+    float delta = 0.0f;
+    const std::uint32_t nearest = nearest_experience(templ, delta);
+    if (nearest != kNone && delta < static_cast<float>(p_.pc.exp_delta_pc_threshold)) {
+        pose_ = RelativePose{nearest, 0.0, 0.0, 0.0};
+        time_since_experience_ = 0.0;
+        travel_since_known_ = 0.0;
+        return Action::SetExperience;
+    }
+    return create_experience(templ, t) != kNone ? Action::CreateExperience : Action::None;
+}
+
 Action Robot::choose_action(std::uint32_t templ, float error, double t, FrameResult& result) {
     // A waiting switch is settled (or dropped) first; the frame's own template
     // is then handled as usual from where that leaves the robot.
@@ -256,23 +302,15 @@ Action Robot::choose_action(std::uint32_t templ, float error, double t, FrameRes
     if (templ == kNone) return settled;
     const ExperienceMap& em = map_.experiences();
     const std::uint32_t first = map_.templates().info(templ).first_experience;
-    if (pose_.experience == kNone || first == kNone) {
-        return create_experience(templ, t) != kNone ? Action::CreateExperience : settled;
-    }
+    if (first == kNone) return create_experience(templ, t) != kNone ? Action::CreateExperience : settled;
+    if (pose_.experience == kNone) return relocalise(templ, t);
     const float threshold = static_cast<float>(p_.pc.exp_delta_pc_threshold);
     const float delta = pose_cells_.distance(best_, em.experience(pose_.experience).pc);
     if (delta <= threshold && templ == prev_template_) return settled;
 
     // The template's experience nearest in pose-cell space.
-    std::uint32_t nearest = kNone;
     float nearest_delta = 0.0f;
-    for (std::uint32_t e = first; e != kNone; e = em.experience(e).next_same_template) {
-        const float d = pose_cells_.distance(best_, em.experience(e).pc);
-        if (nearest == kNone || d < nearest_delta) {
-            nearest = e;
-            nearest_delta = d;
-        }
-    }
+    const std::uint32_t nearest = nearest_experience(templ, nearest_delta);
     if (nearest_delta < threshold) {
         if (nearest == pose_.experience) return settled;
         if (closure_passes_gate(nearest)) {
@@ -303,6 +341,11 @@ FrameResult Robot::process(const ImageView& image, double t, const Odometry* whe
         result.odometry = vo_.process(image, result.dt);
         notify(observer, Stage::VisualOdometry);
     }
+    // Across a gap neither the wheels nor the change of image say how far
+    // the robot went (visual odometry still takes this frame as its reference).
+    const bool gap = gap_next_;
+    gap_next_ = false;
+    if (gap) result.odometry = Odometry{};
 
     local_view_.make_template(image);
     result.view = local_view_.match(map_.templates());
@@ -313,6 +356,13 @@ FrameResult Robot::process(const ImageView& image, double t, const Odometry* whe
         result.view.shift = 0;
     }
     notify(observer, Stage::LocalView);
+    if (gap) {
+        // The same view on both sides of the gap: the robot has not left its
+        // experience's place (a recording replayed from where it ended).
+        pending_ = PendingSwitch{};
+        result.lost_track = pose_.experience == kNone || !still_here(templ);
+        if (result.lost_track) lose_track();
+    }
 
     if (templ != kNone && !result.new_template) inject_view(templ, result.view.relative_heading);
     pose_cells_.step(result.odometry.vtrans, result.odometry.vrot, result.dt);

@@ -110,6 +110,7 @@ struct DatasetReader::Impl {
     bool video = false;
     std::vector<OdometryRow> odometry;
     std::vector<Pose> groundtruth;
+    std::vector<std::size_t> gaps;    // odometry_gaps.csv
     std::vector<std::string> frames;  // image paths (directory datasets)
     int width = 0;
     int height = 0;
@@ -286,6 +287,8 @@ bool DatasetReader::Impl::open_directory(std::string& error) {
 
     const std::string gt = (dir / "groundtruth.csv").string();
     if (fs::exists(gt, ec) && !load_groundtruth(gt, error)) return false;
+    const std::string gaps_path = (dir / "odometry_gaps.csv").string();
+    if (fs::exists(gaps_path, ec) && !read_odometry_gaps_csv(gaps_path, n, gaps, error)) return false;
 
     if (!read_image(0, first, error)) return false;
     width = first.cols;
@@ -439,6 +442,7 @@ bool DatasetReader::next(Frame& out, std::string& error) {
     out.t = row.t;
     out.vtrans = row.vtrans;
     out.vrot = row.vrot;
+    out.odometry_gap = std::binary_search(d.gaps.begin(), d.gaps.end(), d.pos);
     out.width = d.width;
     out.height = d.height;
     ++d.pos;
@@ -485,6 +489,33 @@ const std::vector<Pose>& DatasetReader::groundtruth() const {
 std::string DatasetReader::frame_path(std::size_t i) const {
     if (!impl_ || impl_->video || i >= impl_->frames.size()) return {};
     return impl_->frames[i];
+}
+
+const std::vector<std::size_t>& DatasetReader::odometry_gaps() const {
+    static const std::vector<std::size_t> empty;
+    return impl_ ? impl_->gaps : empty;
+}
+
+bool read_odometry_gaps_csv(const std::string& path, std::size_t frames, std::vector<std::size_t>& gaps,
+                            std::string& error) {
+    std::vector<double> v;
+    if (!read_number_csv(path, "frame", 1, v, error)) return false;
+    gaps.clear();
+    for (std::size_t i = 0; i < v.size(); ++i) {
+        const std::string where = path + ":" + std::to_string(i + 2) + ": ";
+        // Frame 0 has no previous frame: its motion is never used.
+        if (v[i] != std::floor(v[i]) || v[i] < 1.0 || v[i] >= static_cast<double>(frames)) {
+            error = where + "frame " + number_text(v[i]) + " is not a frame number 1.." + std::to_string(frames - 1);
+            return false;
+        }
+        const auto frame = static_cast<std::size_t>(v[i]);
+        if (!gaps.empty() && frame <= gaps.back()) {
+            error = where + "frame " + std::to_string(frame) + " does not follow frame " + std::to_string(gaps.back());
+            return false;
+        }
+        gaps.push_back(frame);
+    }
+    return true;
 }
 
 bool read_groundtruth(const std::string& path, std::vector<Pose>& out, std::string& error) {

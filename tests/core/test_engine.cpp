@@ -177,6 +177,109 @@ TEST(Engine, StaysOnItsExperienceWhileItsViewIsUnchanged) {
     }
 }
 
+// An odometry gap (mark_odometry_gap: a robot carried, a `sequence` joint
+// between recordings that do not meet): the frame after it moves nothing,
+// and with a new view the robot leaves its experience, so the next one is
+// not linked to it. It lies where the robot was before the gap (the map
+// pose is kept, also with the map turned by exp_initial_em_deg), and the
+// island of experiences after it is linked on as usual.
+TEST(Engine, AnOdometryGapWithANewViewStartsAnUnlinkedExperience) {
+    Params p = LoopWorld::params();
+    p.pc.pc_vt_inject_energy = 0.0;
+    p.em.exp_initial_em_deg = 90.0;  // the map's x axis is the robot's left
+    Engine engine(p, 0, 32, 8);
+    const Odometry stop{0, 0}, go{10.0, 0}, far{500.0, 3.0};  // 1 m per frame; `far` must be ignored
+    engine.process(random_image(32, 8, 1).view(), 0.0, &stop);
+    engine.process(random_image(32, 8, 2).view(), 0.1, &go);
+    const ExperienceMap& em = engine.map().experiences();
+    ASSERT_EQ(em.size(), 2u);
+    ASSERT_EQ(em.link_count(), 1u);
+    EXPECT_NEAR(em.experience(1).y, 1.0, 1e-9);
+    engine.robot().mark_odometry_gap();
+    FrameResult r = engine.process(random_image(32, 8, 3).view(), 0.2, &far);
+    EXPECT_TRUE(r.lost_track);
+    EXPECT_EQ(r.action, Action::CreateExperience);
+    EXPECT_EQ(em.link_count(), 1u) << "a link across the gap";
+    EXPECT_NEAR(em.experience(r.experience).x, 0.0, 1e-9);
+    EXPECT_NEAR(em.experience(r.experience).y, 1.0, 1e-9);
+    EXPECT_NEAR(em.experience(r.experience).th, kPi / 2, 1e-9);
+    // Only the one frame: the next moves and links as usual.
+    r = engine.process(random_image(32, 8, 4).view(), 0.3, &go);
+    EXPECT_FALSE(r.lost_track);
+    ASSERT_EQ(em.link_count(), 2u);
+    EXPECT_EQ(em.link(1).from, 2u);
+    EXPECT_EQ(em.link(1).to, 3u);
+    EXPECT_NEAR(em.link(1).d, 1.0, 1e-9);
+    EXPECT_NEAR(em.experience(3).y, 2.0, 1e-9);
+}
+
+TEST(Engine, AnOdometryGapWithTheSameViewOnBothSidesKeepsTheExperience) {
+    // A recording replayed from where it ended: the view goes on, the robot
+    // has not left its experience's place.
+    Params p = LoopWorld::params();
+    p.pc.pc_vt_inject_energy = 0.0;
+    Engine engine(p, 0, 32, 8);
+    const Image a = random_image(32, 8, 1);
+    const Odometry stop{0, 0}, go{10.0, 0}, far{500.0, 3.0};
+    engine.process(a.view(), 0.0, &stop);
+    engine.process(testing::add_noise(a, 2, 1).view(), 0.1, &go);
+    engine.robot().mark_odometry_gap();
+    const FrameResult r = engine.process(testing::add_noise(a, 3, 1).view(), 0.2, &far);
+    EXPECT_FALSE(r.lost_track);
+    EXPECT_EQ(r.experience, 0u);
+    EXPECT_NEAR(engine.robot().relative_pose().dx, 1.0, 1e-9) << "the gap's odometry was used";
+    EXPECT_NEAR(engine.robot().relative_pose().dth, 0.0, 1e-9);
+}
+
+TEST(Engine, AfterAnOdometryGapAKnownViewRelocalisesWithoutALink) {
+    // Lost, the robot sees a view it knows, at a place its pose cells agree
+    // with: it is at that experience, with no link and no loop closure, as
+    // no motion is known to lead there.
+    Params p = LoopWorld::params();
+    Engine engine(p, 0, 32, 8);
+    const Image a = random_image(32, 8, 1);
+    const Odometry stop{0, 0}, go{5.0, 0};  // half a cell per frame
+    engine.process(a.view(), 0.0, &stop);
+    engine.process(random_image(32, 8, 2).view(), 0.1, &go);
+    engine.process(random_image(32, 8, 3).view(), 0.2, &go);  // 1 cell on: within exp_delta_pc_threshold
+    engine.robot().mark_odometry_gap();
+    const FrameResult r = engine.process(a.view(), 0.3, &go);
+    EXPECT_TRUE(r.lost_track);
+    EXPECT_EQ(r.action, Action::SetExperience);
+    EXPECT_FALSE(r.loop_closure) << "a link from where the robot was before the gap";
+    EXPECT_EQ(r.experience, 0u);
+    EXPECT_EQ(engine.map().experiences().link_count(), 2u);
+    EXPECT_EQ(engine.map().experiences().size(), 3u);
+    const MapPose m = engine.robot().map_pose();
+    EXPECT_NEAR(m.x, 0.0, 1e-9);
+    EXPECT_NEAR(m.y, 0.0, 1e-9);
+}
+
+TEST(Engine, AfterAnOdometryGapTheClosureGateLetsTheIslandJoin) {
+    // The island's place in the map is only where dead reckoning left the
+    // robot: the first closure onto the map may correct any amount. Without
+    // the gap the same closure is refused (1 m against 0.5 + per_m * 1 m).
+    for (const auto& [gap, per_m] : {std::pair{true, 0.1}, {true, 0.0}, {false, 0.1}, {false, 0.0}}) {
+        Params p = LoopWorld::params();
+        p.em.exp_closure_gate_m = 0.5;
+        p.em.exp_closure_gate_per_m = per_m;
+        Engine engine(p, 0, 32, 8);
+        const Image a = random_image(32, 8, 1);
+        const Odometry stop{0, 0}, go{10.0, 0};
+        engine.process(a.view(), 0.0, &stop);
+        engine.process(random_image(32, 8, 2).view(), 0.1, &go);
+        if (gap) engine.robot().mark_odometry_gap();
+        engine.process(random_image(32, 8, 3).view(), 0.2, &stop);  // the island's first experience, at 1 m
+        const FrameResult r = engine.process(a.view(), 0.3, &stop);
+        EXPECT_EQ(r.loop_closure, gap) << (gap ? "after" : "without") << " the gap, per_m " << per_m;
+        EXPECT_EQ(r.closure_gated, !gap);
+        if (gap) {
+            EXPECT_EQ(r.closure_from, 2u);
+            EXPECT_EQ(r.closure_to, 0u);
+        }
+    }
+}
+
 TEST(Engine, ReturningToAKnownPlaceLinksInsteadOfCreating) {
     // Exact odometry round a loop: on the second lap every view is known and
     // the pose cells agree, so the robot links into lap 1's experiences.

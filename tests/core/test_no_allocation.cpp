@@ -15,7 +15,8 @@ using testing::Image;
 using testing::LoopWorld;
 using testing::allocations_in;
 
-void drive_without_allocating(bool visual_odometry, int match_threads = 1, int settle_frames = 0) {
+void drive_without_allocating(bool visual_odometry, int match_threads = 1, int settle_frames = 0,
+                              int gap_every = 0) {
     LoopWorld world;
     world.odo_scale = 1.05;
     world.vrot_bias = 0.04;
@@ -30,6 +31,7 @@ void drive_without_allocating(bool visual_odometry, int match_threads = 1, int s
     long during = 0;
     for (int i = 0; i < 3 * world.places; ++i) {
         during += allocations_in([&] {
+            if (gap_every > 0 && i % gap_every == gap_every - 1) engine->robot().mark_odometry_gap();
             engine->process(frames[static_cast<std::size_t>(i)].view(), i * world.dt, visual_odometry ? nullptr : &odo);
         });
     }
@@ -49,6 +51,10 @@ TEST(NoAllocation, FrameLoopMatchingOnThreeThreads) { drive_without_allocating(f
 // and made a frame later (this loop's views change too much between frames
 // for a longer wait): neither step allocates.
 TEST(NoAllocation, FrameLoopWithSettlingSwitchesOn) { drive_without_allocating(false, 1, 10); }
+
+// Odometry gaps: losing track, islands, relocalising (every 7th frame, with
+// its motion ignored) allocate nothing either.
+TEST(NoAllocation, FrameLoopWithOdometryGaps) { drive_without_allocating(false, 1, 0, 7); }
 
 TEST(NoAllocation, CounterSeesAllocations) {
     // The counter itself works (so a zero above means something).

@@ -344,6 +344,41 @@ TEST(DatasetErrors, GroundtruthProblems) {
     EXPECT_THAT(open_error(dir.path()), HasSubstr(dir / "groundtruth.csv" + ":1: expected the header"));
 }
 
+TEST(Dataset, OdometryGapsMarkTheirFrames) {
+    TempDir dir;
+    make_dataset(dir, 6, 8, 6);
+    write_text(dir / "odometry_gaps.csv", "frame\n2\n5\n");
+    DatasetReader reader;
+    std::string error;
+    ASSERT_TRUE(reader.open(dir.path(), error)) << error;
+    EXPECT_EQ(reader.odometry_gaps(), (std::vector<std::size_t>{2, 5}));
+    Frame f;
+    std::vector<bool> gap;
+    while (reader.next(f, error)) gap.push_back(f.odometry_gap);
+    ASSERT_TRUE(error.empty()) << error;
+    EXPECT_EQ(gap, (std::vector<bool>{false, false, true, false, false, true}));
+    // Without the file no frame is a gap.
+    fs::remove(dir / "odometry_gaps.csv");
+    ASSERT_TRUE(reader.open(dir.path(), error)) << error;
+    while (reader.next(f, error)) EXPECT_FALSE(f.odometry_gap) << f.index;
+}
+
+TEST(DatasetErrors, OdometryGapProblemsAreNamed) {
+    TempDir dir;
+    make_dataset(dir, 4, 8, 6);
+    const std::string gaps = dir / "odometry_gaps.csv";
+    write_text(gaps, "frame\n0\n");  // frame 0 has no motion to lose
+    EXPECT_THAT(open_error(dir.path()), HasSubstr(gaps + ":2: frame 0 is not a frame number 1..3"));
+    write_text(gaps, "frame\n1\n4\n");
+    EXPECT_THAT(open_error(dir.path()), HasSubstr(gaps + ":3: frame 4 is not a frame number 1..3"));
+    write_text(gaps, "frame\n1.5\n");
+    EXPECT_THAT(open_error(dir.path()), HasSubstr(gaps + ":2: frame 1.5 is not"));
+    write_text(gaps, "frame\n2\n2\n");
+    EXPECT_THAT(open_error(dir.path()), HasSubstr(gaps + ":3: frame 2 does not follow frame 2"));
+    write_text(gaps, "gap\n2\n");
+    EXPECT_THAT(open_error(dir.path()), HasSubstr(gaps + ":1: expected the header"));
+}
+
 TEST(DatasetErrors, NotADataset) {
     TempDir dir;
     EXPECT_THAT(open_error(dir / "nowhere"), HasSubstr(dir / "nowhere"));

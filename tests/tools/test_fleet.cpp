@@ -254,6 +254,25 @@ TEST(ToolsFleet, BadInputIsRefusedAndWritesNothing) {
     EXPECT_FALSE(fs::exists(t / "o"));
 }
 
+TEST(ToolsFleet, ARobotLosesTrackAtAGapInItsOdometry) {
+    // A robot whose recording is two recordings played in turn (`sequence`)
+    // loses track at the joint in the fleet as in replay.
+    TempDir t;
+    const fs::path logs = t / "logs";
+    RunResult r = run_ratslam({"sim", "lab", "--out", (t / "sim").string(), "--seed", "1"}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    r = run_ratslam(
+        {"sequence", (t / "sim" / "A").string(), (t / "sim" / "B").string(), "--out", (t / "AB").string()}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    r = run_ratslam({"fleet", (t / "AB").string(), (t / "sim" / "A").string(), "--out", (t / "o").string()}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const nlohmann::json j = read_json(t / "o" / "fleet.json");
+    ASSERT_EQ(j.at("robots").size(), 2u);
+    EXPECT_EQ(j.at("robots")[0].at("odometry_gaps").get<int>(), 1);
+    EXPECT_EQ(j.at("robots")[0].at("tracks_lost").get<int>(), 1);
+    EXPECT_EQ(j.at("robots")[1].at("odometry_gaps").get<int>(), 0);
+}
+
 TEST(ToolsFleet, TheSameRecordingTwiceMergesAtOnceOntoItself) {
     // Two robots driving the same recording see each other's places the
     // moment they are learned: the merge transform is the identity.

@@ -63,9 +63,72 @@ TEST(ToolsSequence, SegmentsPlayOnOneContinuousTimeline) {
     ASSERT_EQ(table.size(), 3u);
     EXPECT_THAT(table[2], HasSubstr(",500,800,300,300,"));
     EXPECT_THAT(table[2], ::testing::EndsWith(",0"));  // not a virtual turn
+    // The joint between frames 800 and 500 of the source is a gap in the odometry.
+    EXPECT_EQ(read_lines(seq / "odometry_gaps.csv"), (std::vector<std::string>{"frame", "300"}));
     // And the result replays.
     r = run_ratslam({"replay", seq.string(), "--out", (t / "map").string(), "--quiet", "--no-progress"}, logs);
     ASSERT_EQ(r.code, 0) << r.err;
+}
+
+TEST(ToolsSequence, ASegmentThatContinuesItsRecordingKeepsItsMotion) {
+    // DATASET@0:300 DATASET@300:600 is DATASET@0:600: no gap, the same
+    // motion and times, the same map.
+    TempDir t;
+    const fs::path logs = t / "logs";
+    const fs::path a = simulate_loop(t / "sim", 1);
+    ASSERT_FALSE(a.empty());
+    RunResult r = run_ratslam(
+        {"sequence", a.string() + "@0:300", a.string() + "@300:600", "--out", (t / "two").string()}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    r = run_ratslam({"sequence", a.string() + "@0:600", "--out", (t / "one").string()}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_EQ(read_lines(t / "two" / "odometry_gaps.csv"), (std::vector<std::string>{"frame"}));
+    EXPECT_EQ(read_text(t / "two" / "odometry.csv"), read_text(t / "one" / "odometry.csv"));
+    for (const char* name : {"one", "two"}) {
+        r = run_ratslam({"replay", (t / name).string(), "--out", (t / (std::string("map-") + name)).string(),
+                         "--quiet", "--no-progress"},
+                        logs);
+        ASSERT_EQ(r.code, 0) << r.err;
+    }
+    EXPECT_EQ(read_text(t / "map-two" / "experiences.csv"), read_text(t / "map-one" / "experiences.csv"));
+}
+
+TEST(ToolsSequence, RecordingsThatDoNotMeetAreJoinedByTheirViewsNotByTheJoint) {
+    // lab: robot A drives two small turns from (3.5, 1.7); robot B starts
+    // 4.8 m away and ends at A's start. Played A then B, nothing links A's
+    // last place to B's first: B's experiences are an island until B sees
+    // A's places, and the map is as good as one robot driving both routes.
+    // With the joint taken as no motion (odometry_gaps.csv removed: the
+    // recordings simply concatenated) the map says B started where A ended
+    // (lab seed 1: ATE 0.160 m with the gap, 0.933 m without, 0.179 m single).
+    TempDir t;
+    const fs::path logs = t / "logs";
+    RunResult r = run_ratslam({"sim", "lab", "--out", (t / "sim").string(), "--seed", "1"}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const fs::path seq = t / "seq";
+    r = run_ratslam({"sequence", (t / "sim" / "A").string(), (t / "sim" / "B").string(), "--out", seq.string()},
+                    logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const fs::path joined = t / "joined";
+    fs::copy(seq, joined, fs::copy_options::recursive);
+    fs::remove(joined / "odometry_gaps.csv");
+    auto ate = [&](const fs::path& dataset, const std::string& name) {
+        const RunResult rr =
+            run_ratslam({"replay", dataset.string(), "--out", (t / name).string(), "--quiet", "--no-progress"}, logs);
+        EXPECT_EQ(rr.code, 0) << rr.err;
+        return trajectory_ate(t.path(), t / name, dataset, name + "-eval");
+    };
+    const double with_gap = ate(seq, "gap"), concatenated = ate(joined, "concatenated"),
+                 single = ate(t / "sim" / "single", "single");
+    const nlohmann::json summary = read_json(t / "gap" / "summary.json");
+    EXPECT_EQ(summary.at("odometry_gaps").get<int>(), 1);
+    EXPECT_EQ(summary.at("tracks_lost").get<int>(), 1);
+    EXPECT_EQ(read_json(t / "concatenated" / "summary.json").at("odometry_gaps").get<int>(), 0);
+    RecordProperty("ate_with_gap", std::to_string(with_gap));
+    RecordProperty("ate_concatenated", std::to_string(concatenated));
+    RecordProperty("ate_single", std::to_string(single));
+    EXPECT_LT(with_gap, 0.5 * concatenated);
+    EXPECT_LT(with_gap, 1.1 * single);
 }
 
 TEST(ToolsSequence, VirtualTurnCostsNoRecordingTimeAndRelocalisesIntoTheFirstTurn) {
@@ -102,6 +165,11 @@ TEST(ToolsSequence, VirtualTurnCostsNoRecordingTimeAndRelocalisesIntoTheFirstTur
     // follows them: no new place, and the map as true as after one turn.
     const Mapped once = map(a, "once", "exp_stay_on_same_view=1");
     const Mapped twice = map(seq, "twice", "exp_stay_on_same_view=1");
+    // A ends where it started: the view goes on across the joint, so the
+    // robot does not lose track there.
+    const nlohmann::json twice_summary = read_json(t / "twice" / "summary.json");
+    EXPECT_EQ(twice_summary.at("odometry_gaps").get<int>(), 1);
+    EXPECT_EQ(twice_summary.at("tracks_lost").get<int>(), 0);
     RecordProperty("experiences_one_turn", std::to_string(once.experiences));
     RecordProperty("experiences_with_virtual_turn", std::to_string(twice.experiences));
     EXPECT_GE(once.closures, 1u);

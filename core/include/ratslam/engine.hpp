@@ -58,6 +58,7 @@ struct FrameResult {
     std::uint32_t experience = kNone;  // current experience after the frame
     bool loop_closure = false;         // a new link between two existing experiences
     bool closure_gated = false;        // a closure refused by the loop-closure gate
+    bool lost_track = false;           // an odometry gap left the current experience
     std::uint32_t closure_from = kNone;
     std::uint32_t closure_to = kNone;
     std::uint64_t link_updates = 0;    // relaxation's link updates (at most exp_relax_max_updates)
@@ -118,8 +119,20 @@ public:
     const RobotCounters& counters() const { return counters_; }
     RelativePose relative_pose() const { return pose_; }
     // Where the robot is in the map: its current experience composed with
-    // the motion since (the origin before its first experience).
+    // the motion since (before its first experience, or after losing track,
+    // the map's origin facing exp_initial_em_deg composed with it).
     MapPose map_pose() const;
+    // The motion between the previous frame and the next is not known: the
+    // robot was carried, or one recording ends and another begins (a
+    // `sequence` joint). Call before that frame's process(), which then moves
+    // nothing and, unless the frame's view is still the current experience's
+    // own, loses track (FrameResult::lost_track): the robot keeps its pose
+    // cells and its map pose but leaves its experience, so nothing links where
+    // it was to where it goes. It relocalises on a known view the pose cells
+    // agree with, or starts an island of new experiences where dead reckoning
+    // left it, joined to the map by its first loop closure (which the
+    // loop-closure gate then allows, however far).
+    void mark_odometry_gap() { gap_next_ = true; }
     CellPose best_cell() const { return best_; }
     std::uint32_t previous_template() const { return prev_template_; }
 
@@ -155,6 +168,10 @@ private:
     Action choose_action(std::uint32_t templ, float error, double t, FrameResult& result);
     bool pending_waits(const FrameResult& result);
     bool still_here(std::uint32_t templ) const;
+    std::uint32_t nearest_experience(std::uint32_t templ, float& delta) const;
+    Action relocalise(std::uint32_t templ, double t);
+    Experience map_origin() const;
+    void lose_track();
     Action settle_switch(FrameResult& result);
     Action switch_to(std::uint32_t target, std::uint32_t templ, float error, FrameResult& result);
     std::uint32_t create_experience(std::uint32_t templ, double t);
@@ -184,6 +201,7 @@ private:
     RobotCounters counters_;
     std::uint32_t next_template_seq_ = 0, next_experience_seq_ = 0, next_link_seq_ = 0;
     PendingSwitch pending_;
+    bool gap_next_ = false;  // set by mark_odometry_gap(), for the next frame only
 };
 
 // A single robot with a map of its own.

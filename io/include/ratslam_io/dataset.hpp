@@ -19,6 +19,9 @@ struct Frame {
     double t = 0.0;         // timestamp (s)
     double vtrans = 0.0;    // mean translation speed since the previous frame (m/s)
     double vrot = 0.0;      // mean rotation speed since the previous frame (rad/s, CCW)
+    // The motion since the previous frame is not known (odometry_gaps.csv: a
+    // joint between recordings, a robot carried); vtrans and vrot say nothing.
+    bool odometry_gap = false;
     int width = 0;
     int height = 0;
     // 8-bit grey, row-major, width * height bytes. Reused between calls: once
@@ -42,6 +45,9 @@ public:
     //  - a video file (e.g. route.avi): odometry from route.csv beside it,
     //    else odometry.csv in the same directory (then also groundtruth.csv
     //    there, if present); the video's frame count must match the rows.
+    // A directory's optional odometry_gaps.csv lists frames (column `frame`,
+    // strictly increasing, 1..N-1) whose motion since the previous frame is
+    // not known.
     // The first frame is decoded to learn the image size. On failure returns
     // false with `error` naming the file and the problem.
     bool open(const std::string& path, std::string& error);
@@ -66,6 +72,7 @@ public:
     const std::vector<OdometryRow>& odometry() const;
     bool has_groundtruth() const;
     const std::vector<Pose>& groundtruth() const;  // empty if there is none
+    const std::vector<std::size_t>& odometry_gaps() const;  // frame numbers, increasing
     // Path of frame i's image file (directory datasets; "" for a video).
     std::string frame_path(std::size_t i) const;
 
@@ -73,6 +80,10 @@ private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
 };
+
+// Reads an odometry_gaps.csv of a dataset with `frames` frames.
+bool read_odometry_gaps_csv(const std::string& path, std::size_t frames, std::vector<std::size_t>& gaps,
+                            std::string& error);
 
 // Reads DIR/groundtruth.csv (or the file itself if `path` is a file).
 bool read_groundtruth(const std::string& path, std::vector<Pose>& out, std::string& error);
