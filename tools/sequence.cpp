@@ -160,7 +160,8 @@ bool build(const std::vector<Segment>& segments, const fs::path& dir, SequenceRe
             if (i > s.first) last_dt = rows[i].t - rows[i - 1].t;
             last_t = rows[i].t + t_offset;
         }
-        report.segments.push_back(SequenceReport::Row{s.spec, end - s.first, is_virtual ? 0.0 : recording, is_virtual});
+        report.segments.push_back(
+            SequenceReport::Row{s.spec, end - s.first, is_virtual ? 0.0 : recording, is_virtual, k > 0 && !continues});
     }
     report.frames = out_index;
     if (!io::write_file_atomic((dir / "odometry.csv").string(), odometry, error)) return false;
@@ -210,7 +211,8 @@ int sequence_main(int argc, char** argv) {
     }
     std::printf("%-40s %8s %14s\n", "segment", "frames", "recording (s)");
     for (const SequenceReport::Row& r : report.segments)
-        std::printf("%-40s %8zu %14.1f%s\n", r.spec.c_str(), r.frames, r.recording_s, r.is_virtual ? "  (virtual turn)" : "");
+        std::printf("%-40s %8zu %14.1f%s%s\n", r.spec.c_str(), r.frames, r.recording_s,
+                    r.is_virtual ? "  (virtual turn)" : "", r.after_gap ? "  (after an odometry gap)" : "");
     std::printf("played %.1f s of video from %.1f s of recording; %zu frames in %s\n", report.played_s,
                 report.recording_s, report.frames, out.c_str());
     return 0;

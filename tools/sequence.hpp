@@ -15,6 +15,7 @@ struct SequenceReport {
         std::size_t frames = 0;
         double recording_s = 0.0;  // 0 for a virtual turn
         bool is_virtual = false;
+        bool after_gap = false;    // the motion into its first frame is not known (odometry_gaps.csv)
     };
     std::vector<Row> segments;
     std::size_t frames = 0;

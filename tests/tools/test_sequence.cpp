@@ -80,6 +80,7 @@ TEST(ToolsSequence, ASegmentThatContinuesItsRecordingKeepsItsMotion) {
     RunResult r = run_ratslam(
         {"sequence", a.string() + "@0:300", a.string() + "@300:600", "--out", (t / "two").string()}, logs);
     ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_THAT(r.out, ::testing::Not(HasSubstr("odometry gap")));
     r = run_ratslam({"sequence", a.string() + "@0:600", "--out", (t / "one").string()}, logs);
     ASSERT_EQ(r.code, 0) << r.err;
     EXPECT_EQ(read_lines(t / "two" / "odometry_gaps.csv"), (std::vector<std::string>{"frame"}));
@@ -109,6 +110,7 @@ TEST(ToolsSequence, RecordingsThatDoNotMeetAreJoinedByTheirViewsNotByTheJoint) {
     r = run_ratslam({"sequence", (t / "sim" / "A").string(), (t / "sim" / "B").string(), "--out", seq.string()},
                     logs);
     ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_THAT(r.out, HasSubstr("(after an odometry gap)"));
     const fs::path joined = t / "joined";
     fs::copy(seq, joined, fs::copy_options::recursive);
     fs::remove(joined / "odometry_gaps.csv");
