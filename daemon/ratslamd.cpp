@@ -326,7 +326,14 @@ bool Daemon::restore(std::string& error) {
     log_line(kInfo, "restored %s: %" PRIu64 " frames, %u templates, %u experiences", loaded.name.c_str(),
              loaded.frames, engine().map().templates().size(), engine().map().experiences().size());
     frames_at_snapshot_ = frames_at_ping_ = loaded.frames;
-    if (source_.camera != nullptr) forget_last_frame_time();
+    if (source_.camera != nullptr) {
+        forget_last_frame_time();
+        // Since the snapshot the robot may have driven on (up to
+        // snapshot_interval_s before a crash) or been carried while off: the
+        // first frame is an odometry gap, so the robot goes on from its
+        // snapshot's experience only if it still sees that experience's view.
+        engine().robot().mark_odometry_gap();
+    }
     return resume_recording(loaded.frames, error);
 }
 

@@ -184,7 +184,7 @@ bool load_resume(const std::string& path, Robot& robot, int w, int h) {
 
 void usage(std::FILE* f) {
     std::fputs(
-        "usage: ratslam replay DATASET [--config FILE] [--out DIR] [--resume MAP | --shared MAP]\n"
+        "usage: ratslam replay DATASET [--config FILE] [--out DIR] [--resume MAP [--moved] | --shared MAP]\n"
         "                      [--merge-matches N] [--robot-id N] [--odometry wheel|visual] [--no-progress] [--quiet]\n"
         "                      [--image-topic TOPIC] [--odom-topic TOPIC]\n"
         "  DATASET   a dataset directory (frames/, odometry.csv), a video file or a ROS 1 bag (.bag)\n"
@@ -192,6 +192,9 @@ void usage(std::FILE* f) {
         "  --out     write experiences.csv, links.csv, trajectory.tum, loop_closures.csv,\n"
         "            summary.txt, summary.json and map.rsm there\n"
         "  --resume  continue from a saved map file\n"
+        "  --moved   with --resume: the robot may have moved since the map was saved; its first\n"
+        "            frame is an odometry gap (it goes on from where the map left it only if the\n"
+        "            view goes on; otherwise it relocalises or starts an island)\n"
         "  --shared  start from another robot's map (sequential sessions): map in this robot's\n"
         "            own frame until its views match that map's templates in a consistent run\n"
         "            (--merge-matches N distinct views, default 5), then merge and map on in it\n"
@@ -323,7 +326,7 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     while (reader.next(frame, error)) {
         const ImageView view{frame.pixels.data(), frame.width, frame.height, frame.width};
         const Odometry wheel{frame.vtrans, frame.vrot};
-        if (frame.odometry_gap) {
+        if (frame.odometry_gap || (o.moved && frame.index == 0)) {
             robot->mark_odometry_gap();
             ++odometry_gaps;
         }
@@ -470,6 +473,8 @@ int replay_main(int argc, char** argv) {
                 std::fprintf(stderr, "ratslam replay: --odometry expects 'wheel' or 'visual', got '%s'\n", v);
                 return 2;
             }
+        } else if (a == "--moved") {
+            o.moved = true;
         } else if (a == "--no-progress") {
             o.progress = false;
         } else if (a == "--quiet") {
@@ -491,6 +496,10 @@ int replay_main(int argc, char** argv) {
     }
     if (!o.shared_map.empty() && !o.resume_map.empty()) {
         std::fprintf(stderr, "ratslam replay: --shared and --resume cannot be combined\n");
+        return 2;
+    }
+    if (o.moved && o.resume_map.empty()) {
+        std::fprintf(stderr, "ratslam replay: --moved goes with --resume\n");
         return 2;
     }
     return run_replay(o);

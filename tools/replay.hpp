@@ -24,6 +24,7 @@ struct ReplayOptions {
     MergeEvidenceParams merge;
     std::uint16_t robot_id = 0;
     bool visual_odometry = false;
+    bool moved = false;       // with resume_map: the first frame is an odometry gap
     bool progress = true;     // a progress bar when stderr is a terminal
     bool quiet = false;       // no summary on stdout
 };

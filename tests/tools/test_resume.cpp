@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <sstream>
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "tool_test_util.hpp"
@@ -105,6 +106,42 @@ TEST(ToolsResume, SecondSessionRelocalisesIntoTheMap) {
     ASSERT_EQ(x1.size(), static_cast<std::size_t>(e1) + 1);
     ASSERT_EQ(x2.size(), static_cast<std::size_t>(e2) + 1);
     for (std::size_t i = 0; i < x1.size(); ++i) EXPECT_EQ(identity(x1[i]), identity(x2[i])) << "row " << i;
+}
+
+TEST(ToolsResume, ARobotMovedSinceItsMapResumesWithoutALinkFromWhereTheMapLeftIt) {
+    // lab: robot A's session, then robot B's recording resumed on A's map
+    // (the same robot carried 4.8 m away, to B's start). --moved makes the
+    // first frame an odometry gap: the robot starts an island instead of
+    // linking A's last place to B's first, and its trajectory follows the map
+    // (lab seed 1: ATE 0.171 m with --moved, 1.057 m without).
+    TempDir t;
+    const fs::path logs = t / "logs";
+    RunResult r = run_ratslam({"sim", "lab", "--out", (t / "sim").string(), "--seed", "1"}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const fs::path a = t / "sim" / "A", b = t / "sim" / "B";
+    r = run_ratslam({"replay", a.string(), "--out", (t / "s1").string(), "--no-progress", "--quiet"}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const std::string map = (t / "s1" / "map.rsm").string();
+    r = run_ratslam({"replay", b.string(), "--moved", "--out", (t / "x").string()}, logs);
+    EXPECT_EQ(r.code, 2);
+    EXPECT_THAT(r.err, ::testing::HasSubstr("--moved goes with --resume"));
+    EXPECT_FALSE(fs::exists(t / "x"));
+    for (const char* name : {"s2", "s2-moved"}) {
+        std::vector<std::string> args = {"replay", b.string(), "--resume", map, "--out", (t / name).string(),
+                                         "--no-progress", "--quiet"};
+        if (std::string(name) == "s2-moved") args.push_back("--moved");
+        r = run_ratslam(args, logs);
+        ASSERT_EQ(r.code, 0) << r.err;
+    }
+    const nlohmann::json moved = read_json(t / "s2-moved" / "summary.json");
+    EXPECT_EQ(moved.at("odometry_gaps").get<int>(), 1);
+    EXPECT_EQ(moved.at("tracks_lost").get<int>(), 1);
+    EXPECT_EQ(read_json(t / "s2" / "summary.json").at("odometry_gaps").get<int>(), 0);
+    const double ate = trajectory_ate(t.path(), t / "s2", b, "s2-eval");
+    const double ate_moved = trajectory_ate(t.path(), t / "s2-moved", b, "s2-moved-eval");
+    RecordProperty("ate_resumed", std::to_string(ate));
+    RecordProperty("ate_resumed_moved", std::to_string(ate_moved));
+    EXPECT_LT(ate_moved, 0.5 * ate);
 }
 
 }  // namespace
