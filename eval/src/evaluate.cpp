@@ -1,12 +1,14 @@
 // ratslam_eval: evaluate(), the readable table and the JSON report.
 #include "ratslam_eval/evaluate.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <numbers>
 #include <set>
 #include <sstream>
+#include <unordered_map>
 
 #include <nlohmann/json.hpp>
 
@@ -225,9 +227,33 @@ std::vector<Pose2> dataset_truth(const fs::path& dataset_dir) {
   return truth;
 }
 
-void count_map(EvalReport& r, const std::vector<Experience>& exps, std::size_t links) {
+// The map's linked pieces: experiences that no chain of links joins lie in
+// different pieces, which nothing places relative to each other (a robot that
+// lost track and never came back onto known ground). Union-find over the links.
+void count_pieces(EvalReport& r, const std::vector<Experience>& exps, const std::vector<Link>& links) {
+  std::unordered_map<std::int64_t, std::size_t> index;
+  for (std::size_t i = 0; i < exps.size(); ++i) index.emplace(exps[i].id, i);
+  std::vector<std::size_t> parent(exps.size());
+  for (std::size_t i = 0; i < parent.size(); ++i) parent[i] = i;
+  auto root = [&](std::size_t i) {
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+  };
+  for (const Link& l : links) {
+    const auto a = index.find(l.from), b = index.find(l.to);
+    if (a != index.end() && b != index.end()) parent[root(a->second)] = root(b->second);
+  }
+  std::unordered_map<std::size_t, std::size_t> sizes;
+  for (std::size_t i = 0; i < exps.size(); ++i) ++sizes[root(i)];
+  r.pieces = sizes.size();
+  r.largest_piece = 0;
+  for (const auto& [piece, n] : sizes) r.largest_piece = std::max(r.largest_piece, n);
+}
+
+void count_map(EvalReport& r, const std::vector<Experience>& exps, const std::vector<Link>& links) {
   r.experiences = exps.size();
-  r.links = links;
+  r.links = links.size();
+  count_pieces(r, exps, links);
   std::set<std::int64_t> templates, robots;
   for (const auto& e : exps) {
     templates.insert(e.template_id);
@@ -249,7 +275,7 @@ EvalReport evaluate_map(const MapData& map, const std::string& name, std::int64_
   r.truth_rows = truth.size();
   r.has_trajectory = false;
   r.templates = templates;
-  count_map(r, map.experiences, map.links.size());
+  count_map(r, map.experiences, map.links);
   r.own_robot = own_robot;
   r.experience_map =
       evaluate_experiences(map.experiences, robot_truths(own_robot, truth, dataset_dir, options), options.time_tolerance);
@@ -278,7 +304,7 @@ EvalReport evaluate(const fs::path& result_dir, const fs::path& dataset_dir,
   const auto exps = read_experiences(result_dir / "experiences.csv");
   const auto links = read_links(result_dir / "links.csv");
 
-  count_map(r, exps, links.size());
+  count_map(r, exps, links);
   if (fs::exists(result_dir / "summary.json", ec)) {
     const auto counts = read_summary_counts(result_dir / "summary.json");
     r.templates = counts.templates;
@@ -359,6 +385,9 @@ std::string format_report(const EvalReport& r) {
   o << "  experiences    " << r.experiences << "\n";
   o << "  links          " << r.links << "\n";
   o << "  robots         " << r.robots << "\n";
+  o << "  pieces         " << r.pieces;
+  if (r.pieces > 1) o << " (not linked to each other; the largest has " << r.largest_piece << " experiences)";
+  o << "\n";
   if (!r.has_trajectory) {
     o << "  trajectory     none (no trajectory.tum: the experiences only)\n";
     experience_section(o, r.experience_map);
@@ -451,6 +480,8 @@ std::string report_to_json(const EvalReport& r) {
                      {"experiences", r.experiences},
                      {"links", r.links},
                      {"robots", r.robots},
+                     {"pieces", r.pieces},
+                     {"largest_piece", r.largest_piece},
                      {"loop_closures", c.claimed}};
   j["experience_map"] = experience_json(r.experience_map);
   j["map"] = r.has_trajectory ? trajectory_json(r.map) : json(nullptr);

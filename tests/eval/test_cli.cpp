@@ -151,6 +151,28 @@ TEST(EvalCli, PrintsAndWritesExpectedNumbers) {
   EXPECT_EQ(c["experiences"].get<int>(), 3);
   EXPECT_EQ(c["links"].get<int>(), 2);
   EXPECT_EQ(c["loop_closures"].get<int>(), 2);
+  EXPECT_EQ(c["pieces"].get<int>(), 1);
+  EXPECT_NE(r.out.find("pieces         1\n"), std::string::npos) << r.out;
+}
+
+TEST(EvalCli, CountsThePiecesNoChainOfLinksJoins) {
+  // Without the link 1 -> 2 experience 2 is a piece of its own (a robot that
+  // lost track and never came back onto known ground).
+  TempDir d;
+  const auto dataset = d.path() / "dataset", result = d.path() / "result";
+  write_fixture(dataset, result);
+  write_text(result / "links.csv", "from,to,d,heading,facing,dt\n0,1,2,0,0,2\n");
+  write_text(result / "summary.json", R"({"frames": 9, "templates": 5, "experiences": 3, "links": 1})");
+  const EvalReport rep = evaluate(result, dataset);
+  EXPECT_EQ(rep.pieces, 2u);
+  EXPECT_EQ(rep.largest_piece, 2u);
+  EXPECT_NE(format_report(rep).find("pieces         2 (not linked to each other; the largest has 2 experiences)"),
+            std::string::npos)
+      << format_report(rep);
+  // Linked backwards, in a ring: one piece.
+  write_text(result / "links.csv", "from,to,d,heading,facing,dt\n1,0,2,0,0,2\n2,1,2,0,0,2\n0,2,1,0,0,1\n");
+  write_text(result / "summary.json", R"({"frames": 9, "templates": 5, "experiences": 3, "links": 3})");
+  EXPECT_EQ(evaluate(result, dataset).pieces, 1u);
 }
 
 TEST(EvalCli, DefaultToleranceMakesTheWrongClosureStillWrong) {

@@ -67,6 +67,8 @@ struct EvalReport {
   std::size_t experiences = 0;
   std::size_t links = 0;
   std::size_t robots = 0;                ///< distinct robot ids
+  std::size_t pieces = 0;                ///< parts of the map no chain of links joins
+  std::size_t largest_piece = 0;         ///< experiences in the largest of them
 
   bool has_trajectory = true;              ///< RESULT/trajectory.tum exists
   TrajectoryEval map;
