@@ -161,17 +161,24 @@ TEST(EvalCli, CountsThePiecesNoChainOfLinksJoins) {
   TempDir d;
   const auto dataset = d.path() / "dataset", result = d.path() / "result";
   write_fixture(dataset, result);
-  write_text(result / "links.csv", "from,to,d,heading,facing,dt\n0,1,2,0,0,2\n");
-  write_text(result / "summary.json", R"({"frames": 9, "templates": 5, "experiences": 3, "links": 1})");
+  // The fixture's map with these links (rows of links.csv) instead of its own.
+  auto relink = [&](const std::vector<std::string>& rows) {
+    std::string csv = "from,to,d,heading,facing,dt\n";
+    for (const std::string& row : rows) csv += row + "\n";
+    write_text(result / "links.csv", csv);
+    write_text(result / "summary.json", R"({"frames": 9, "templates": 5, "experiences": 3, "links": )" +
+                                            std::to_string(rows.size()) + "}");
+  };
+  relink({"0,1,2,0,0,2"});
   const EvalReport rep = evaluate(result, dataset);
+  EXPECT_TRUE(rep.warnings.empty());
   EXPECT_EQ(rep.pieces, 2u);
   EXPECT_EQ(rep.largest_piece, 2u);
   EXPECT_NE(format_report(rep).find("pieces         2 (not linked to each other; the largest has 2 experiences)"),
             std::string::npos)
       << format_report(rep);
   // Linked backwards, in a ring: one piece.
-  write_text(result / "links.csv", "from,to,d,heading,facing,dt\n1,0,2,0,0,2\n2,1,2,0,0,2\n0,2,1,0,0,1\n");
-  write_text(result / "summary.json", R"({"frames": 9, "templates": 5, "experiences": 3, "links": 3})");
+  relink({"1,0,2,0,0,2", "2,1,2,0,0,2", "0,2,1,0,0,1"});
   EXPECT_EQ(evaluate(result, dataset).pieces, 1u);
 }
 

@@ -86,16 +86,25 @@ Session run_sequential(const TempDir& t, const std::string& scenario, int seed =
     return s;
 }
 
-// The sequential map against the single robot of the whole route, and A's
-// part of it (aligned on its own) against A's map alone; recorded as the
-// test's properties. Replays the single robot into t/single.
+// A sequential session of `scenario` (seed 1) that must merge, and its
+// figures: the merged map against the single robot of the whole route, and
+// A's part of it (aligned on its own) against A's map alone; recorded as the
+// test's properties. Replays the single robot into t/single. `ok` only when
+// the session merged and every figure was measured.
 struct SessionFigures {
     bool ok = false;
+    Session session;
     double single_rmse = 0.0, merged_rmse = 0.0, a_before = 0.0, a_after = -1.0;
 };
 
-SessionFigures session_figures(const TempDir& t) {
+SessionFigures merged_session_figures(const TempDir& t, const std::string& scenario) {
     SessionFigures f;
+    f.session = run_sequential(t, scenario);
+    EXPECT_EQ(f.session.code, 0) << f.session.err;
+    if (f.session.code != 0) return f;
+    const bool b_merged = f.session.summary.at("merge").at("merged").get<bool>();
+    EXPECT_TRUE(b_merged) << scenario << ": B did not merge into A's map";
+    if (!b_merged) return f;
     const fs::path sim = t / "sim";
     const RunResult r = run_ratslam(
         {"replay", (sim / "single").string(), "--out", (t / "single").string(), "--quiet", "--no-progress"}, t / "logs");
@@ -112,7 +121,8 @@ SessionFigures session_figures(const TempDir& t) {
     ::testing::Test::RecordProperty("merged_rmse", std::to_string(f.merged_rmse));
     ::testing::Test::RecordProperty("a_part_before", std::to_string(f.a_before));
     ::testing::Test::RecordProperty("a_part_after", std::to_string(f.a_after));
-    f.ok = true;
+    EXPECT_GE(f.a_after, 0.0) << "no part of the merged map is robot A's";
+    f.ok = f.a_after >= 0.0;
     return f;
 }
 
@@ -174,15 +184,11 @@ TEST(ToolsSharedSession, LabMergedMapBeatsTheSingleRobotWithoutBendingAsPart) {
     // a second experience of one of A's views 0.5 m past A's place and later
     // closed onto it 0.79 m off: A's part 0.086 m alone -> 0.174 m merged.
     TempDir t;
-    const Session s = run_sequential(t, "lab");
-    ASSERT_EQ(s.code, 0) << s.err;
-    ASSERT_TRUE(s.summary.at("merge").at("merged").get<bool>());
-    const SessionFigures f = session_figures(t);
+    const SessionFigures f = merged_session_figures(t, "lab");
     ASSERT_TRUE(f.ok);
     EXPECT_LE(f.merged_rmse, 0.9 * f.single_rmse) << "merged " << f.merged_rmse << " m, single robot " << f.single_rmse << " m";
     // Measured 0.100 m against 0.086 m: not yet corrected by B (README), but
     // no longer bent (0.174 m).
-    ASSERT_GE(f.a_after, 0.0);
     EXPECT_LT(f.a_after, 1.25 * f.a_before) << "A's part " << f.a_before << " m alone, " << f.a_after << " m merged";
 }
 
@@ -191,16 +197,12 @@ TEST(ToolsSharedSession, CircleMergedMapIsWithinTenPercentOfTheSingleRobotAndBCo
     GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
 #endif
     TempDir t;
-    const Session s = run_sequential(t, "circle");
-    ASSERT_EQ(s.code, 0) << s.err;
-    ASSERT_TRUE(s.summary.at("merge").at("merged").get<bool>());
-    EXPECT_LT(s.merge_error_m, 1.0);
-    const SessionFigures f = session_figures(t);
+    const SessionFigures f = merged_session_figures(t, "circle");
     ASSERT_TRUE(f.ok);
+    EXPECT_LT(f.session.merge_error_m, 1.0);
     EXPECT_LE(f.merged_rmse, 1.1 * f.single_rmse) << "merged " << f.merged_rmse << " m, single robot " << f.single_rmse << " m";
     // Robot A's part, aligned on its own: closer to the truth once B's
     // experiences joined it than in A's map alone.
-    ASSERT_GE(f.a_after, 0.0);
     EXPECT_LT(f.a_after, 0.8 * f.a_before) << "A's part " << f.a_before << " m before, " << f.a_after << " m after";
 }
 
