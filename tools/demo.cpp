@@ -3,11 +3,15 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "fleet.hpp"
+#include "format.hpp"
 #include "merge_maps.hpp"
 #include "plot_map.hpp"
 #include "ratslam_eval/cli.hpp"
@@ -69,6 +73,63 @@ double own_part(const eval::ExperienceEval& e, std::int64_t robot) {
     for (const auto& r : e.robots)
         if (r.robot == robot) return r.rmse_own;
     return -1.0;
+}
+
+std::string experience_name(const GlobalId& id) { return std::to_string(id.robot) + ":" + std::to_string(id.seq); }
+
+// A merged map's figures for a caption: experiences, RMSE and the change on the single robot's.
+std::string figures(const eval::ExperienceEval& e, double single) {
+    return fmt("%zu exp., %.3f m (%+.0f%%)", e.experiences, e.ate_se2.position.rmse,
+               100.0 * (e.ate_se2.position.rmse / single - 1.0));
+}
+
+// The experience of the base map where the offline merge joined (merge.json), or "".
+std::string offline_merge_place(const std::string& dir) {
+    std::ifstream in(dir + "/merge.json");
+    const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+    if (!j.is_object() || !j.contains("base_experience")) return {};
+    const auto& e = j["base_experience"];
+    if (!e.is_array() || e.size() != 2 || !e[0].is_number_unsigned() || !e[1].is_number_unsigned()) return {};
+    return std::to_string(e[0].get<unsigned>()) + ":" + std::to_string(e[1].get<unsigned>());
+}
+
+struct SheetMaps {
+    std::string a, seq, off, fleet_a, single;
+    eval::ExperienceEval e_a, e_seq, e_off, e_fleet, e_single;
+};
+
+// The merge step by step, as the thesis's figures 20 to 27 show it: (a) A's map,
+// (b) B's own map at the frame its views matched A's, (c) the two merged then,
+// (d) after B mapped on; beside them the single robot, the offline merge and the
+// fleet (figure 28's comparison). The diamond is the experience of the merge's join.
+int plot_sheet(const std::filesystem::path& png, const std::string& scenario, const SheetMaps& m,
+               const ReplaySummary& session, const FleetSummary& fleet) {
+    const double s = m.e_single.ate_se2.position.rmse;
+    std::vector<std::string> args = {"plot", m.a, "--caption",
+                                     fmt("(a) robot A's map: %zu exp., %.3f m", m.e_a.experiences,
+                                         m.e_a.ate_se2.position.rmse)};
+    const std::string joined = experience_name(session.merge.peer_experience);
+    if (session.merged) {
+        const auto frame = static_cast<unsigned long long>(session.merge.frame);
+        args.insert(args.end(), {m.seq + "/merge-own.rsm", "--caption",
+                                 fmt("(b) robot B's own map when it merged, at its frame %llu", frame),
+                                 m.seq + "/merge-shared.rsm", "--caption",
+                                 fmt("(c) merged at B's frame %llu (%u joins)", frame, session.merge.joins), "--mark",
+                                 joined});
+    }
+    args.insert(args.end(), {m.seq, "--caption", "(d) after B mapped on: " + figures(m.e_seq, s)});
+    if (session.merged) args.insert(args.end(), {"--mark", joined});
+    args.insert(args.end(), {m.single, "--caption", fmt("(e) one robot, whole route: %zu exp., %.3f m",
+                                                      m.e_single.experiences, s)});
+    args.insert(args.end(), {m.off, "--caption", "(f) merged offline: " + figures(m.e_off, s)});
+    if (const std::string place = offline_merge_place(m.off); !place.empty()) args.insert(args.end(), {"--mark", place});
+    args.insert(args.end(), {m.fleet_a, "--caption", "(g) fleet, A's map: " + figures(m.e_fleet, s)});
+    if (!fleet.robots.empty() && !fleet.robots[0].merges.empty())
+        args.insert(args.end(), {"--mark", experience_name(fleet.robots[0].merges[0].own_experience)});
+    args.insert(args.end(), {"-o", png.string(), "--columns", "4", "--title",
+                             "Brain-to-brain mapping: " + scenario + ", robots A and B (RMSE over the experiences, "
+                             "change on the single robot's)"});
+    return call(plot_main, args);
 }
 
 int plot(const std::string& result, const std::string& png, const std::string& title,
@@ -158,6 +219,8 @@ int brain_to_brain(const std::filesystem::path& root, const std::string& scenari
                       "Brain-to-brain: " + scenario + ", A and B at the same time (A's map)");
         rc != 0)
         return rc;
+    const SheetMaps sheet{map_a, seq, off, fleet_a, map_single, e_a, e_seq, e_off, e_fleet, e_single};
+    if (int rc = plot_sheet(root / "brain-to-brain.png", scenario, sheet, session, fleet); rc != 0) return rc;
     step("done: " + root.string());
     return 0;
 }

@@ -30,7 +30,7 @@ const Command kCommands[] = {
     {"sequence", ratslam::tools::sequence_main, "play several recordings as one dataset (video sharing, virtual turns)"},
     {"sim", ratslam::sim::cli_main, "simulate a scenario into datasets"},
     {"eval", ratslam::tools::eval_main, "measure a map (replay directory or map file) against the ground truth"},
-    {"plot", ratslam::tools::plot_main, "draw an experience map (replay directory or map file; PNG or SVG)"},
+    {"plot", ratslam::tools::plot_main, "draw an experience map, or several on one sheet (replay directory or map file; PNG or SVG)"},
 };
 
 void usage(std::FILE* f) {

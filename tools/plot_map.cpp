@@ -72,48 +72,6 @@ bool load_map_file(const std::string& path, MapFileData& file, std::string& erro
     return true;
 }
 
-int plot_main(int argc, char** argv) {
-    // A map file as input: our business; a replay directory: ratslam_eval's.
-    std::string input, output, title;
-    for (int i = 1; i < argc; ++i) {
-        const std::string a = argv[i];
-        if ((a == "-o" || a == "--out") && i + 1 < argc) {
-            output = argv[++i];
-        } else if (a == "--title" && i + 1 < argc) {
-            title = argv[++i];
-        } else if (!a.empty() && a[0] != '-' && input.empty()) {
-            input = a;
-        } else {
-            input.clear();  // anything else: leave it to the directory plotter
-            break;
-        }
-    }
-    std::error_code ec;
-    if (input.empty() || !std::filesystem::is_regular_file(input, ec)) return eval::plot_main(argc, argv);
-    if (output.empty()) {
-        std::fprintf(stderr, "ratslam plot: -o FILE.png|FILE.svg is required\n");
-        return 2;
-    }
-    MapFileData file;
-    std::string error;
-    if (!load_map_file(input, file, error)) {
-        std::fprintf(stderr, "ratslam plot: %s\n", error.c_str());
-        return 1;
-    }
-    try {
-        eval::PlotOptions options;
-        options.title = title.empty() ? "RatSLAM experience map: " + input : title;
-        const eval::PlotScene scene = eval::make_scene(file.map, std::nullopt, options);
-        eval::plot_to_file(scene, options, output);
-    } catch (const std::exception& e) {
-        std::fprintf(stderr, "ratslam plot: %s\n", e.what());
-        return 1;
-    }
-    std::printf("wrote %s (%zu experiences, %zu links)\n", output.c_str(), file.map.experiences.size(),
-                file.map.links.size());
-    return 0;
-}
-
 namespace {
 
 bool read_map_file_for_eval(const std::string& path, eval::MapData& map, std::int64_t& robot, long long& templates,
@@ -129,5 +87,6 @@ bool read_map_file_for_eval(const std::string& path, eval::MapData& map, std::in
 }  // namespace
 
 int eval_main(int argc, char** argv) { return eval::eval_main_reading_map_files(argc, argv, read_map_file_for_eval); }
+int plot_main(int argc, char** argv) { return eval::plot_main_reading_map_files(argc, argv, read_map_file_for_eval); }
 
 }  // namespace ratslam::tools

@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <array>
-#include <cstdarg>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -14,6 +13,7 @@
 #include <sstream>
 
 #include "cli_args.hpp"
+#include "format.hpp"
 #include "ratslam/map_file.hpp"
 #include "ratslam_io/config.hpp"
 #include "ratslam_io/dataset.hpp"
@@ -91,16 +91,6 @@ private:
     int last_ = -1;
 };
 
-std::string fmt(const char* format, ...) __attribute__((format(printf, 1, 2)));
-std::string fmt(const char* format, ...) {
-    char buf[512];
-    va_list ap;
-    va_start(ap, format);
-    std::vsnprintf(buf, sizeof buf, format, ap);
-    va_end(ap);
-    return buf;
-}
-
 std::string summary_text(const ReplaySummary& s) {
     std::string out;
     out += fmt("dataset            %s\n", s.dataset.c_str());
@@ -158,6 +148,8 @@ std::string summary_json(const ReplaySummary& s) {
             m["own_template"] = {s.merge.own_template.robot, s.merge.own_template.seq};
             m["evidence"] = s.merge.evidence;
             m["joins"] = s.merge.joins;
+            m["own_experience"] = {s.merge.own_experience.robot, s.merge.own_experience.seq};
+            m["peer_experience"] = {s.merge.peer_experience.robot, s.merge.peer_experience.seq};
             m["x"] = s.merge.own_x;
             m["y"] = s.merge.own_y;
             m["g"] = {{"tx", s.merge.transform.tx}, {"ty", s.merge.transform.ty}, {"rot", s.merge.transform.rot}};
@@ -203,6 +195,30 @@ void usage(std::FILE* f) {
         "            OpenRatSLAM names them (<root>/camera/image[/compressed], <root>/odom); a bag\n"
         "            without the odometry topic is mapped with visual odometry\n",
         f);
+}
+
+// A sequential session's maps at its merge: this robot's own as it was
+// (merge-own.rsm) and the shared one just after the merge (merge-shared.rsm).
+// Without a merge, such files left by an earlier run in the directory go, so
+// that none of them is taken for this run's.
+bool write_merge_maps(const std::string& dir, const std::vector<std::uint8_t>& own,
+                      const std::vector<std::uint8_t>& shared, std::string& error) {
+    const std::pair<const char*, const std::vector<std::uint8_t>*> files[] = {{"merge-own.rsm", &own},
+                                                                             {"merge-shared.rsm", &shared}};
+    for (const auto& [name, bytes] : files) {
+        const std::string path = (std::filesystem::path(dir) / name).string();
+        if (bytes->empty()) {
+            std::error_code ec;
+            std::filesystem::remove(path, ec);
+            if (ec) {
+                error = path + ": cannot remove the previous run's file: " + ec.message();
+                return false;
+            }
+        } else if (!io::write_file_atomic(path, std::string(bytes->begin(), bytes->end()), error)) {
+            return false;
+        }
+    }
+    return true;
 }
 
 }  // namespace
@@ -322,6 +338,9 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     ProgressBar progress(n, o.progress);
     io::Frame frame;
     std::uint32_t odometry_gaps = 0, tracks_lost = 0;
+    // A sequential session's two maps at the frame it merged, for the figures of
+    // a merge step by step (the thesis's figures 20 to 27 (b) and (c)).
+    std::vector<std::uint8_t> own_at_merge, shared_at_merge;
     const Clock::time_point t0 = Clock::now();
     while (reader.next(frame, error)) {
         const ImageView view{frame.pixels.data(), frame.width, frame.height, frame.width};
@@ -345,7 +364,9 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
                 for (RelativePose& p : poses)
                     if (p.experience != kNone) p.experience = to[p.experience];
                 for (ClosureRecord& c : closures) c.from = to[c.from], c.to = to[c.to];
+                own_at_merge = encode_map(*robot, reader.width(), reader.height());
                 robot = &session.merged_robot();
+                shared_at_merge = encode_map(*robot, reader.width(), reader.height());
                 const MergeEvent& e = session.event();
                 if (!o.quiet)
                     std::fprintf(stderr,
@@ -415,6 +436,10 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
                 std::fprintf(stderr, "ratslam replay: %s\n", error.c_str());
                 return 1;
             }
+        }
+        if (!write_merge_maps(o.out_dir, own_at_merge, shared_at_merge, error)) {
+            std::fprintf(stderr, "ratslam replay: %s\n", error.c_str());
+            return 1;
         }
     }
     if (!o.quiet) std::fputs(summary_text(s).c_str(), stdout);

@@ -119,6 +119,8 @@ bool SharedSession::after_frame(const Robot& own, const FrameResult& r, double t
     const Experience& where = peer_->map().experiences().experience(remap_.experience_map[e.own_experience]);
     event_.own_x = where.x;
     event_.own_y = where.y;
+    event_.own_experience = where.id;
+    event_.peer_experience = peer_->map().experiences().experience(peer_experience).id;
     return true;
 }
 

@@ -24,6 +24,7 @@ struct MergeEvent {
     std::uint32_t joins = 0;         // links joining the maps (the matched view's and every consistent match's)
     MergeTransform transform;
     double own_x = 0.0, own_y = 0.0;  // B's experience where it happened, in the shared frame
+    GlobalId own_experience, peer_experience;  // the two experiences the merge joined
 };
 
 class SharedSession {

@@ -1,6 +1,7 @@
 // ratslam_eval: `ratslam eval` and `ratslam plot` command lines.
 #include "ratslam_eval/cli.hpp"
 
+#include <algorithm>
 #include <cctype>
 #include <charconv>
 #include <cmath>
@@ -8,6 +9,7 @@
 #include <exception>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -44,14 +46,20 @@ constexpr const char* kEvalUsage =
     "  --rpe-lengths LIST       segment lengths in metres (default 1,2,5,10,20,50,100)\n";
 
 constexpr const char* kPlotUsage =
-    "usage: ratslam plot RESULT -o map.png|map.svg [--truth DATASET] [--title TEXT]\n"
-    "                    [--side-by-side] [--width PX] [--height PX]\n"
-    "  RESULT   replay output directory (experiences.csv, links.csv, trajectory.tum)\n"
+    "usage: ratslam plot RESULT [--caption TEXT] [--mark X,Y|R:S]... [RESULT ...] -o map.png|map.svg\n"
+    "                    [--truth DATASET] [--title TEXT] [--side-by-side] [--columns N]\n"
+    "                    [--width PX] [--height PX]\n"
+    "  RESULT   replay output directory (experiences.csv, links.csv, trajectory.tum) or map file;\n"
+    "           several RESULTs make a sheet of panels, row by row (a merge step by step)\n"
     "  -o FILE  output picture; the extension chooses PNG or SVG\n"
+    "  --caption TEXT    the title of the panel of the RESULT before it\n"
+    "  --mark X,Y|R:S    a place to point out in the RESULT before it: a point (map frame,\n"
+    "                    metres) or robot R's experience S (as `summary.json` names a merge's)\n"
+    "  --columns N       panels per row of a sheet (default up to 3)\n"
     "  --truth DATASET   draw the ground truth (DATASET/groundtruth.csv, or a CSV file),\n"
     "                    overlaid after SE(2) alignment, or beside the map with --side-by-side\n"
     "  --title TEXT      title above the plot\n"
-    "  --width/--height  picture size in pixels (default 800 x 800)\n";
+    "  --width/--height  picture size in pixels (default 800 x 800; a sheet 520 x 520 a panel)\n";
 
 /// Bad command line: reported with the usage, exit 2.
 struct UsageError {
@@ -221,9 +229,85 @@ int eval_main_reading_map_files(int argc, char** argv, MapFileReader read_map_fi
   return 0;
 }
 
-int plot_main(int argc, char** argv) {
-  std::optional<std::string> result, truth, out;
+int plot_main(int argc, char** argv) { return plot_main_reading_map_files(argc, argv, nullptr); }
+
+namespace {
+
+/// A place to mark: a point of the map frame, or an experience wherever the map has it.
+struct PlotMark {
+  bool experience = false;
+  Point2 at;                       ///< the point
+  std::int64_t robot = 0, seq = 0;  ///< the experience
+  std::string text;                ///< as given, for errors
+};
+
+/// One RESULT of `ratslam plot` and what applies to it.
+struct PlotInput {
+  std::string result;
+  std::string caption;
+  std::vector<PlotMark> marks;
+};
+
+/// "X,Y" in metres, or "ROBOT:SEQ", an experience.
+PlotMark parse_mark(const std::string& opt, const std::string& v) {
+  PlotMark m;
+  m.text = v;
+  if (const auto colon = v.find(':'); colon != std::string::npos) {
+    m.experience = true;
+    m.robot = parse_int_arg(opt, v.substr(0, colon));
+    m.seq = parse_int_arg(opt, v.substr(colon + 1));
+    if (m.robot < 0 || m.seq < 0) throw UsageError{opt + ": ROBOT:SEQ must not be negative, got '" + v + "'"};
+    return m;
+  }
+  const auto comma = v.find(',');
+  if (comma == std::string::npos) throw UsageError{opt + " expects X,Y (metres) or ROBOT:SEQ, got '" + v + "'"};
+  constexpr double kAny = -std::numeric_limits<double>::infinity();
+  m.at = Point2{parse_number(opt, v.substr(0, comma), kAny, true), parse_number(opt, v.substr(comma + 1), kAny, true)};
+  return m;
+}
+
+/// The marks' places in `map` (an experience it does not hold is an input error).
+std::vector<Point2> place_marks(const std::vector<PlotMark>& marks, const MapData& map, const std::string& result) {
+  std::vector<Point2> places;
+  for (const PlotMark& m : marks) {
+    if (!m.experience) {
+      places.push_back(m.at);
+      continue;
+    }
+    const auto it = std::find_if(map.experiences.begin(), map.experiences.end(),
+                                 [&](const Experience& e) { return e.robot == m.robot && e.seq == m.seq; });
+    if (it == map.experiences.end()) throw InputError(result + ": --mark " + m.text + ": the map has no such experience");
+    places.push_back(Point2{it->x, it->y});
+  }
+  return places;
+}
+
+/// A replay output directory, or a map file when a reader for them is given.
+MapData load_plot_input(const std::string& result, MapFileReader read_map_file) {
+  std::error_code ec;
+  if (read_map_file && fs::is_regular_file(result, ec)) {
+    MapData map;
+    std::int64_t robot = 0;
+    long long templates = 0;
+    std::string error;
+    if (!read_map_file(result, map, robot, templates, error)) throw InputError(error);
+    return map;
+  }
+  if (!fs::is_directory(result, ec)) {
+    throw InputError(result + (read_map_file ? ": neither a directory nor a map file"
+                                             : ": not a directory (expected a replay output directory)"));
+  }
+  return load_map_data(result);
+}
+
+}  // namespace
+
+int plot_main_reading_map_files(int argc, char** argv, MapFileReader read_map_file) {
+  std::optional<std::string> truth, out;
+  std::vector<PlotInput> inputs;
   PlotOptions opt;
+  int columns = 0;
+  bool size_given = false;
   try {
     Args a(argc, argv);
     while (!a.done()) {
@@ -237,22 +321,32 @@ int plot_main(int argc, char** argv) {
         truth = a.value(s);
       } else if (s == "--title") {
         opt.title = a.value(s);
+      } else if (s == "--caption" || s == "--mark") {
+        if (inputs.empty()) throw UsageError{s + " applies to the RESULT before it; none is given yet"};
+        if (s == "--caption") {
+          inputs.back().caption = a.value(s);
+        } else {
+          inputs.back().marks.push_back(parse_mark(s, a.value(s)));
+        }
+      } else if (s == "--columns") {
+        columns = parse_int_arg(s, a.value(s));
+        if (columns < 1 || columns > 100) throw UsageError{"--columns: must be 1..100"};
       } else if (s == "--side-by-side") {
         a.no_value(s);
         opt.truth_layout = TruthLayout::SideBySide;
       } else if (s == "--width") {
         opt.width = parse_int_arg(s, a.value(s));
+        size_given = true;
       } else if (s == "--height") {
         opt.height = parse_int_arg(s, a.value(s));
+        size_given = true;
       } else if (!s.empty() && s[0] == '-') {
         throw UsageError{"unknown option '" + s + "'"};
-      } else if (result) {
-        throw UsageError{"unexpected argument '" + s + "' (RESULT already given)"};
       } else {
-        result = s;
+        inputs.push_back(PlotInput{s, {}, {}});
       }
     }
-    if (!result) throw UsageError{"missing RESULT (a directory or a map file)"};
+    if (inputs.empty()) throw UsageError{"missing RESULT (a directory or a map file)"};
     if (!out) throw UsageError{"missing -o FILE (.png or .svg)"};
     std::string ext = fs::path(*out).extension().string();
     for (auto& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
@@ -262,26 +356,51 @@ int plot_main(int argc, char** argv) {
     if (opt.width < 200 || opt.height < 150 || opt.width > 20000 || opt.height > 20000) {
       throw UsageError{"--width/--height: must be 200..20000 x 150..20000 pixels"};
     }
+    if (inputs.size() > 1 && truth) {
+      throw UsageError{"--truth draws one robot's ground truth: it takes one RESULT, not a sheet of " +
+                       std::to_string(inputs.size())};
+    }
   } catch (const UsageError& e) {
     return usage_error("plot", kPlotUsage, e.message);
   }
 
   try {
     std::error_code ec;
-    if (!fs::is_directory(*result, ec)) {
-      throw InputError(*result + ": not a directory (expected a replay output directory)");
+    if (inputs.size() == 1) {
+      const MapData map = load_plot_input(inputs[0].result, read_map_file);
+      std::optional<std::vector<Pose2>> gt;
+      if (truth) {
+        const fs::path tp = fs::is_directory(*truth, ec) ? fs::path(*truth) / "groundtruth.csv"
+                                                         : fs::path(*truth);
+        gt = read_groundtruth(tp);
+      }
+      if (opt.title.empty()) opt.title = inputs[0].caption;
+      PlotScene scene = make_scene(map, gt, opt);
+      scene.marks = place_marks(inputs[0].marks, map, inputs[0].result);
+      plot_to_file(scene, opt, *out);
+      std::cout << "wrote " << *out << " (" << map.experiences.size() << " experiences, "
+                << map.links.size() << " links)\n";
+      return 0;
     }
-    const MapData map = load_map_data(*result);
-    std::optional<std::vector<Pose2>> gt;
-    if (truth) {
-      const fs::path tp = fs::is_directory(*truth, ec) ? fs::path(*truth) / "groundtruth.csv"
-                                                       : fs::path(*truth);
-      gt = read_groundtruth(tp);
+    std::vector<SheetPanel> panels;
+    for (const PlotInput& in : inputs) {
+      SheetPanel p;
+      p.scene = make_scene(load_plot_input(in.result, read_map_file), std::nullopt, opt);
+      p.scene.marks = place_marks(in.marks, p.scene.map, in.result);
+      p.caption = in.caption;
+      panels.push_back(std::move(p));
     }
-    const PlotScene scene = make_scene(map, gt, opt);
-    plot_to_file(scene, opt, *out);
-    std::cout << "wrote " << *out << " (" << map.experiences.size() << " experiences, "
-              << map.links.size() << " links)\n";
+    SheetOptions so;
+    so.title = opt.title;
+    so.columns = columns;
+    if (size_given) {
+      so.width = opt.width;
+      so.height = opt.height;
+    }
+    sheet_to_file(panels, so, *out);
+    const SheetGrid g = sheet_grid(panels.size(), so);
+    std::cout << "wrote " << *out << " (" << panels.size() << " maps, " << g.columns << " x " << g.rows
+              << " panels)\n";
   } catch (const std::exception& e) {
     return input_error("plot", e.what());
   }

@@ -32,6 +32,7 @@ struct Rgb {
 constexpr Rgb kBlack{0, 0, 0};
 constexpr Rgb kGrey{110, 110, 110};
 constexpr Rgb kTruth{214, 39, 40};  // red: ground truth
+constexpr Rgb kMark{0, 0, 0};       // marked places (merges)
 // Per-robot colours (the first is the single-robot map colour); no red, kept for truth.
 constexpr Rgb kRobot[] = {{31, 119, 180}, {44, 160, 44},  {148, 103, 189}, {255, 127, 14},
                           {140, 86, 75},  {227, 119, 194}, {23, 190, 207},  {188, 189, 34}};
@@ -232,6 +233,38 @@ class SvgCanvas final : public Canvas {
   std::ostringstream o_;
 };
 
+/// Another canvas moved by (dx, dy): one panel of a sheet, drawn by the same code as a
+/// plot of its own.
+class OffsetCanvas final : public Canvas {
+ public:
+  OffsetCanvas(Canvas& inner, double dx, double dy) : c_(inner), dx_(dx), dy_(dy) {}
+  void link(double x1, double y1, double x2, double y2, Rgb c, double w) override {
+    c_.link(x1 + dx_, y1 + dy_, x2 + dx_, y2 + dy_, c, w);
+  }
+  void segments(const std::vector<Point2>& p, Rgb c, double w) override { c_.segments(moved(p), c, w); }
+  void polyline(const std::vector<Point2>& p, Rgb c, double w) override { c_.polyline(moved(p), c, w); }
+  void circle(double cx, double cy, double r, Rgb c, bool filled, double w) override {
+    c_.circle(cx + dx_, cy + dy_, r, c, filled, w);
+  }
+  void rect(double x, double y, double w, double h, Rgb stroke, double sw) override {
+    c_.rect(x + dx_, y + dy_, w, h, stroke, sw);
+  }
+  void text(double x, double y, const std::string& s, double size, Anchor a, Rgb c) override {
+    c_.text(x + dx_, y + dy_, s, size, a, c);
+  }
+  double text_width(const std::string& s, double size) const override { return c_.text_width(s, size); }
+  void begin_group(const char* name) override { c_.begin_group(name); }
+  void end_group() override { c_.end_group(); }
+
+ private:
+  std::vector<Point2> moved(std::vector<Point2> p) const {
+    for (auto& q : p) q = {q.x + dx_, q.y + dy_};
+    return p;
+  }
+  Canvas& c_;
+  double dx_, dy_;
+};
+
 // ---------------------------------------------------------------- layout and drawing
 
 struct Bounds {
@@ -333,6 +366,11 @@ std::vector<Point2> to_pixels(const PanelLayout& p, const std::vector<Pose2>& po
   return out;
 }
 
+/// A closed diamond of half-diagonal r round (x, y), in pixels.
+std::vector<Point2> diamond(double x, double y, double r) {
+  return {{x, y - r}, {x + r, y}, {x, y + r}, {x - r, y}, {x, y - r}};
+}
+
 void draw_markers(Canvas& c, const PanelLayout& p, Point2 start, Point2 end) {
   c.begin_group("markers");
   c.circle(p.px(start.x), p.py(start.y), 5.0, kBlack, true, 0.0);
@@ -360,7 +398,7 @@ class RobotColours {
 };
 
 struct LegendEntry {
-  enum Kind { Line, Filled, Open } kind;
+  enum Kind { Line, Filled, Open, Diamond } kind;
   Rgb colour;
   std::string label;
 };
@@ -389,6 +427,7 @@ std::vector<LegendEntry> legend_entries(const PlotScene& scene, const PlotOption
   }
   legend.push_back({LegendEntry::Filled, kBlack, "start"});
   legend.push_back({LegendEntry::Open, kBlack, "end"});
+  if (!scene.marks.empty()) legend.push_back({LegendEntry::Diamond, kMark, scene.mark_label});
   return legend;
 }
 
@@ -446,6 +485,7 @@ void draw_legend(Canvas& c, const PlotScene& scene, const PlotOptions& options, 
         case LegendEntry::Line: c.segments({{sx, y}, {sx + 20.0, y}}, e.colour, 2.0); break;
         case LegendEntry::Filled: c.circle(sx + 10.0, y, 5.0, e.colour, true, 0.0); break;
         case LegendEntry::Open: c.circle(sx + 10.0, y, 5.0, e.colour, false, 2.0); break;
+        case LegendEntry::Diamond: c.polyline(diamond(sx + 10.0, y, 6.0), e.colour, 2.0); break;
       }
       x = sx - kLegendGap;
     }
@@ -508,11 +548,17 @@ void draw(Canvas& c, const PlotScene& scene, const PlotOptions& options) {
     if (!m.trajectory.empty()) end = {m.trajectory.back().x, m.trajectory.back().y};
     draw_markers(c, P, start, end);
   }
+  if (!scene.marks.empty()) {
+    c.begin_group("marks");
+    for (const auto& place : scene.marks) c.polyline(diamond(P.px(place.x), P.py(place.y), 9.0), kMark, 2.0);
+    c.end_group();
+  }
 
-  // Title and legend in the top band.
+  // Title and legend in the top band; a title too long for the width is set smaller.
   double y = 14.0;
   if (!options.title.empty()) {
-    c.text(L.width / 2.0, 22.0, options.title, 15.0, Anchor::Middle, kBlack);
+    const double fit = (L.width - 2.0 * kMarginRight) / (kCharWidth * static_cast<double>(options.title.size()));
+    c.text(L.width / 2.0, 22.0, options.title, std::min(15.0, fit), Anchor::Middle, kBlack);
     y = kTitleRow + 8.0;
   }
   draw_legend(c, scene, options, y);
@@ -523,10 +569,39 @@ void draw(Canvas& c, const PlotScene& scene, const PlotOptions& options) {
   }
 }
 
+constexpr int kSheetPanel = 520;      // default panel size, pixels
+constexpr int kSheetTitleBand = 40;
+
+void draw_sheet(Canvas& c, const std::vector<SheetPanel>& panels, const SheetGrid& g,
+                const SheetOptions& options) {
+  if (!options.title.empty()) c.text(g.width / 2.0, 26.0, options.title, 17.0, Anchor::Middle, kBlack);
+  for (std::size_t i = 0; i < panels.size(); ++i) {
+    const auto col = static_cast<int>(i) % g.columns, row = static_cast<int>(i) / g.columns;
+    OffsetCanvas panel(c, col * g.panel_width, g.top + row * g.panel_height);
+    PlotOptions po;
+    po.width = g.panel_width;
+    po.height = g.panel_height;
+    po.title = panels[i].caption;
+    c.begin_group("panel");
+    draw(panel, panels[i].scene, po);
+    c.end_group();
+  }
+}
+
 std::string lower_ext(const fs::path& p) {
   std::string e = p.extension().string();
   for (auto& ch : e) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
   return e;
+}
+
+/// Renders by the extension of `out` (.png or .svg) and writes the file atomically.
+template <typename Png, typename Svg>
+void write_picture(const fs::path& out, Png png, Svg svg) {
+  const std::string ext = lower_ext(out);
+  if (ext != ".png" && ext != ".svg") {
+    throw std::invalid_argument("output must end in .png or .svg: " + out.string());
+  }
+  write_file_atomic(out, ext == ".png" ? png() : svg());
 }
 
 }  // namespace
@@ -595,6 +670,7 @@ PlotLayout compute_layout(const PlotScene& scene, const PlotOptions& options) {
   } else {
     L.map = PanelLayout{kMarginLeft, top, L.width - kMarginLeft - kMarginRight, h};
     Bounds b = map_bounds(scene.map);
+    for (const auto& m : scene.marks) b.add(m.x, m.y);
     if (scene.has_truth) {
       for (const auto& p : scene.truth) b.add(p.x, p.y);
     }
@@ -616,16 +692,45 @@ std::string render_svg(const PlotScene& scene, const PlotOptions& options) {
 }
 
 void plot_to_file(const PlotScene& scene, const PlotOptions& options, const fs::path& out) {
-  const std::string ext = lower_ext(out);
-  std::string data;
-  if (ext == ".png") {
-    data = render_png(scene, options);
-  } else if (ext == ".svg") {
-    data = render_svg(scene, options);
-  } else {
-    throw std::invalid_argument("output must end in .png or .svg: " + out.string());
+  write_picture(out, [&] { return render_png(scene, options); }, [&] { return render_svg(scene, options); });
+}
+
+SheetGrid sheet_grid(std::size_t n, const SheetOptions& options) {
+  if (n == 0) throw std::invalid_argument("a sheet needs at least one panel");
+  SheetGrid g;
+  const int count = static_cast<int>(std::min<std::size_t>(n, 1000));
+  g.columns = std::min(count, options.columns > 0 ? options.columns : 3);
+  g.rows = (count + g.columns - 1) / g.columns;
+  g.top = options.title.empty() ? 0 : kSheetTitleBand;
+  g.width = options.width > 0 ? options.width : g.columns * kSheetPanel;
+  g.height = options.height > 0 ? options.height : g.top + g.rows * kSheetPanel;
+  g.panel_width = g.width / g.columns;
+  g.panel_height = (g.height - g.top) / g.rows;
+  if (g.panel_width < 200 || g.panel_height < 150) {
+    throw std::invalid_argument("sheet panels must be at least 200 x 150 pixels (" + std::to_string(g.columns) +
+                                " x " + std::to_string(g.rows) + " panels in " + std::to_string(g.width) +
+                                " x " + std::to_string(g.height) + ")");
   }
-  write_file_atomic(out, data);
+  return g;
+}
+
+std::string render_sheet_png(const std::vector<SheetPanel>& panels, const SheetOptions& options) {
+  const SheetGrid g = sheet_grid(panels.size(), options);
+  PngCanvas c(g.width, g.height);
+  draw_sheet(c, panels, g, options);
+  return c.encode();
+}
+
+std::string render_sheet_svg(const std::vector<SheetPanel>& panels, const SheetOptions& options) {
+  const SheetGrid g = sheet_grid(panels.size(), options);
+  SvgCanvas c(g.width, g.height);
+  draw_sheet(c, panels, g, options);
+  return c.finish();
+}
+
+void sheet_to_file(const std::vector<SheetPanel>& panels, const SheetOptions& options, const fs::path& out) {
+  write_picture(out, [&] { return render_sheet_png(panels, options); },
+                [&] { return render_sheet_svg(panels, options); });
 }
 
 }  // namespace ratslam::eval

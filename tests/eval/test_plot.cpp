@@ -142,6 +142,102 @@ TEST(EvalPlot, SvgIsWellFormedWithOneLinePerLink) {
   EXPECT_EQ(count(render_svg(make_scene(m, std::nullopt, opt), opt), "<line "), 4u);
 }
 
+/// The text of the n-th (0-based) `<g class="NAME">` group of an SVG, up to its "</g>".
+std::string svg_group(const std::string& svg, const std::string& name, std::size_t n) {
+  const std::string open = "<g class=\"" + name + "\">";
+  std::size_t at = svg.find(open);
+  for (std::size_t k = 0; k < n && at != std::string::npos; ++k) at = svg.find(open, at + 1);
+  if (at == std::string::npos) return {};
+  return svg.substr(at, svg.find("</g>", at) - at);
+}
+
+/// The numbers of attribute `attr` of the first element `tag` in `text`.
+double svg_attribute(const std::string& text, const std::string& tag, const std::string& attr) {
+  const std::size_t at = text.find("<" + tag + " ");
+  if (at == std::string::npos) return NAN;
+  const std::size_t v = text.find(" " + attr + "=\"", at);
+  return v == std::string::npos ? NAN : std::stod(text.substr(v + attr.size() + 3));
+}
+
+TEST(EvalPlot, AMarkIsADiamondAtItsPlaceWithALegendEntry) {
+  PlotOptions opt;
+  PlotScene scene = make_scene(l_map(), std::nullopt, opt);
+  const std::string plain = render_svg(scene, opt);
+  EXPECT_EQ(plain.find("class=\"marks\""), std::string::npos);
+  EXPECT_EQ(plain.find(">merge<"), std::string::npos);
+  scene.marks = {{4.0, 2.0}};
+  const std::string svg = render_svg(scene, opt);
+  const std::string marks = svg_group(svg, "marks", 0);
+  ASSERT_FALSE(marks.empty());
+  EXPECT_EQ(count(marks, "<polyline "), 1u);
+  // Its first point is the top corner, 9 px above the place.
+  const PlotLayout L = compute_layout(scene, opt);
+  const std::size_t pts = marks.find("points=\"");
+  ASSERT_NE(pts, std::string::npos);
+  double x = 0, y = 0;
+  ASSERT_EQ(std::sscanf(marks.c_str() + pts + 8, "%lf,%lf", &x, &y), 2);
+  EXPECT_NEAR(x, L.map.px(4.0), 0.01);
+  EXPECT_NEAR(y, L.map.py(2.0) - 9.0, 0.01);
+  EXPECT_NE(svg.find(">merge<"), std::string::npos);
+  // A mark outside the map widens the range to show it.
+  scene.marks = {{10.0, -3.0}};
+  const PlotLayout wide = compute_layout(scene, opt);
+  EXPECT_GE(wide.map.x_max, 10.0);
+  EXPECT_LE(wide.map.y_min, -3.0);
+}
+
+TEST(EvalPlot, ASheetLaysItsPanelsOutRowByRowEachAPlotOfItsOwn) {
+  std::vector<SheetPanel> panels;
+  for (int i = 0; i < 5; ++i) {
+    SheetPanel p;
+    MapData m = l_map();
+    for (auto& e : m.experiences) e.x *= (i + 1);  // each panel its own scale
+    p.scene = make_scene(m, std::nullopt, PlotOptions{});
+    p.caption = "(" + std::string(1, static_cast<char>('a' + i)) + ") panel";
+    panels.push_back(p);
+  }
+  SheetOptions so;
+  so.columns = 2;
+  so.title = "sheet";
+  const SheetGrid g = sheet_grid(panels.size(), so);
+  EXPECT_EQ(g.columns, 2);
+  EXPECT_EQ(g.rows, 3);
+  EXPECT_EQ(g.panel_width, 520);
+  EXPECT_EQ(g.width, 1040);
+  EXPECT_EQ(g.height, g.top + 3 * 520);
+  EXPECT_GT(g.top, 0);
+  const std::string svg = render_sheet_svg(panels, so);
+  std::string why;
+  EXPECT_TRUE(well_formed_xml(svg, &why)) << why;
+  EXPECT_EQ(count(svg, "<g class=\"panel\">"), 5u);
+  EXPECT_EQ(count(svg, "<line "), 5u * 4u);  // every panel's links
+  for (const auto& p : panels) EXPECT_NE(svg.find(">" + p.caption + "<"), std::string::npos) << p.caption;
+  EXPECT_NE(svg.find(">sheet<"), std::string::npos);
+  // Each panel's frame is the single plot's, moved to its cell of the grid.
+  PlotOptions cell;
+  cell.width = g.panel_width;
+  cell.height = g.panel_height;
+  cell.title = panels[0].caption;
+  const PlotLayout L = compute_layout(panels[0].scene, cell);
+  for (std::size_t i = 0; i < panels.size(); ++i) {
+    const std::string axes = svg_group(svg_group(svg, "panel", i) + "</g>", "axes", 0);
+    const double col = static_cast<double>(i % 2), row = static_cast<double>(i / 2);
+    EXPECT_NEAR(svg_attribute(axes, "rect", "x"), L.map.left + col * g.panel_width, 0.01) << i;
+    EXPECT_NEAR(svg_attribute(axes, "rect", "y"), L.map.top + g.top + row * g.panel_height, 0.01) << i;
+  }
+  const cv::Mat img = decode(render_sheet_png(panels, so));
+  EXPECT_EQ(img.cols, g.width);
+  EXPECT_EQ(img.rows, g.height);
+  // By default up to three to a row; a cell too small for a plot is refused.
+  EXPECT_EQ(sheet_grid(7, SheetOptions{}).columns, 3);
+  EXPECT_EQ(sheet_grid(2, SheetOptions{}).columns, 2);
+  SheetOptions tiny;
+  tiny.width = 500;
+  tiny.height = 500;
+  EXPECT_THROW(sheet_grid(3, tiny), std::invalid_argument);
+  EXPECT_THROW(sheet_grid(0, SheetOptions{}), std::invalid_argument);
+}
+
 TEST(EvalPlot, TruthOverlayIsAlignedIntoTheMapFrame) {
   MapData m = l_map();
   // Truth = trajectory rotated by 90 deg and shifted: after the SE(2) fit it coincides
@@ -184,13 +280,18 @@ TEST(EvalPlot, NiceTicks) {
   EXPECT_DOUBLE_EQ(nice_tick_step(0.0, 6), 1.0);
 }
 
-TEST(EvalPlotCli, WritesPngAndSvgFromAResultDirectory) {
-  TempDir d;
-  const auto result = d.path() / "result";
+/// A replay output directory of three experiences, two of robot 0 and one of robot 1.
+void write_two_robot_result(const std::filesystem::path& result) {
   write_text(result / "experiences.csv",
              "id,robot,seq,t,x,y,th,template_id\n0,0,0,0,0,0,0,0\n1,0,1,1,1,0,0,1\n2,1,0,2,1,1,0,2\n");
   write_text(result / "links.csv", "from,to,d,heading,facing,dt\n0,1,1,0,0,1\n1,2,1,0,0,1\n");
   write_text(result / "trajectory.tum", "0 0 0 0 0 0 0 1\n1 1 0 0 0 0 0 1\n2 1 1 0 0 0 0 1\n");
+}
+
+TEST(EvalPlotCli, WritesPngAndSvgFromAResultDirectory) {
+  TempDir d;
+  const auto result = d.path() / "result";
+  write_two_robot_result(result);
   write_text(d.path() / "dataset" / "groundtruth.csv", "t,x,y,th\n0,5,5,0\n1,6,5,0\n2,6,6,0\n");
 
   const auto png = d.path() / "map.png";
@@ -221,6 +322,41 @@ TEST(EvalPlotCli, WritesPngAndSvgFromAResultDirectory) {
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.err.find((result / "links.csv").string() + ":3:"), std::string::npos) << r.err;
   EXPECT_EQ(run_cli(plot_main, {"plot", (d.path() / "none").string(), "-o", svg.string()}).code, 1);
+}
+
+TEST(EvalPlotCli, SeveralResultsMakeASheetWithCaptionsAndMarks) {
+  TempDir d;
+  const auto result = d.path() / "result";
+  write_two_robot_result(result);
+  const std::string r = result.string();
+  const auto svg = d.path() / "sheet.svg";
+  auto run = run_cli(plot_main, {"plot", r, "--caption", "(a) first", r, "--caption", "(b) second", "--mark", "1:0",
+                                 r, "-o", svg.string(), "--title", "three"});
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_NE(run.out.find("3 maps, 3 x 1 panels"), std::string::npos) << run.out;
+  const std::string text = test::read_text(svg);
+  EXPECT_EQ(count(text, "<g class=\"panel\">"), 3u);
+  EXPECT_NE(text.find(">(a) first<"), std::string::npos);
+  EXPECT_NE(text.find(">(b) second<"), std::string::npos);
+  EXPECT_EQ(count(text, "<g class=\"marks\">"), 1u);  // the mark is the second panel's only
+
+  // An experience named as a mark is drawn where the map has it: the same as its place.
+  const auto by_id = d.path() / "by_id.svg", by_place = d.path() / "by_place.svg";
+  ASSERT_EQ(run_cli(plot_main, {"plot", r, "--mark", "1:0", "-o", by_id.string()}).code, 0);
+  ASSERT_EQ(run_cli(plot_main, {"plot", r, "--mark", "1,1", "-o", by_place.string()}).code, 0);
+  EXPECT_EQ(test::read_text(by_id), test::read_text(by_place));
+  ASSERT_EQ(run_cli(plot_main, {"plot", r, "--mark", "0,1", "-o", by_place.string()}).code, 0);
+  EXPECT_NE(test::read_text(by_id), test::read_text(by_place));
+
+  // An experience the map does not hold is named; a caption needs its RESULT; the
+  // ground truth is one robot's, so not for a sheet.
+  run = run_cli(plot_main, {"plot", r, "--mark", "1:7", "-o", by_id.string()});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("--mark 1:7"), std::string::npos) << run.err;
+  EXPECT_EQ(run_cli(plot_main, {"plot", "--caption", "x", r, "-o", svg.string()}).code, 2);
+  EXPECT_EQ(run_cli(plot_main, {"plot", r, "--mark", "1", "-o", svg.string()}).code, 2);
+  EXPECT_EQ(run_cli(plot_main, {"plot", r, r, "--truth", r, "-o", svg.string()}).code, 2);
+  EXPECT_EQ(run_cli(plot_main, {"plot", r, r, "--width", "300", "--height", "300", "-o", svg.string()}).code, 1);
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include "tool_test_util.hpp"
 
@@ -263,6 +264,13 @@ TEST(ToolsDemo, TheMainJobMapsMergesEvaluatesAndPlotsBrainToBrain) {
         EXPECT_TRUE(fs::is_regular_file(out / png)) << png;
         EXPECT_GT(fs::file_size(out / png), 1000u) << png;
     }
+    // The merge step by step, beside the single robot and the other modes: A's map, B's
+    // at the merge, the two merged then, after B mapped on; single, offline, fleet.
+    EXPECT_THAT(r.out, HasSubstr("brain-to-brain.png (7 maps, 4 x 2 panels)"));
+    const cv::Mat sheet = cv::imread((out / "brain-to-brain.png").string(), cv::IMREAD_COLOR);
+    ASSERT_FALSE(sheet.empty());
+    EXPECT_EQ(sheet.cols, 4 * 520);
+    EXPECT_EQ(sheet.rows, 40 + 2 * 520);
     // Both merged maps hold both robots' experiences.
     for (const char* dir : {"map-AB-sequential", "map-AB-offline", "fleet/A", "fleet/B"}) {
         std::set<std::string> robots;

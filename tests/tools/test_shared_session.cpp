@@ -247,6 +247,66 @@ TEST(ToolsSharedSession, RoadsFiveRobotsMergeInTurnWithinTenPercentOfTheSingleRo
     EXPECT_LT(part_rmse(merged, 0), 0.8 * map_rmse(alone));
 }
 
+// The figures of a merge step by step (the thesis's figures 20 to 27, (b) and (c)):
+// the session keeps its two maps as they were at the merge. They are what the merge
+// was: B's own map then, and A's with all of it merged in, B's joined experience
+// placed exactly on A's matched one.
+TEST(ToolsSharedSession, KeepsBothMapsAsTheyWereAtTheMergeForItsFigures) {
+    TempDir t;
+    const Session s = run_sequential(t, "lab");
+    ASSERT_EQ(s.code, 0) << s.err;
+    const nlohmann::json& m = s.summary.at("merge");
+    ASSERT_TRUE(m.at("merged").get<bool>());
+    const fs::path own = t / "mapAB" / "merge-own.rsm", shared = t / "mapAB" / "merge-shared.rsm";
+    ASSERT_TRUE(fs::exists(own));
+    ASSERT_TRUE(fs::exists(shared));
+    const fs::path logs = t / "logs";
+    auto counts = [&](const fs::path& map) {
+        const fs::path json = t / (map.stem().string() + ".json");
+        const RunResult r = run_ratslam({"eval", map.string(), "--truth", (t / "sim" / "B").string(), "--json",
+                                         json.string()},
+                                        logs);
+        EXPECT_EQ(r.code, 0) << r.err;
+        return read_json(json).at("counts");
+    };
+    // B's experiences made up to the merge; all of A's.
+    const double t_merge = m.at("t").get<double>();
+    std::size_t b_before = 0;
+    for (const Row& e : csv_rows(t / "mapAB" / "experiences.csv"))
+        if (e.cells[1] == "1" && e.num(3) <= t_merge) ++b_before;
+    const std::size_t a_all = csv_rows(t / "mapA" / "experiences.csv").size();
+    ASSERT_GT(b_before, 5u);
+    const nlohmann::json own_counts = counts(own), shared_counts = counts(shared);
+    EXPECT_EQ(own_counts.at("experiences").get<std::size_t>(), b_before);
+    EXPECT_EQ(own_counts.at("robots").get<int>(), 1);
+    EXPECT_EQ(shared_counts.at("experiences").get<std::size_t>(), a_all + b_before);
+    EXPECT_EQ(shared_counts.at("robots").get<int>(), 2);
+
+    // The join: marked by either experience, the shared map shows one place.
+    auto name = [](const nlohmann::json& id) {
+        return std::to_string(id.at(0).get<int>()) + ":" + std::to_string(id.at(1).get<int>());
+    };
+    const std::string b_joined = name(m.at("own_experience")), a_joined = name(m.at("peer_experience"));
+    EXPECT_EQ(b_joined.rfind("1:", 0), 0u);
+    EXPECT_EQ(a_joined.rfind("0:", 0), 0u);
+    const fs::path by_b = t / "b.svg", by_a = t / "a.svg";
+    RunResult r = run_ratslam({"plot", shared.string(), "--mark", b_joined, "-o", by_b.string()}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    r = run_ratslam({"plot", shared.string(), "--mark", a_joined, "-o", by_a.string()}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_EQ(read_text(by_a), read_text(by_b)) << "B's joined experience is not on A's";
+    EXPECT_EQ(run_ratslam({"plot", own.string(), "--mark", b_joined, "-o", by_b.string()}, logs).code, 0);
+    EXPECT_EQ(run_ratslam({"plot", own.string(), "--mark", a_joined, "-o", by_b.string()}, logs).code, 1);
+
+    // A run that does not merge leaves none of them behind from an earlier one.
+    r = run_ratslam({"replay", (t / "sim" / "B").string(), "--robot-id", "1", "--out", (t / "mapAB").string(),
+                     "--quiet", "--no-progress"},
+                    logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_FALSE(fs::exists(own));
+    EXPECT_FALSE(fs::exists(shared));
+}
+
 TEST(ToolsSharedSession, AliasedWorldDoesNotMergeFalsely) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";

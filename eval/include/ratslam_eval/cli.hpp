@@ -22,5 +22,7 @@ int eval_main(int argc, char** argv);
 // The same, where RESULT may also be a map file: evaluated on its experiences.
 int eval_main_reading_map_files(int argc, char** argv, MapFileReader read_map_file);
 int plot_main(int argc, char** argv);
+// The same, where each RESULT may also be a map file.
+int plot_main_reading_map_files(int argc, char** argv, MapFileReader read_map_file);
 
 }  // namespace ratslam::eval

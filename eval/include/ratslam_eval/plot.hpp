@@ -54,7 +54,32 @@ struct PlotScene {
   MapData map;
   std::vector<Pose2> truth;  ///< in the map frame (overlay) or its own frame (side)
   bool has_truth = false;
+  /// Places to point out (map frame), drawn as diamonds: where two maps merged.
+  std::vector<Point2> marks;
+  std::string mark_label = "merge";  ///< their legend entry
 };
+
+/// One panel of a sheet: a scene and the caption above it (its numbers).
+struct SheetPanel {
+  PlotScene scene;
+  std::string caption;
+};
+
+/// Several maps side by side in a grid, read row by row, as the thesis's figures
+/// 20 to 28 show a merge step by step: each panel is a plot of its own (own scale,
+/// axes, legend), captioned, under one title.
+struct SheetOptions {
+  int width = 0, height = 0;  ///< whole picture; 0: 520 x 520 per panel
+  int columns = 0;            ///< 0: up to 3
+  std::string title;
+};
+
+/// The grid of `n` panels: columns and rows (throws std::invalid_argument when a
+/// panel would be smaller than a plot may be, 200 x 150).
+struct SheetGrid {
+  int columns = 1, rows = 1, panel_width = 0, panel_height = 0, top = 0, width = 0, height = 0;
+};
+SheetGrid sheet_grid(std::size_t n, const SheetOptions& options);
 
 /// Builds the scene: with `truth`, matches it to the trajectory by time (1 ms) and, in
 /// overlay mode, transforms it into the map frame by the SE(2) alignment. Throws
@@ -72,6 +97,12 @@ std::string render_svg(const PlotScene& scene, const PlotOptions& options);
 /// file atomically. Throws std::invalid_argument on another extension.
 void plot_to_file(const PlotScene& scene, const PlotOptions& options,
                   const std::filesystem::path& out);
+
+/// A sheet of panels (at least one), encoded, and written the same way.
+std::string render_sheet_png(const std::vector<SheetPanel>& panels, const SheetOptions& options);
+std::string render_sheet_svg(const std::vector<SheetPanel>& panels, const SheetOptions& options);
+void sheet_to_file(const std::vector<SheetPanel>& panels, const SheetOptions& options,
+                   const std::filesystem::path& out);
 
 /// A "nice" tick step (1, 2 or 5 times a power of ten) giving about `target` ticks.
 double nice_tick_step(double range, int target = 6);
