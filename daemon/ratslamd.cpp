@@ -316,15 +316,25 @@ bool Daemon::restore(std::string& error) {
     if (const int n = remove_interrupted_writes(c_.state_directory))
         log_line(kInfo, "removed %d temporary file(s) of interrupted snapshot writes", n);
     Loaded loaded;
-    const LoadResult r = load_newest(c_.state_directory, engine().robot(), frame_.width, frame_.height, loaded, error);
+    FleetState fleet;
+    const LoadResult r =
+        load_newest(c_.state_directory, engine().robot(), frame_.width, frame_.height, loaded, fleet, error);
     for (const std::string& bad : loaded.set_aside) log_line(kWarning, "corrupt snapshot set aside: %s", bad.c_str());
     if (r == LoadResult::kFailed) return false;
     if (r == LoadResult::kNone) {
         log_line(kInfo, "no snapshot in %s: starting a new map", c_.state_directory.c_str());
         return true;
     }
-    log_line(kInfo, "restored %s: %" PRIu64 " frames, %u templates, %u experiences", loaded.name.c_str(),
-             loaded.frames, engine().map().templates().size(), engine().map().experiences().size());
+    // The peers it had merged stay merged: their deltas go straight into the
+    // map, and its merge events are offered again (the exchange forgot them).
+    if (!member_->restore_state(fleet, error)) {
+        error = c_.state_directory + "/" + loaded.name + ": " + error;
+        return false;
+    }
+    merges_logged_ = member_->merges().size();
+    log_line(kInfo, "restored %s: %" PRIu64 " frames, %u templates, %u experiences, %zu peer(s) merged",
+             loaded.name.c_str(), loaded.frames, engine().map().templates().size(),
+             engine().map().experiences().size(), fleet.merged.size());
     frames_at_snapshot_ = frames_at_ping_ = loaded.frames;
     if (source_.camera != nullptr) {
         forget_last_frame_time();
@@ -507,8 +517,8 @@ void Daemon::send_status() {
 bool Daemon::snapshot(const char* why) {
     std::string name, error;
     last_snapshot_s_ = monotonic_s();
-    if (!write_snapshot(c_.state_directory, member_->robot(), frame_.width, frame_.height, c_.snapshots_kept, name,
-                        error)) {
+    if (!write_snapshot(c_.state_directory, member_->robot(), member_->saved_state(), frame_.width, frame_.height,
+                        c_.snapshots_kept, name, error)) {
         log_line(kError, "snapshot (%s): %s", why, error.c_str());
         return false;
     }

@@ -83,7 +83,7 @@ int remove_interrupted_writes(const std::string& dir) {
 }
 
 LoadResult load_newest(const std::string& dir, Robot& robot, int width, int height, Loaded& loaded,
-                       std::string& error) {
+                       FleetState& fleet, std::string& error) {
     for (const std::string& name : list_snapshots(dir)) {
         std::string bytes;
         MapInfo info;
@@ -93,7 +93,7 @@ LoadResult load_newest(const std::string& dir, Robot& robot, int width, int heig
             loaded.set_aside.push_back(name + " (" + why + ")");
             continue;
         }
-        if (!decode_map(bytes_of(bytes), bytes.size(), robot, width, height, why)) {
+        if (!decode_map(bytes_of(bytes), bytes.size(), robot, width, height, why, &fleet)) {
             error = join(dir, name) + ": " + why;
             return LoadResult::kFailed;
         }
@@ -104,9 +104,9 @@ LoadResult load_newest(const std::string& dir, Robot& robot, int width, int heig
     return LoadResult::kNone;
 }
 
-bool write_snapshot(const std::string& dir, const Robot& robot, int width, int height, int keep,
-                    std::string& name, std::string& error) {
-    const std::vector<std::uint8_t> bytes = encode_map(robot, width, height);
+bool write_snapshot(const std::string& dir, const Robot& robot, const FleetState& fleet, int width, int height,
+                    int keep, std::string& name, std::string& error) {
+    const std::vector<std::uint8_t> bytes = encode_map(robot, width, height, &fleet);
     name = snapshot_name(robot.state().frame);
     const std::string_view contents(reinterpret_cast<const char*>(bytes.data()), bytes.size());
     if (!io::write_file_atomic(join(dir, name), contents, error)) return false;

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "ratslam/engine.hpp"
+#include "ratslam/fleet.hpp"
 
 namespace ratslam::daemon {
 
@@ -36,13 +37,15 @@ struct Loaded {
 // Restores `robot` from the newest snapshot that passes its envelope check;
 // corrupt ones are renamed aside on the way. kFailed (with `error`) when a
 // sound file does not fit the robot (other parameters or image size): that is
-// a configuration mistake, not corruption, so the file is left alone.
+// a configuration mistake, not corruption, so the file is left alone. The
+// snapshot's fleet state goes to `fleet` (empty when it has none).
 LoadResult load_newest(const std::string& dir, Robot& robot, int width, int height, Loaded& loaded,
-                       std::string& error);
+                       FleetState& fleet, std::string& error);
 
-// Writes the robot's map as the snapshot of its frame count and removes all
-// but the newest `keep` snapshots. Returns the name written.
-bool write_snapshot(const std::string& dir, const Robot& robot, int width, int height, int keep,
-                    std::string& name, std::string& error);
+// Writes the robot's map, with its fleet state, as the snapshot of its frame
+// count and removes all but the newest `keep` snapshots. Returns the name
+// written.
+bool write_snapshot(const std::string& dir, const Robot& robot, const FleetState& fleet, int width, int height,
+                    int keep, std::string& name, std::string& error);
 
 }  // namespace ratslam::daemon

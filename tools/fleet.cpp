@@ -187,7 +187,9 @@ bool write_outputs(const FleetOptions& o, const Params& params, const std::vecto
             return false;
         }
         const SharedMap& map = p.member->map();
-        const std::vector<std::uint8_t> bytes = encode_map(p.member->robot(), width, height);
+        // With its fleet state, so that a robot's map can seed its daemon.
+        const FleetState fleet = p.member->saved_state();
+        const std::vector<std::uint8_t> bytes = encode_map(p.member->robot(), width, height, &fleet);
         const std::pair<const char*, std::string> files[] = {
             {"experiences.csv", experiences_csv(map)},
             {"links.csv", links_csv(map)},

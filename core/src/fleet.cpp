@@ -392,6 +392,7 @@ bool FleetMember::merge_peer(Peer& p, std::uint32_t own_template, std::uint32_t 
     event.merger_experience = where.id;
     event.merged_experience = theirs.experiences().experience(peer_experience).id;
     unpublished_merges_.push_back(event);
+    own_events_.push_back(event);
 
     p.merged = true;
     p.to_own = t;
@@ -400,6 +401,57 @@ bool FleetMember::merge_peer(Peer& p, std::uint32_t own_template, std::uint32_t 
     // events that placed robots relative to this one.
     retry_pending(pending_.size());
     retry_events();
+    return true;
+}
+
+FleetState FleetMember::saved_state() const {
+    FleetState s;
+    for (const auto& p : peers_)
+        if (p->merged) s.merged.push_back(FleetState::MergedPeer{p->robot, p->to_own});
+    s.twins = twins_;
+    s.merges = merges_;
+    s.own_events = own_events_;
+    s.next_merge_seq = next_merge_seq_;
+    return s;
+}
+
+bool FleetMember::restore_state(const FleetState& s, std::string& error) {
+    auto fail = [&](const std::string& what) {
+        error = "fleet state: " + what;
+        return false;
+    };
+    auto name = [](GlobalId id) { return std::to_string(id.robot) + ":" + std::to_string(id.seq); };
+    if (!peers_.empty() || !merges_.empty()) return fail("the robot has heard peers already");
+    if (s.merged.size() > fleet_.max_peers)
+        return fail(std::to_string(s.merged.size()) + " merged peers, more than max_peers (" +
+                    std::to_string(fleet_.max_peers) + ")");
+    for (std::size_t i = 0; i < s.merged.size(); ++i) {
+        const FleetState::MergedPeer& m = s.merged[i];
+        const std::string peer_name = "merged peer robot " + std::to_string(m.robot);
+        if (m.robot == id()) return fail(peer_name + " is this robot");
+        for (std::size_t j = 0; j < i; ++j)
+            if (s.merged[j].robot == m.robot) return fail(peer_name + " is listed twice");
+        if (m.to_own.dim_xy != params_.pc.pc_dim_xy || m.to_own.dim_th != params_.pc.pc_dim_th)
+            return fail(peer_name + ": its transform is for other pose-cell dimensions than pc_dim_xy " +
+                        std::to_string(params_.pc.pc_dim_xy) + ", pc_dim_th " + std::to_string(params_.pc.pc_dim_th));
+    }
+    for (const Twin& t : s.twins)
+        if (map().templates().find(t.ours) == kNone) return fail("twin template " + name(t.ours) + " is not in the map");
+    for (const MergeDelta& e : s.own_events)
+        if (e.id.robot != id() || e.id.seq >= s.next_merge_seq)
+            return fail("merge event " + name(e.id) + " is not this robot's, or is numbered past next_merge_seq " +
+                        std::to_string(s.next_merge_seq));
+    for (const FleetState::MergedPeer& m : s.merged) {
+        Peer* p = peer(m.robot, true);
+        p->merged = true;
+        p->to_own = m.to_own;
+        p->replica.reset();
+    }
+    twins_ = s.twins;
+    merges_ = s.merges;
+    own_events_ = s.own_events;
+    unpublished_merges_ = s.own_events;
+    next_merge_seq_ = s.next_merge_seq;
     return true;
 }
 

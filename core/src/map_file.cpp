@@ -185,6 +185,146 @@ bool read_floats(Reader& r, std::vector<float>& v, std::size_t limit) {
     return r.ok();
 }
 
+void write_transform(Writer& w, const MergeTransform& t) {
+    w.i32(t.dx);
+    w.i32(t.dy);
+    w.i32(t.dth);
+    w.f64(t.rot);
+    w.f64(t.tx);
+    w.f64(t.ty);
+    w.i32(t.dim_xy);
+    w.i32(t.dim_th);
+    for (float f : {t.pivot_x, t.pivot_y, t.fine_x, t.fine_y, t.fine_th}) w.f32(f);
+}
+MergeTransform read_transform(Reader& r) {
+    MergeTransform t;
+    t.dx = r.i32();
+    t.dy = r.i32();
+    t.dth = r.i32();
+    t.rot = r.f64();
+    t.tx = r.f64();
+    t.ty = r.f64();
+    t.dim_xy = r.i32();
+    t.dim_th = r.i32();
+    for (float* f : {&t.pivot_x, &t.pivot_y, &t.fine_x, &t.fine_y, &t.fine_th}) *f = r.f32();
+    return t;
+}
+constexpr std::size_t kTransformBytes = 3 * 4 + 3 * 8 + 2 * 4 + 5 * 4;
+constexpr std::size_t kIdBytes = 6;
+
+void write_merge(Writer& w, const FleetMerge& m) {
+    w.u16(m.peer);
+    w.u16(m.via);
+    w.u64(m.frame);
+    w.f64(m.t);
+    w.u32(m.evidence);
+    w.u32(m.joins);
+    w.u32(m.overlap_agreeing);
+    w.u32(m.overlap_disagreeing);
+    write_transform(w, m.transform);
+    w.f64(m.x);
+    w.f64(m.y);
+    write_id(w, m.own_experience);
+    write_id(w, m.peer_experience);
+    w.f64(m.own_experience_t);
+    w.f64(m.peer_experience_t);
+}
+FleetMerge read_merge(Reader& r) {
+    FleetMerge m;
+    m.peer = r.u16();
+    m.via = r.u16();
+    m.frame = r.u64();
+    m.t = r.f64();
+    m.evidence = r.u32();
+    m.joins = r.u32();
+    m.overlap_agreeing = r.u32();
+    m.overlap_disagreeing = r.u32();
+    m.transform = read_transform(r);
+    m.x = r.f64();
+    m.y = r.f64();
+    m.own_experience = read_id(r);
+    m.peer_experience = read_id(r);
+    m.own_experience_t = r.f64();
+    m.peer_experience_t = r.f64();
+    return m;
+}
+constexpr std::size_t kMergeBytes = 2 + 2 + 8 + 8 + 4 * 4 + kTransformBytes + 8 + 8 + 2 * kIdBytes + 8 + 8;
+
+void write_event(Writer& w, const MergeDelta& e) {
+    write_id(w, e.id);
+    w.u16(e.merged);
+    write_transform(w, e.transform);
+    for (const GlobalId& id : {e.merger_template, e.merged_template, e.merger_experience, e.merged_experience})
+        write_id(w, id);
+}
+MergeDelta read_event(Reader& r) {
+    MergeDelta e;
+    e.id = read_id(r);
+    e.merged = r.u16();
+    e.transform = read_transform(r);
+    for (GlobalId* id : {&e.merger_template, &e.merged_template, &e.merger_experience, &e.merged_experience})
+        *id = read_id(r);
+    return e;
+}
+constexpr std::size_t kEventBytes = kIdBytes + 2 + kTransformBytes + 4 * kIdBytes;
+
+// Version 4: a flag, then the fleet state when there is one.
+void write_fleet(Writer& w, const FleetState* f) {
+    w.u8(f != nullptr ? 1 : 0);
+    if (f == nullptr) return;
+    w.u32(f->next_merge_seq);
+    w.u32(static_cast<std::uint32_t>(f->merged.size()));
+    for (const FleetState::MergedPeer& m : f->merged) {
+        w.u16(m.robot);
+        write_transform(w, m.to_own);
+    }
+    w.u32(static_cast<std::uint32_t>(f->twins.size()));
+    for (const FleetState::Twin& t : f->twins) {
+        write_id(w, t.theirs);
+        write_id(w, t.ours);
+    }
+    w.u32(static_cast<std::uint32_t>(f->merges.size()));
+    for (const FleetMerge& m : f->merges) write_merge(w, m);
+    w.u32(static_cast<std::uint32_t>(f->own_events.size()));
+    for (const MergeDelta& e : f->own_events) write_event(w, e);
+}
+
+// A count of entries of `bytes` each that the rest of the payload can hold.
+bool read_count(Reader& r, std::size_t bytes, std::uint32_t& n) {
+    n = r.u32();
+    return r.ok() && n <= r.remaining() / bytes;
+}
+
+bool read_fleet(Reader& r, FleetState& f, std::string& error) {
+    f = FleetState{};
+    if (r.u8() == 0) return r.ok();
+    auto overrun = [&] {
+        error = "corrupted map file: the fleet state's counts run past the file";
+        return false;
+    };
+    f.next_merge_seq = r.u32();
+    std::uint32_t n = 0;
+    if (!read_count(r, 2 + kTransformBytes, n)) return overrun();
+    f.merged.resize(n);
+    for (FleetState::MergedPeer& m : f.merged) {
+        m.robot = r.u16();
+        m.to_own = read_transform(r);
+    }
+    if (!read_count(r, 2 * kIdBytes, n)) return overrun();
+    f.twins.resize(n);
+    for (FleetState::Twin& t : f.twins) {
+        t.theirs = read_id(r);
+        t.ours = read_id(r);
+    }
+    if (!read_count(r, kMergeBytes, n)) return overrun();
+    f.merges.resize(n);
+    for (FleetMerge& m : f.merges) m = read_merge(r);
+    if (!read_count(r, kEventBytes, n)) return overrun();
+    f.own_events.resize(n);
+    for (MergeDelta& e : f.own_events) e = read_event(r);
+    return r.ok();
+}
+
 struct Header {
     std::uint16_t robot;
     int image_width, image_height, template_x_size, template_y_size, pc_dim_xy, pc_dim_th, vt_panoramic;
@@ -267,7 +407,7 @@ std::uint32_t crc32(const std::uint8_t* data, std::size_t size) {
     return c ^ 0xFFFFFFFFu;
 }
 
-std::vector<std::uint8_t> encode_map(const Robot& robot, int image_width, int image_height) {
+std::vector<std::uint8_t> encode_map(const Robot& robot, int image_width, int image_height, const FleetState* fleet) {
     const SharedMap& map = robot.map();
     const TemplateStore& store = map.templates();
     const ExperienceMap& em = map.experiences();
@@ -345,6 +485,7 @@ std::vector<std::uint8_t> encode_map(const Robot& robot, int image_width, int im
     w.u8(vo.primed() ? 1 : 0);
     write_floats(w, vo.trans_profile());
     write_floats(w, vo.rot_profile());
+    write_fleet(w, fleet);
 
     std::vector<std::uint8_t>& out = w.buffer();
     const std::uint64_t payload = out.size() - kHeaderSize;
@@ -412,7 +553,7 @@ bool lists_consistent(const std::vector<TemplateStore::Info>& infos, const std::
 }  // namespace
 
 bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int image_width, int image_height,
-                std::string& error) {
+                std::string& error, FleetState* fleet) {
     Reader r(nullptr, 0);
     std::uint32_t version = 0;
     if (!open_envelope(data, size, version, r, error)) return false;
@@ -549,6 +690,11 @@ bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int im
         error = "truncated map file";
         return false;
     }
+    FleetState fleet_state;
+    if (version >= 4 && !read_fleet(r, fleet_state, error)) {
+        if (error.empty()) error = "truncated map file: the fleet state";
+        return false;
+    }
     if (r.remaining() != 0) {
         error = "corrupted map file: " + std::to_string(r.remaining()) + " unexpected bytes at the end";
         return false;
@@ -584,6 +730,7 @@ bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int im
     std::copy(decay_frame.begin(), decay_frame.end(), robot.template_decay_frame().begin());
     robot.visual_odometry().restore(primed, trans, rot);
     robot.restore(s);
+    if (fleet != nullptr) *fleet = std::move(fleet_state);
     return true;
 }
 

@@ -680,44 +680,158 @@ TEST(MapFile, RefusesTruncatedCorruptedAndMismatchedFiles) {
     EXPECT_EQ(info.templates, 50u);
 }
 
-// A version-2 file (before the pending switch) made from a version-3 one:
-// the 48 bytes of the pending switch, written after the robot's sequence
-// numbers, removed, and the header and checksum redone.
-std::vector<std::uint8_t> as_version_2(const std::vector<std::uint8_t>& v3, const Robot& robot, int width) {
-    constexpr std::size_t kHeader = 24, kPending = 48;
-    const std::size_t tail = robot.pose_cells().cell_count() * 4 + robot.map().templates().size() * (4 + 8) + 1 +
-                             2 * (4 + static_cast<std::size_t>(width) * 4) + 4;
-    std::vector<std::uint8_t> v2(v3.begin(), v3.end() - static_cast<std::ptrdiff_t>(tail + kPending));
-    v2.insert(v2.end(), v3.end() - static_cast<std::ptrdiff_t>(tail), v3.end() - 4);
-    v2[8] = 2;
-    const std::uint64_t payload = v2.size() - kHeader;
-    for (int i = 0; i < 8; ++i) v2[16 + i] = static_cast<std::uint8_t>(payload >> (8 * i));
-    const std::uint32_t crc = crc32(v2.data(), v2.size());
-    for (int i = 0; i < 4; ++i) v2.push_back(static_cast<std::uint8_t>(crc >> (8 * i)));
-    return v2;
+// A file edited in place made sound again: its payload size and checksum redone.
+void reseal(std::vector<std::uint8_t>& file) {
+    constexpr std::size_t kHeader = 24, kCrc = 4;
+    file.resize(file.size() - kCrc);
+    const std::uint64_t payload = file.size() - kHeader;
+    for (int i = 0; i < 8; ++i) file[16 + static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(payload >> (8 * i));
+    const std::uint32_t crc = crc32(file.data(), file.size());
+    for (int i = 0; i < 4; ++i) file.push_back(static_cast<std::uint8_t>(crc >> (8 * i)));
 }
 
-TEST(MapFile, AVersion2FileStillLoadsWithNoSwitchWaiting) {
+// An older file made from a version-4 one: version 3 without the fleet state's
+// flag (its last byte before the checksum), version 2 also without the 48 bytes
+// of the pending switch, written after the robot's sequence numbers. `v4` has
+// no fleet state.
+std::vector<std::uint8_t> as_version(const std::vector<std::uint8_t>& v4, std::uint8_t version, const Robot& robot,
+                                     int width) {
+    constexpr std::size_t kPending = 48, kFleetFlag = 1, kCrc = 4;
+    const std::size_t tail = robot.pose_cells().cell_count() * 4 + robot.map().templates().size() * (4 + 8) + 1 +
+                             2 * (4 + static_cast<std::size_t>(width) * 4);
+    const auto end_of_tail = v4.end() - static_cast<std::ptrdiff_t>(kFleetFlag + kCrc);
+    const std::size_t cut = version == 2 ? kPending : 0;
+    std::vector<std::uint8_t> old(v4.begin(), end_of_tail - static_cast<std::ptrdiff_t>(tail + cut));
+    old.insert(old.end(), end_of_tail - static_cast<std::ptrdiff_t>(tail), end_of_tail);
+    old.insert(old.end(), v4.end() - static_cast<std::ptrdiff_t>(kCrc), v4.end());
+    old[8] = version;
+    reseal(old);
+    return old;
+}
+
+// An engine of the loop world's parameters driven through its first `frames` frames.
+std::unique_ptr<Engine> driven_engine(const LoopWorld& world, int frames) {
+    auto engine = std::make_unique<Engine>(LoopWorld::params(), 1, world.width, world.height);
+    const Odometry odo = world.odometry();
+    for (int i = 0; i < frames; ++i) engine->process(world.frame(i).view(), i * world.dt, &odo);
+    return engine;
+}
+
+TEST(MapFile, Version2And3FilesStillLoadWithNoSwitchWaitingAndNoFleetState) {
     LoopWorld world;
     const Params p = LoopWorld::params();
-    Engine source(p, 1, world.width, world.height);
-    const Odometry odo = world.odometry();
-    for (int i = 0; i < 60; ++i) source.process(world.frame(i).view(), i * world.dt, &odo);
+    const std::unique_ptr<Engine> driven = driven_engine(world, 60);
+    const Engine& source = *driven;
     ASSERT_EQ(source.robot().state().pending.target, kNone);
-    const std::vector<std::uint8_t> v3 = encode_map(source.robot(), world.width, world.height);
-    const std::vector<std::uint8_t> v2 = as_version_2(v3, source.robot(), world.width);
-    ASSERT_EQ(v2.size(), v3.size() - 48);
+    const std::vector<std::uint8_t> v4 = encode_map(source.robot(), world.width, world.height);
+    for (std::uint8_t version : {std::uint8_t{2}, std::uint8_t{3}}) {
+        const std::vector<std::uint8_t> old = as_version(v4, version, source.robot(), world.width);
+        ASSERT_EQ(old.size(), v4.size() - 1 - (version == 2 ? 48 : 0));
+        Engine target(p, 1, world.width, world.height);
+        std::string error;
+        FleetState fleet;
+        fleet.next_merge_seq = 7;
+        ASSERT_TRUE(decode_map(old.data(), old.size(), target.robot(), world.width, world.height, error, &fleet))
+            << "version " << int{version} << ": " << error;
+        EXPECT_EQ(fleet.next_merge_seq, 0u) << "no fleet state in an old file";
+        // Everything an older file holds came back: re-encoded, it is the
+        // version-4 file.
+        EXPECT_EQ(encode_map(target.robot(), world.width, world.height), v4) << "version " << int{version};
+    }
+    // Versions outside 2..4 are refused by name.
     Engine target(p, 1, world.width, world.height);
     std::string error;
-    ASSERT_TRUE(decode_map(v2.data(), v2.size(), target.robot(), world.width, world.height, error)) << error;
-    // Everything a version-2 file holds came back: re-encoded, it is the
-    // version-3 file.
-    EXPECT_EQ(encode_map(target.robot(), world.width, world.height), v3);
-    // Versions outside 2..3 are refused by name.
-    std::vector<std::uint8_t> v1 = v2;
-    v1[8] = 1;
-    EXPECT_FALSE(decode_map(v1.data(), v1.size(), target.robot(), world.width, world.height, error));
-    EXPECT_NE(error.find("unsupported map file version 1"), std::string::npos) << error;
+    for (std::uint8_t version : {std::uint8_t{1}, std::uint8_t{5}}) {
+        std::vector<std::uint8_t> other = v4;
+        other[8] = version;
+        EXPECT_FALSE(decode_map(other.data(), other.size(), target.robot(), world.width, world.height, error));
+        EXPECT_NE(error.find("unsupported map file version " + std::to_string(version)), std::string::npos) << error;
+    }
+}
+
+MergeTransform distinct_transform(int k) {
+    MergeTransform t;
+    t.dx = k;
+    t.dy = k + 1;
+    t.dth = k + 2;
+    t.rot = 0.1 * k;
+    t.tx = 1.5 * k;
+    t.ty = -2.5 * k;
+    t.dim_xy = 30;
+    t.dim_th = 36;
+    t.pivot_x = 3.25f * static_cast<float>(k);
+    t.pivot_y = 4.5f;
+    t.fine_x = 0.125f;
+    t.fine_y = -0.25f;
+    t.fine_th = 0.375f * static_cast<float>(k);
+    return t;
+}
+
+TEST(MapFile, TheFleetStateComesBackWhole) {
+    LoopWorld world;
+    const Params p = LoopWorld::params();
+    const std::unique_ptr<Engine> driven = driven_engine(world, 30);
+    const Engine& source = *driven;
+    FleetState fleet;
+    fleet.next_merge_seq = 3;
+    fleet.merged = {{0, distinct_transform(1)}, {4, distinct_transform(2)}};
+    fleet.twins = {{GlobalId{0, 5}, GlobalId{1, 2}}};
+    FleetMerge m;
+    m.peer = 4;
+    m.via = 0;
+    m.frame = 123;
+    m.t = 12.3;
+    m.evidence = 5;
+    m.joins = 7;
+    m.overlap_agreeing = 22;
+    m.overlap_disagreeing = 1;
+    m.transform = distinct_transform(3);
+    m.x = 1.25;
+    m.y = -3.5;
+    m.own_experience = GlobalId{1, 9};
+    m.peer_experience = GlobalId{4, 11};
+    m.own_experience_t = 0.9;
+    m.peer_experience_t = 1.1;
+    fleet.merges = {m, m};
+    fleet.merges[1].peer = 0;
+    MergeDelta e;
+    e.id = GlobalId{1, 2};
+    e.merged = 0;
+    e.transform = distinct_transform(4);
+    e.merger_template = GlobalId{1, 3};
+    e.merged_template = GlobalId{0, 4};
+    e.merger_experience = GlobalId{1, 5};
+    e.merged_experience = GlobalId{0, 6};
+    fleet.own_events = {e};
+    const std::vector<std::uint8_t> bytes = encode_map(source.robot(), world.width, world.height, &fleet);
+    ASSERT_EQ(bytes.size(), encode_map(source.robot(), world.width, world.height).size() + 4 + 4 + 2 * 66 + 4 + 12 +
+                                4 + 2 * 144 + 4 + 96);
+
+    Engine target(p, 1, world.width, world.height);
+    std::string error;
+    FleetState back;
+    ASSERT_TRUE(decode_map(bytes.data(), bytes.size(), target.robot(), world.width, world.height, error, &back)) << error;
+    // Every field: written again, the state gives the same bytes.
+    EXPECT_EQ(encode_map(target.robot(), world.width, world.height, &back), bytes);
+    EXPECT_EQ(back.merged.size(), 2u);
+    EXPECT_EQ(back.merged[1].robot, 4u);
+    EXPECT_EQ(back.merged[1].to_own.fine_th, 0.75f);
+    EXPECT_EQ(back.merges[1].peer, 0u);
+    EXPECT_EQ(back.own_events[0].merged_experience, (GlobalId{0, 6}));
+    // A reader that does not ask for it loads the map all the same.
+    Engine plain(p, 1, world.width, world.height);
+    EXPECT_TRUE(decode_map(bytes.data(), bytes.size(), plain.robot(), world.width, world.height, error)) << error;
+
+    // A count past the end of the file is refused by name, changing nothing.
+    std::vector<std::uint8_t> bad = encode_map(source.robot(), world.width, world.height, &back);
+    const std::size_t merged_count = bytes.size() - 4 - (4 + 2 * 66 + 4 + 12 + 4 + 2 * 144 + 4 + 96);
+    bad[merged_count] = 0xFF;
+    reseal(bad);
+    Engine untouched(p, 2, world.width, world.height);
+    const std::vector<std::uint8_t> before = encode_map(untouched.robot(), world.width, world.height);
+    EXPECT_FALSE(decode_map(bad.data(), bad.size(), untouched.robot(), world.width, world.height, error, &back));
+    EXPECT_NE(error.find("fleet state"), std::string::npos) << error;
+    EXPECT_EQ(encode_map(untouched.robot(), world.width, world.height), before);
 }
 
 TEST(Engine, TemplateArenaFullAssignsTheBestMatch) {

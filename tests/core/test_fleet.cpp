@@ -6,12 +6,14 @@
 #include <cmath>
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "loop_world.hpp"
 #include "ratslam/delta.hpp"
 #include "ratslam/engine.hpp"
 #include "ratslam/fleet.hpp"
+#include "ratslam/map_file.hpp"
 #include "ratslam/merge.hpp"
 
 namespace ratslam {
@@ -401,6 +403,127 @@ TEST(Fleet, AtRestTheMapSettlesThenIdleCostsNothingUntilAPeerSendsMore) {
     ASSERT_GT(em.link_count(), links);
     EXPECT_FALSE(f.a->settled());
     EXPECT_GT(f.a->idle(), 0u);
+}
+
+// A robot restarted from its map file (a daemon's snapshot) keeps its merges:
+// its fleet state comes back with the map, so a merged peer's deltas go
+// straight into its map again, as if it had never stopped; and it publishes
+// its merge event again, since the exchange does not keep it.
+TEST(Fleet, ARestartedRobotKeepsItsMergesAndTakesAPeersDeltasStraightIntoItsMap) {
+    Fleet f;
+    f.run(30);
+    ASSERT_TRUE(f.a->merged_with(1));
+    auto restart = [&](bool with_fleet_state) {
+        auto member = std::make_unique<FleetMember>(f.params, 0, f.world.width, f.world.height, f.fleet);
+        const FleetState state = f.a->saved_state();
+        const std::vector<std::uint8_t> file = encode_map(f.a->robot(), f.world.width, f.world.height, &state);
+        FleetState back;
+        std::string error;
+        EXPECT_TRUE(decode_map(file.data(), file.size(), member->robot(), f.world.width, f.world.height, error, &back))
+            << error;
+        if (with_fleet_state) {
+            EXPECT_TRUE(member->restore_state(back, error)) << error;
+        }
+        return member;
+    };
+    const std::unique_ptr<FleetMember> restarted = restart(true), forgetful = restart(false);
+    // All of it came back: saved again, the restarted robot's file is the same.
+    const FleetState saved = f.a->saved_state(), again = restarted->saved_state();
+    EXPECT_EQ(encode_map(restarted->robot(), f.world.width, f.world.height, &again),
+              encode_map(f.a->robot(), f.world.width, f.world.height, &saved));
+    EXPECT_TRUE(restarted->merged_with(1));
+    EXPECT_FALSE(forgetful->merged_with(1));
+    ASSERT_EQ(restarted->merges().size(), 1u);
+    EXPECT_EQ(restarted->merges()[0].peer_experience, f.a->merges()[0].peer_experience);
+    std::vector<Delta> out;
+    restarted->publish(out);
+    std::size_t events = 0;
+    for (const Delta& d : out)
+        if (d.kind == DeltaKind::Merge) {
+            ++events;
+            EXPECT_EQ(d.merge.id, (GlobalId{0, 0}));
+            EXPECT_EQ(d.merge.merged, 1u);
+        }
+    EXPECT_EQ(events, 1u);
+
+    // Both drive on; the three A's see the same frames and take the same deltas.
+    // B comes round onto A's first places: its links onto them are new.
+    const std::uint64_t applied_before = f.a->counters().applied;
+    std::size_t b_deltas = 0;
+    for (int i = 30; i < 45; ++i) {
+        const Odometry odo = f.world.odometry();
+        for (FleetMember* a : {f.a.get(), restarted.get(), forgetful.get()})
+            a->process(f.world.frame(i).view(), i * f.world.dt, &odo);
+        Fleet::exchange(*f.a, *f.b);
+        f.b->process(f.world.frame(Fleet::kBStart + i).view(), i * f.world.dt, &odo);
+        std::vector<Delta> from_b;
+        f.b->publish(from_b);
+        b_deltas += from_b.size();
+        for (FleetMember* a : {f.a.get(), restarted.get(), forgetful.get()})
+            for (const Delta& d : from_b) a->receive(d);
+    }
+    ASSERT_GT(f.a->counters().applied, applied_before) << b_deltas << " deltas from B, none new to A";
+    EXPECT_EQ(restarted->counters().applied, f.a->counters().applied - applied_before);
+    EXPECT_EQ(structure_digest(restarted->map()), structure_digest(f.a->map()));
+    const ExperienceMap& ea = f.a->map().experiences();
+    const ExperienceMap& er = restarted->map().experiences();
+    ASSERT_EQ(er.size(), ea.size());
+    for (std::uint32_t e = 0; e < ea.size(); ++e) {
+        EXPECT_EQ(er.experience(e).x, ea.experience(e).x) << e;
+        EXPECT_EQ(er.experience(e).y, ea.experience(e).y) << e;
+    }
+    // Without its fleet state the robot takes B for a stranger: what B sent
+    // since waits for B's older items in a replica, and B must be merged again.
+    EXPECT_FALSE(forgetful->merged_with(1));
+    EXPECT_NE(structure_digest(forgetful->map()), structure_digest(f.a->map()));
+    EXPECT_EQ(forgetful->counters().applied, 0u);
+    EXPECT_GT(forgetful->counters().pending, 0u);
+}
+
+TEST(Fleet, AFleetStateThatDoesNotFitTheRobotIsRefusedByNameChangingNothing) {
+    Fleet f;
+    f.run(45);
+    ASSERT_TRUE(f.a->merged_with(1));
+    const FleetState good = f.a->saved_state();
+    ASSERT_EQ(good.merged.size(), 1u);
+    auto fresh = [&] {
+        auto member = std::make_unique<FleetMember>(f.params, 0, f.world.width, f.world.height, f.fleet);
+        const std::vector<std::uint8_t> file = encode_map(f.a->robot(), f.world.width, f.world.height);
+        std::string error;
+        EXPECT_TRUE(decode_map(file.data(), file.size(), member->robot(), f.world.width, f.world.height, error));
+        return member;
+    };
+    struct Case {
+        const char* expect;
+        FleetState state;
+    };
+    std::vector<Case> cases;
+    cases.push_back({"is this robot", good});
+    cases.back().state.merged[0].robot = 0;
+    cases.push_back({"listed twice", good});
+    cases.back().state.merged.push_back(good.merged[0]);
+    cases.push_back({"pc_dim_xy", good});
+    cases.back().state.merged[0].to_own.dim_xy = 21;
+    cases.push_back({"more than max_peers", good});
+    for (std::uint16_t r = 2; r < 2 + f.fleet.max_peers; ++r) cases.back().state.merged.push_back({r, good.merged[0].to_own});
+    cases.push_back({"not in the map", good});
+    cases.back().state.twins.push_back({GlobalId{1, 0}, GlobalId{7, 7}});
+    cases.push_back({"not this robot's", good});
+    cases.back().state.own_events[0].id.robot = 1;
+    cases.push_back({"past next_merge_seq", good});
+    cases.back().state.next_merge_seq = 0;
+    for (const Case& c : cases) {
+        const std::unique_ptr<FleetMember> member = fresh();
+        std::string error;
+        EXPECT_FALSE(member->restore_state(c.state, error)) << c.expect;
+        EXPECT_NE(error.find(c.expect), std::string::npos) << error;
+        EXPECT_FALSE(member->merged_with(1)) << c.expect;
+        EXPECT_TRUE(member->merges().empty()) << c.expect;
+    }
+    // A member that has heard peers already takes no state.
+    std::string error;
+    EXPECT_FALSE(f.a->restore_state(good, error));
+    EXPECT_NE(error.find("heard peers already"), std::string::npos) << error;
 }
 
 TEST(Fleet, ASingleMatchNeverMerges) {

@@ -245,6 +245,65 @@ TEST(Daemon, CorruptSnapshotIsSetAsideAndThePreviousOneUsed) {
     EXPECT_EQ(read_text(state / names[0]), good_final);
 }
 
+// The newest snapshot of `state` made again with `fleet` as its fleet state.
+void give_fleet_state(const fs::path& config, const fs::path& state, const FleetState& fleet) {
+    const std::string name = list_snapshots(state.string()).front();
+    DaemonConfig c;
+    std::string error;
+    ASSERT_TRUE(load_daemon_config(config.string(), c, error)) << error;
+    const std::string bytes = read_text(state / name);
+    const auto* data = reinterpret_cast<const std::uint8_t*>(bytes.data());
+    MapInfo info;
+    ASSERT_TRUE(read_map_info(data, bytes.size(), info, error)) << error;
+    Engine engine(c.engine.params, c.robot_id, info.image_width, info.image_height);
+    ASSERT_TRUE(decode_map(data, bytes.size(), engine.robot(), info.image_width, info.image_height, error)) << error;
+    const std::vector<std::uint8_t> with = encode_map(engine.robot(), info.image_width, info.image_height, &fleet);
+    write_text(state / name, std::string(with.begin(), with.end()));
+}
+
+// A fleet robot's snapshot says which peers it merged: restarted, the daemon
+// keeps them merged and saves them again; a state that does not fit the robot
+// stops the start, naming the snapshot.
+TEST(Daemon, ARestartKeepsTheFleetStateOfItsSnapshot) {
+    TempDir dir;
+    const fs::path config = dir / "c.toml", state = dir / "state";
+    write_text(config, daemon_test::sim_config(state, 0, 0.2));
+    ASSERT_EQ(daemon_test::run_daemon(config, dir / "first.txt"), 0) << read_text(dir / "first.txt");
+    DaemonConfig c;
+    std::string error;
+    ASSERT_TRUE(load_daemon_config(config.string(), c, error)) << error;
+    FleetState fleet;
+    fleet.merged.push_back({5, identity_transform(c.engine.params.pc.pc_dim_xy, c.engine.params.pc.pc_dim_th)});
+    fleet.merged[0].to_own.tx = 1.5;
+    give_fleet_state(config, state, fleet);
+    const std::string name = list_snapshots(state.string()).front();
+
+    ASSERT_EQ(daemon_test::run_daemon(config, dir / "second.txt"), 0) << read_text(dir / "second.txt");
+    const std::string err = read_text(dir / "second.txt");
+    EXPECT_NE(err.find("<6>ratslamd: restored " + name + ": "), std::string::npos) << err;
+    EXPECT_NE(err.find("experiences, 1 peer(s) merged"), std::string::npos) << err;
+    // Its last snapshot carries the state on.
+    const std::string bytes = read_text(state / list_snapshots(state.string()).front());
+    const auto* data = reinterpret_cast<const std::uint8_t*>(bytes.data());
+    MapInfo info;
+    ASSERT_TRUE(read_map_info(data, bytes.size(), info, error)) << error;
+    Engine engine(c.engine.params, c.robot_id, info.image_width, info.image_height);
+    FleetState back;
+    ASSERT_TRUE(decode_map(data, bytes.size(), engine.robot(), info.image_width, info.image_height, error, &back))
+        << error;
+    ASSERT_EQ(back.merged.size(), 1u);
+    EXPECT_EQ(back.merged[0].robot, 5u);
+    EXPECT_EQ(back.merged[0].to_own.tx, 1.5);
+
+    fleet.merged[0].robot = static_cast<std::uint16_t>(c.robot_id);
+    give_fleet_state(config, state, fleet);
+    const std::string misfit = list_snapshots(state.string()).front();
+    EXPECT_NE(daemon_test::run_daemon(config, dir / "third.txt"), 0);
+    const std::string third = read_text(dir / "third.txt");
+    EXPECT_NE(third.find(misfit), std::string::npos) << third;
+    EXPECT_NE(third.find("is this robot"), std::string::npos) << third;
+}
+
 // Arenas far too small for the recording: the daemon maps on to the end
 // (docs/configuration.md, "When an arena is full"), warns once per arena,
 // counts the refusals in its status and the map, and exits 0.

@@ -44,9 +44,9 @@ void run_frames(Engine& engine, int frames) {
     }
 }
 
-std::string snapshot_of(Engine& engine, const TempDir& dir, int keep = 3) {
+std::string snapshot_of(Engine& engine, const TempDir& dir, int keep = 3, const FleetState& fleet = {}) {
     std::string name, error;
-    EXPECT_TRUE(write_snapshot(dir.path().string(), engine.robot(), kW, kH, keep, name, error)) << error;
+    EXPECT_TRUE(write_snapshot(dir.path().string(), engine.robot(), fleet, kW, kH, keep, name, error)) << error;
     return name;
 }
 
@@ -97,12 +97,44 @@ TEST(Snapshots, NewestIsRestoredExactly) {
 
     Engine restored(small_params(), 0, kW, kH);
     Loaded loaded;
+    FleetState fleet;
     std::string error;
-    ASSERT_EQ(load_newest(dir.path().string(), restored.robot(), kW, kH, loaded, error), LoadResult::kLoaded) << error;
+    ASSERT_EQ(load_newest(dir.path().string(), restored.robot(), kW, kH, loaded, fleet, error), LoadResult::kLoaded) << error;
     EXPECT_EQ(loaded.name, name);
     EXPECT_EQ(loaded.frames, 8u);
     EXPECT_TRUE(loaded.set_aside.empty());
     EXPECT_EQ(encode_map(restored.robot(), kW, kH), encode_map(engine.robot(), kW, kH));
+    EXPECT_TRUE(fleet.merged.empty());
+}
+
+// A fleet robot's snapshot holds which peers it merged, and how.
+TEST(Snapshots, AFleetRobotsStateComesBackWithItsMap) {
+    TempDir dir;
+    Engine engine(small_params(), 0, kW, kH);
+    run_frames(engine, 4);
+    FleetState state;
+    state.next_merge_seq = 1;
+    MergeTransform t = identity_transform(30, 36);
+    t.tx = 2.5;
+    t.rot = 0.3;
+    state.merged.push_back({3, t});
+    MergeDelta event;
+    event.id = GlobalId{0, 0};
+    event.merged = 3;
+    event.transform = t;
+    state.own_events.push_back(event);
+    snapshot_of(engine, dir, 3, state);
+
+    Engine restored(small_params(), 0, kW, kH);
+    Loaded loaded;
+    FleetState fleet;
+    std::string error;
+    ASSERT_EQ(load_newest(dir.path().string(), restored.robot(), kW, kH, loaded, fleet, error), LoadResult::kLoaded)
+        << error;
+    EXPECT_EQ(encode_map(restored.robot(), kW, kH, &fleet), encode_map(engine.robot(), kW, kH, &state));
+    ASSERT_EQ(fleet.merged.size(), 1u);
+    EXPECT_EQ(fleet.merged[0].robot, 3u);
+    EXPECT_EQ(fleet.merged[0].to_own.tx, 2.5);
 }
 
 void flip_a_byte(const fs::path& file) {
@@ -125,8 +157,9 @@ TEST(Snapshots, CorruptNewestIsSetAsideAndThePreviousOneLoaded) {
 
     Engine restored(small_params(), 0, kW, kH);
     Loaded loaded;
+    FleetState fleet;
     std::string error;
-    ASSERT_EQ(load_newest(dir.path().string(), restored.robot(), kW, kH, loaded, error), LoadResult::kLoaded) << error;
+    ASSERT_EQ(load_newest(dir.path().string(), restored.robot(), kW, kH, loaded, fleet, error), LoadResult::kLoaded) << error;
     EXPECT_EQ(loaded.name, older);
     EXPECT_EQ(loaded.frames, 5u);
     EXPECT_EQ(loaded.set_aside.size(), 2u);
@@ -134,7 +167,7 @@ TEST(Snapshots, CorruptNewestIsSetAsideAndThePreviousOneLoaded) {
     EXPECT_FALSE(fs::exists(dir / newer));
     EXPECT_EQ(read_text(dir / (newer + ".corrupt")), damaged);
     EXPECT_TRUE(fs::exists(dir / "map-000099.rsm.corrupt"));
-    const auto restored_bytes = encode_map(restored.robot(), kW, kH);
+    const auto restored_bytes = encode_map(restored.robot(), kW, kH, &fleet);
     EXPECT_EQ(std::string(restored_bytes.begin(), restored_bytes.end()), older_bytes);
 }
 
@@ -143,8 +176,9 @@ TEST(Snapshots, EveryOneCorruptMeansANewMap) {
     write_text(dir / "map-000005.rsm", "RATSLAM\x1a garbage");
     Engine restored(small_params(), 0, kW, kH);
     Loaded loaded;
+    FleetState fleet;
     std::string error;
-    EXPECT_EQ(load_newest(dir.path().string(), restored.robot(), kW, kH, loaded, error), LoadResult::kNone);
+    EXPECT_EQ(load_newest(dir.path().string(), restored.robot(), kW, kH, loaded, fleet, error), LoadResult::kNone);
     EXPECT_TRUE(fs::exists(dir / "map-000005.rsm.corrupt"));
     EXPECT_EQ(restored.robot().counters().frames, 0u);
 }
@@ -158,8 +192,9 @@ TEST(Snapshots, SoundSnapshotThatDoesNotFitFailsAndIsLeftAlone) {
     const std::string name = snapshot_of(engine, dir);
     Engine other(small_params(31), 0, kW, kH);
     Loaded loaded;
+    FleetState fleet;
     std::string error;
-    EXPECT_EQ(load_newest(dir.path().string(), other.robot(), kW, kH, loaded, error), LoadResult::kFailed);
+    EXPECT_EQ(load_newest(dir.path().string(), other.robot(), kW, kH, loaded, fleet, error), LoadResult::kFailed);
     EXPECT_NE(error.find(name), std::string::npos) << error;
     EXPECT_TRUE(fs::exists(dir / name));
     EXPECT_FALSE(fs::exists(dir / (name + ".corrupt")));

@@ -21,6 +21,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "ratslam/delta.hpp"
@@ -75,6 +76,27 @@ struct FleetMerge {
     double own_experience_t = 0.0, peer_experience_t = 0.0;
 };
 
+// What a fleet robot keeps across a restart besides its map (saved in its map
+// file, format 4): which peers it merged and through which transform, the
+// peers' templates a merge mapped onto its own, its merge records, and the
+// merge events it made (published again after a restart, since the exchange
+// does not keep them). A peer not merged yet is not in it: its deltas come
+// again and it merges again.
+struct FleetState {
+    struct MergedPeer {
+        std::uint16_t robot = 0;
+        MergeTransform to_own;  // peer frames -> own frames
+    };
+    struct Twin {
+        GlobalId theirs, ours;
+    };
+    std::vector<MergedPeer> merged;
+    std::vector<Twin> twins;
+    std::vector<FleetMerge> merges;
+    std::vector<MergeDelta> own_events;
+    std::uint32_t next_merge_seq = 0;
+};
+
 struct FleetCounters {
     std::uint64_t applied = 0, duplicates = 0, pending = 0, full = 0, invalid = 0;
     std::uint64_t pending_dropped = 0;  // the pending queue was full
@@ -125,6 +147,17 @@ public:
     const SharedMap& map() const { return engine_.map(); }
     bool merged_with(std::uint16_t peer) const;
     const std::vector<FleetMerge>& merges() const { return merges_; }
+
+    // The state to save with the map (FleetState), and to take back after a
+    // restart once the map is restored (decode_map): merged peers' deltas then
+    // go straight into the map again, and this robot's merge events are
+    // published again. False, with `error` naming what, when the state does
+    // not fit this robot (a peer that is this robot, more peers than
+    // max_peers, transforms of other pose-cell dimensions, twins the map does
+    // not hold, events not this robot's); nothing is changed then. Call it on
+    // a member that has heard no peer yet. Allocates; off the per-frame path.
+    FleetState saved_state() const;
+    bool restore_state(const FleetState& state, std::string& error);
     const FleetCounters& counters() const { return counters_; }
     std::uint32_t rejected_matches() const;  // matches that broke a run of evidence
 
@@ -164,10 +197,9 @@ private:
     std::vector<Delta> pending_;             // link and experience deltas waiting (reserved)
     std::vector<MergeDelta> pending_events_; // merge events neither of whose robots we hold yet
     std::vector<FleetMerge> merges_;
-    struct Twin {
-        GlobalId theirs, ours;
-    };
+    using Twin = FleetState::Twin;
     std::vector<Twin> twins_;  // peers' templates a merge mapped onto ours
+    std::vector<MergeDelta> own_events_;          // every merge event this robot made
     std::vector<MergeDelta> unpublished_merges_;
     std::size_t retry_cursor_ = 0;
     DeltaCursor cursor_;

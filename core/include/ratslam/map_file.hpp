@@ -15,13 +15,15 @@
 #include <vector>
 
 #include "ratslam/engine.hpp"
+#include "ratslam/fleet.hpp"
 
 namespace ratslam {
 
 // The version written. Version 3 added the robot's pending switch
-// (exp_settle_frames); version 2 files, which have none, still load, so a
-// robot's saved map survives the upgrade.
-inline constexpr std::uint32_t kMapFormatVersion = 3;
+// (exp_settle_frames), version 4 the fleet state (FleetState: which peers a
+// fleet robot merged, and how); version 2 and 3 files, which have neither,
+// still load, so a robot's saved map survives the upgrade.
+inline constexpr std::uint32_t kMapFormatVersion = 4;
 inline constexpr std::uint32_t kOldestMapFormatVersion = 2;
 
 // What a map file says about itself, readable without a Robot.
@@ -36,7 +38,9 @@ struct MapInfo {
     std::uint64_t frames = 0;
 };
 
-std::vector<std::uint8_t> encode_map(const Robot& robot, int image_width, int image_height);
+// `fleet`: the robot's fleet state (FleetMember::saved_state), or none.
+std::vector<std::uint8_t> encode_map(const Robot& robot, int image_width, int image_height,
+                                     const FleetState* fleet = nullptr);
 
 // Checks the envelope (magic, version, size, checksum) and reads the header.
 bool read_map_info(const std::uint8_t* data, std::size_t size, MapInfo& info, std::string& error);
@@ -44,9 +48,10 @@ bool read_map_info(const std::uint8_t* data, std::size_t size, MapInfo& info, st
 // Replaces the robot's state and its shared map with the file's. The robot
 // must have been built with the same structural parameters and image size,
 // and capacities at least the file's counts; otherwise nothing is changed
-// and the error says which.
+// and the error says which. With `fleet`, the file's fleet state goes there
+// (empty when the file has none); FleetMember::restore_state takes it.
 bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int image_width, int image_height,
-                std::string& error);
+                std::string& error, FleetState* fleet = nullptr);
 
 std::uint32_t crc32(const std::uint8_t* data, std::size_t size);
 
