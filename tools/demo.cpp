@@ -132,6 +132,27 @@ int plot_sheet(const std::filesystem::path& png, const std::string& scenario, co
     return call(plot_main, args);
 }
 
+// The same merge in the robots' pose cells, as the thesis's figures 21 and 22 show
+// it: each experience where it was made in its robot's pose cells. The sequential
+// merge moves B's by f into A's cells; in the fleet each robot keeps its own pose
+// cells and holds its peer's moved into them.
+int plot_pose_cell_sheet(const std::filesystem::path& png, const std::string& scenario, const SheetMaps& m,
+                         const ReplaySummary& session, const std::string& fleet_b) {
+    std::vector<std::string> args = {"plot", m.a, "--caption", "(a) robot A's pose cells"};
+    if (session.merged) {
+        const auto frame = static_cast<unsigned long long>(session.merge.frame);
+        args.insert(args.end(), {m.seq + "/merge-own.rsm", "--caption",
+                                 fmt("(b) robot B's own, when it merged (frame %llu)", frame), m.seq + "/merge-shared.rsm",
+                                 "--caption", "(c) merged: B's moved by f into A's", "--mark",
+                                 experience_name(session.merge.peer_experience)});
+    }
+    args.insert(args.end(), {m.fleet_a, "--caption", "(d) fleet: robot A's, B's moved into them", fleet_b, "--caption",
+                             "(e) fleet: robot B's own, A's moved into them", m.single, "--caption",
+                             "(f) one robot, whole route", "--pose-cells", "--columns", "3", "-o", png.string(),
+                             "--title", "Brain-to-brain mapping: " + scenario + ", the experiences in the pose cells"});
+    return call(plot_main, args);
+}
+
 int plot(const std::string& result, const std::string& png, const std::string& title,
          const std::string& truth = {}) {
     std::vector<std::string> args = {"plot", result, "-o", png, "--title", title};
@@ -221,6 +242,10 @@ int brain_to_brain(const std::filesystem::path& root, const std::string& scenari
         return rc;
     const SheetMaps sheet{map_a, seq, off, fleet_a, map_single, e_a, e_seq, e_off, e_fleet, e_single};
     if (int rc = plot_sheet(root / "brain-to-brain.png", scenario, sheet, session, fleet); rc != 0) return rc;
+    if (int rc = plot_pose_cell_sheet(root / "pose-cells.png", scenario, sheet, session,
+                                      (root / "fleet" / "B").string());
+        rc != 0)
+        return rc;
     step("done: " + root.string());
     return 0;
 }

@@ -58,8 +58,11 @@ bool load_map_file(const std::string& path, MapFileData& file, std::string& erro
     eval::MapData& out = file.map;
     for (std::uint32_t i = 0; i < em.size(); ++i) {
         const Experience& e = em.experience(i);
-        out.experiences.push_back(eval::Experience{i, e.id.robot, e.id.seq, e.t_created, e.x, e.y, e.th, e.template_index});
+        out.experiences.push_back(eval::Experience{i, e.id.robot, e.id.seq, e.t_created, e.x, e.y, e.th, e.template_index,
+                                                   e.pc.x, e.pc.y, e.pc.th});
     }
+    out.pc_dim_xy = params.pc.pc_dim_xy;
+    out.pc_dim_th = params.pc.pc_dim_th;
     for (std::uint32_t i = 0; i < em.link_count(); ++i) {
         const Link& l = em.link(i);
         out.links.push_back(eval::Link{l.from, l.to, l.d, l.heading, l.facing, l.dt});

@@ -47,7 +47,7 @@ constexpr const char* kEvalUsage =
 
 constexpr const char* kPlotUsage =
     "usage: ratslam plot RESULT [--caption TEXT] [--mark X,Y|R:S]... [RESULT ...] -o map.png|map.svg\n"
-    "                    [--truth DATASET] [--title TEXT] [--side-by-side] [--columns N]\n"
+    "                    [--truth DATASET] [--title TEXT] [--side-by-side] [--columns N] [--pose-cells]\n"
     "                    [--width PX] [--height PX]\n"
     "  RESULT   replay output directory (experiences.csv, links.csv, trajectory.tum) or map file;\n"
     "           several RESULTs make a sheet of panels, row by row (a merge step by step)\n"
@@ -56,6 +56,8 @@ constexpr const char* kPlotUsage =
     "  --mark X,Y|R:S    a place to point out in the RESULT before it: a point (map frame,\n"
     "                    metres) or robot R's experience S (as `summary.json` names a merge's)\n"
     "  --columns N       panels per row of a sheet (default up to 3)\n"
+    "  --pose-cells      each experience where it was made in its robot's pose cells, (x, y)\n"
+    "                    in cells, instead of in the map (map files, or a directory's map.rsm)\n"
     "  --truth DATASET   draw the ground truth (DATASET/groundtruth.csv, or a CSV file),\n"
     "                    overlaid after SE(2) alignment, or beside the map with --side-by-side\n"
     "  --title TEXT      title above the plot\n"
@@ -282,22 +284,38 @@ std::vector<Point2> place_marks(const std::vector<PlotMark>& marks, const MapDat
   return places;
 }
 
-/// A replay output directory, or a map file when a reader for them is given.
-MapData load_plot_input(const std::string& result, MapFileReader read_map_file) {
+/// A replay output directory, or a map file when a reader for them is given. In pose
+/// cells, a replay directory is read from its map file.
+MapData load_plot_input(std::string result, MapFileReader read_map_file, bool pose_cells) {
   std::error_code ec;
+  if (pose_cells && read_map_file && fs::is_regular_file(fs::path(result) / "map.rsm", ec)) {
+    result = (fs::path(result) / "map.rsm").string();
+  }
   if (read_map_file && fs::is_regular_file(result, ec)) {
     MapData map;
     std::int64_t robot = 0;
     long long templates = 0;
     std::string error;
     if (!read_map_file(result, map, robot, templates, error)) throw InputError(error);
-    return map;
+    return pose_cells ? pose_cell_view(map) : map;
   }
   if (!fs::is_directory(result, ec)) {
     throw InputError(result + (read_map_file ? ": neither a directory nor a map file"
                                              : ": not a directory (expected a replay output directory)"));
   }
+  if (pose_cells) throw InputError(result + ": no map file (map.rsm) to take the pose cells from");
   return load_map_data(result);
+}
+
+/// The scene of one RESULT: in pose cells, the whole of the cells' (x, y) plane is shown.
+PlotScene input_scene(const MapData& map, const std::optional<std::vector<Pose2>>& truth, const PlotOptions& opt,
+                      bool pose_cells) {
+  PlotScene scene = make_scene(map, truth, opt);
+  if (pose_cells) {
+    const auto size = static_cast<double>(map.pc_dim_xy);
+    scene.extent = {{0.0, 0.0}, {size, size}};
+  }
+  return scene;
 }
 
 }  // namespace
@@ -307,7 +325,7 @@ int plot_main_reading_map_files(int argc, char** argv, MapFileReader read_map_fi
   std::vector<PlotInput> inputs;
   PlotOptions opt;
   int columns = 0;
-  bool size_given = false;
+  bool size_given = false, pose_cells = false;
   try {
     Args a(argc, argv);
     while (!a.done()) {
@@ -334,6 +352,10 @@ int plot_main_reading_map_files(int argc, char** argv, MapFileReader read_map_fi
       } else if (s == "--side-by-side") {
         a.no_value(s);
         opt.truth_layout = TruthLayout::SideBySide;
+      } else if (s == "--pose-cells") {
+        a.no_value(s);
+        pose_cells = true;
+        opt.unit = "cells";
       } else if (s == "--width") {
         opt.width = parse_int_arg(s, a.value(s));
         size_given = true;
@@ -356,6 +378,7 @@ int plot_main_reading_map_files(int argc, char** argv, MapFileReader read_map_fi
     if (opt.width < 200 || opt.height < 150 || opt.width > 20000 || opt.height > 20000) {
       throw UsageError{"--width/--height: must be 200..20000 x 150..20000 pixels"};
     }
+    if (pose_cells && truth) throw UsageError{"--truth is in metres: it cannot be drawn in pose cells"};
     if (inputs.size() > 1 && truth) {
       throw UsageError{"--truth draws one robot's ground truth: it takes one RESULT, not a sheet of " +
                        std::to_string(inputs.size())};
@@ -367,7 +390,7 @@ int plot_main_reading_map_files(int argc, char** argv, MapFileReader read_map_fi
   try {
     std::error_code ec;
     if (inputs.size() == 1) {
-      const MapData map = load_plot_input(inputs[0].result, read_map_file);
+      const MapData map = load_plot_input(inputs[0].result, read_map_file, pose_cells);
       std::optional<std::vector<Pose2>> gt;
       if (truth) {
         const fs::path tp = fs::is_directory(*truth, ec) ? fs::path(*truth) / "groundtruth.csv"
@@ -375,7 +398,7 @@ int plot_main_reading_map_files(int argc, char** argv, MapFileReader read_map_fi
         gt = read_groundtruth(tp);
       }
       if (opt.title.empty()) opt.title = inputs[0].caption;
-      PlotScene scene = make_scene(map, gt, opt);
+      PlotScene scene = input_scene(map, gt, opt, pose_cells);
       scene.marks = place_marks(inputs[0].marks, map, inputs[0].result);
       plot_to_file(scene, opt, *out);
       std::cout << "wrote " << *out << " (" << map.experiences.size() << " experiences, "
@@ -385,7 +408,7 @@ int plot_main_reading_map_files(int argc, char** argv, MapFileReader read_map_fi
     std::vector<SheetPanel> panels;
     for (const PlotInput& in : inputs) {
       SheetPanel p;
-      p.scene = make_scene(load_plot_input(in.result, read_map_file), std::nullopt, opt);
+      p.scene = input_scene(load_plot_input(in.result, read_map_file, pose_cells), std::nullopt, opt, pose_cells);
       p.scene.marks = place_marks(in.marks, p.scene.map, in.result);
       p.caption = in.caption;
       panels.push_back(std::move(p));
@@ -393,6 +416,7 @@ int plot_main_reading_map_files(int argc, char** argv, MapFileReader read_map_fi
     SheetOptions so;
     so.title = opt.title;
     so.columns = columns;
+    so.unit = opt.unit;
     if (size_given) {
       so.width = opt.width;
       so.height = opt.height;

@@ -334,7 +334,7 @@ std::string tick_label(double v, double step) {
   return buf;
 }
 
-void draw_axes(Canvas& c, const PanelLayout& p) {
+void draw_axes(Canvas& c, const PanelLayout& p, const std::string& unit) {
   c.begin_group("axes");
   c.rect(p.left, p.top, p.width, p.height, kBlack, 1.0);
   const double font = 11.0;
@@ -354,8 +354,9 @@ void draw_axes(Canvas& c, const PanelLayout& p) {
     c.text(p.left - 8.0, y + font / 2.0, tick_label(v, sy), font, Anchor::End, kBlack);
   }
   c.segments(ticks, kBlack, 1.0);
-  c.text(p.left + p.width / 2.0, p.top + p.height + 42.0, "x (m)", 12.0, Anchor::Middle, kBlack);
-  c.text(p.left - 8.0, p.top - 6.0, "y (m)", 12.0, Anchor::End, kBlack);
+  c.text(p.left + p.width / 2.0, p.top + p.height + 42.0, "x (" + unit + ")", 12.0, Anchor::Middle, kBlack);
+  // Left-aligned in the margin, so that a longer unit ("cells") still fits.
+  c.text(std::max(4.0, p.left - 60.0), p.top - 6.0, "y (" + unit + ")", 12.0, Anchor::Start, kBlack);
   c.end_group();
 }
 
@@ -500,8 +501,8 @@ void draw(Canvas& c, const PlotScene& scene, const PlotOptions& options) {
   const MapData& m = scene.map;
   const RobotColours robot_colour(m);
 
-  draw_axes(c, P);
-  if (L.truth_panel) draw_axes(c, *L.truth_panel);
+  draw_axes(c, P, options.unit);
+  if (L.truth_panel) draw_axes(c, *L.truth_panel, "m");
 
   // Ground truth under the map (overlay), or in its own panel.
   if (scene.has_truth && !scene.truth.empty()) {
@@ -582,6 +583,7 @@ void draw_sheet(Canvas& c, const std::vector<SheetPanel>& panels, const SheetGri
     po.width = g.panel_width;
     po.height = g.panel_height;
     po.title = panels[i].caption;
+    po.unit = options.unit;
     c.begin_group("panel");
     draw(panel, panels[i].scene, po);
     c.end_group();
@@ -605,6 +607,31 @@ void write_picture(const fs::path& out, Png png, Svg svg) {
 }
 
 }  // namespace
+
+MapData pose_cell_view(const MapData& map) {
+  if (map.pc_dim_xy <= 0) {
+    throw InputError("the map has no pose-cell positions (plot a map file, map.rsm, for them)");
+  }
+  MapData cells;
+  cells.pc_dim_xy = map.pc_dim_xy;
+  cells.pc_dim_th = map.pc_dim_th;
+  cells.experiences = map.experiences;
+  for (auto& e : cells.experiences) {
+    e.x = e.pc_x;
+    e.y = e.pc_y;
+    e.th = e.pc_th;
+  }
+  // A link across the torus's seam would be drawn right across the picture.
+  const double half = 0.5 * map.pc_dim_xy;
+  const auto n = static_cast<std::int64_t>(map.experiences.size());
+  for (const auto& l : map.links) {
+    if (l.from < 0 || l.to < 0 || l.from >= n || l.to >= n) continue;
+    const auto& a = cells.experiences[static_cast<std::size_t>(l.from)];
+    const auto& b = cells.experiences[static_cast<std::size_t>(l.to)];
+    if (std::fabs(a.x - b.x) < half && std::fabs(a.y - b.y) < half) cells.links.push_back(l);
+  }
+  return cells;
+}
 
 double PanelLayout::px(double x) const { return left + (x - x_min) * pixels_per_metre; }
 double PanelLayout::py(double y) const { return top + height - (y - y_min) * pixels_per_metre; }
@@ -671,6 +698,7 @@ PlotLayout compute_layout(const PlotScene& scene, const PlotOptions& options) {
     L.map = PanelLayout{kMarginLeft, top, L.width - kMarginLeft - kMarginRight, h};
     Bounds b = map_bounds(scene.map);
     for (const auto& m : scene.marks) b.add(m.x, m.y);
+    for (const auto& m : scene.extent) b.add(m.x, m.y);
     if (scene.has_truth) {
       for (const auto& p : scene.truth) b.add(p.x, p.y);
     }

@@ -238,6 +238,37 @@ TEST(EvalPlot, ASheetLaysItsPanelsOutRowByRowEachAPlotOfItsOwn) {
   EXPECT_THROW(sheet_grid(0, SheetOptions{}), std::invalid_argument);
 }
 
+TEST(EvalPlot, InPoseCellsEachExperienceIsWhereItWasMadeInTheCells) {
+  MapData m = l_map();
+  EXPECT_THROW(pose_cell_view(m), InputError);  // a replay directory's map has no cells
+  m.pc_dim_xy = 30;
+  m.pc_dim_th = 36;
+  const double cells[5][3] = {{1, 2, 0}, {3, 2, 1}, {5, 2, 2}, {5, 4, 3}, {29, 4, 4}};
+  for (std::size_t i = 0; i < 5; ++i) {
+    m.experiences[i].pc_x = cells[i][0];
+    m.experiences[i].pc_y = cells[i][1];
+    m.experiences[i].pc_th = cells[i][2];
+  }
+  const MapData v = pose_cell_view(m);
+  ASSERT_EQ(v.experiences.size(), 5u);
+  for (std::size_t i = 0; i < 5; ++i) {
+    EXPECT_EQ(v.experiences[i].x, cells[i][0]);
+    EXPECT_EQ(v.experiences[i].y, cells[i][1]);
+    EXPECT_EQ(v.experiences[i].th, cells[i][2]);
+    EXPECT_EQ(v.experiences[i].id, m.experiences[i].id);
+  }
+  // The last link wraps round the torus (cell 5 to cell 29 is 6 cells the other way): not drawn.
+  EXPECT_EQ(v.links.size(), 3u);
+  EXPECT_TRUE(v.trajectory.empty());
+  // The axes say cells.
+  PlotOptions opt;
+  opt.unit = "cells";
+  const std::string svg = render_svg(make_scene(v, std::nullopt, opt), opt);
+  EXPECT_NE(svg.find(">x (cells)<"), std::string::npos);
+  EXPECT_NE(svg.find(">y (cells)<"), std::string::npos);
+  EXPECT_EQ(count(svg, "<line "), 3u);
+}
+
 TEST(EvalPlot, TruthOverlayIsAlignedIntoTheMapFrame) {
   MapData m = l_map();
   // Truth = trajectory rotated by 90 deg and shifted: after the SE(2) fit it coincides
@@ -357,6 +388,11 @@ TEST(EvalPlotCli, SeveralResultsMakeASheetWithCaptionsAndMarks) {
   EXPECT_EQ(run_cli(plot_main, {"plot", r, "--mark", "1", "-o", svg.string()}).code, 2);
   EXPECT_EQ(run_cli(plot_main, {"plot", r, r, "--truth", r, "-o", svg.string()}).code, 2);
   EXPECT_EQ(run_cli(plot_main, {"plot", r, r, "--width", "300", "--height", "300", "-o", svg.string()}).code, 1);
+  // Pose cells need a map file; they are not metres, so no ground truth.
+  run = run_cli(plot_main, {"plot", r, "--pose-cells", "-o", svg.string()});
+  EXPECT_EQ(run.code, 1);
+  EXPECT_NE(run.err.find("map.rsm"), std::string::npos) << run.err;
+  EXPECT_EQ(run_cli(plot_main, {"plot", r, "--pose-cells", "--truth", r, "-o", svg.string()}).code, 2);
 }
 
 }  // namespace

@@ -271,6 +271,8 @@ TEST(ToolsDemo, TheMainJobMapsMergesEvaluatesAndPlotsBrainToBrain) {
     ASSERT_FALSE(sheet.empty());
     EXPECT_EQ(sheet.cols, 4 * 520);
     EXPECT_EQ(sheet.rows, 40 + 2 * 520);
+    // And in the pose cells: A's, B's at the merge, merged, the fleet's two, the single robot.
+    EXPECT_THAT(r.out, HasSubstr("pose-cells.png (6 maps, 3 x 2 panels)"));
     // Both merged maps hold both robots' experiences.
     for (const char* dir : {"map-AB-sequential", "map-AB-offline", "fleet/A", "fleet/B"}) {
         std::set<std::string> robots;

@@ -297,6 +297,12 @@ TEST(ToolsSharedSession, KeepsBothMapsAsTheyWereAtTheMergeForItsFigures) {
     EXPECT_EQ(read_text(by_a), read_text(by_b)) << "B's joined experience is not on A's";
     EXPECT_EQ(run_ratslam({"plot", own.string(), "--mark", b_joined, "-o", by_b.string()}, logs).code, 0);
     EXPECT_EQ(run_ratslam({"plot", own.string(), "--mark", a_joined, "-o", by_b.string()}, logs).code, 1);
+    // In the pose cells too, from the directory's map file.
+    r = run_ratslam({"plot", (t / "mapAB").string(), "--pose-cells", "--mark", b_joined, "--mark", a_joined, "-o",
+                     by_b.string()},
+                    logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_THAT(read_text(by_b), HasSubstr(">x (cells)<"));
 
     // A run that does not merge leaves none of them behind from an earlier one.
     r = run_ratslam({"replay", (t / "sim" / "B").string(), "--robot-id", "1", "--out", (t / "mapAB").string(),

@@ -32,6 +32,7 @@ struct PlotOptions {
   std::string title;
   TruthLayout truth_layout = TruthLayout::Overlay;
   double margin_fraction = 0.05;  ///< extra range around the data on each side
+  std::string unit = "m";         ///< of the axes
 };
 
 /// World (metres) -> pixel mapping of one panel.
@@ -57,7 +58,17 @@ struct PlotScene {
   /// Places to point out (map frame), drawn as diamonds: where two maps merged.
   std::vector<Point2> marks;
   std::string mark_label = "merge";  ///< their legend entry
+  /// Points the range shown must hold besides the map's (not drawn).
+  std::vector<Point2> extent;
 };
+
+/// The map in its pose cells instead of its frame, as the thesis's figure 21 shows a
+/// merge: each experience where it was made in the pose cells, (x, y) in cells; the
+/// links that do not wrap round the cells' torus; no trajectory (the end is the last
+/// experience made). A merge moves a robot's experiences by f (eq. 3.10). Throws
+/// InputError when the map has no pose-cell positions (a replay directory's
+/// experiences.csv has none; a map file has).
+MapData pose_cell_view(const MapData& map);
 
 /// One panel of a sheet: a scene and the caption above it (its numbers).
 struct SheetPanel {
@@ -72,6 +83,7 @@ struct SheetOptions {
   int width = 0, height = 0;  ///< whole picture; 0: 520 x 520 per panel
   int columns = 0;            ///< 0: up to 3
   std::string title;
+  std::string unit = "m";     ///< of every panel's axes
 };
 
 /// The grid of `n` panels: columns and rows (throws std::invalid_argument when a

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 namespace ratslam::eval {
@@ -34,6 +35,10 @@ struct Experience {
   double y = 0.0;
   double th = 0.0;
   std::int64_t template_id = 0;  ///< local view template index
+  /// Where it was made in its robot's pose cells (cells; a map file's only, else NaN).
+  double pc_x = std::numeric_limits<double>::quiet_NaN();
+  double pc_y = std::numeric_limits<double>::quiet_NaN();
+  double pc_th = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// One link between two experiences (a row of links.csv).
@@ -69,6 +74,7 @@ struct MapData {
   std::vector<Experience> experiences;  ///< indexed by Experience::id when dense
   std::vector<Link> links;
   std::vector<Pose2> trajectory;        ///< may be empty
+  int pc_dim_xy = 0, pc_dim_th = 0;     ///< the pose cells' size (a map file's; 0 unknown)
 };
 
 }  // namespace ratslam::eval
