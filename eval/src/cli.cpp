@@ -318,113 +318,135 @@ PlotScene input_scene(const MapData& map, const std::optional<std::vector<Pose2>
   return scene;
 }
 
+/// `ratslam plot`'s command line.
+struct PlotCommand {
+  std::vector<PlotInput> inputs;
+  std::optional<std::string> truth, out;
+  PlotOptions opt;
+  int columns = 0;
+  bool size_given = false, pose_cells = false, help = false;
+};
+
+/// Throws UsageError.
+PlotCommand parse_plot_command(int argc, char** argv) {
+  PlotCommand c;
+  Args a(argc, argv);
+  while (!a.done()) {
+    const std::string s = a.next();
+    if (s == "-h" || s == "--help") {
+      c.help = true;
+      return c;
+    } else if (s == "-o" || s == "--output") {
+      c.out = a.value(s);
+    } else if (s == "--truth") {
+      c.truth = a.value(s);
+    } else if (s == "--title") {
+      c.opt.title = a.value(s);
+    } else if (s == "--caption" || s == "--mark") {
+      if (c.inputs.empty()) throw UsageError{s + " applies to the RESULT before it; none is given yet"};
+      if (s == "--caption") {
+        c.inputs.back().caption = a.value(s);
+      } else {
+        c.inputs.back().marks.push_back(parse_mark(s, a.value(s)));
+      }
+    } else if (s == "--columns") {
+      c.columns = parse_int_arg(s, a.value(s));
+      if (c.columns < 1 || c.columns > 100) throw UsageError{"--columns: must be 1..100"};
+    } else if (s == "--side-by-side") {
+      a.no_value(s);
+      c.opt.truth_layout = TruthLayout::SideBySide;
+    } else if (s == "--pose-cells") {
+      a.no_value(s);
+      c.pose_cells = true;
+      c.opt.unit = "cells";
+    } else if (s == "--width" || s == "--height") {
+      (s == "--width" ? c.opt.width : c.opt.height) = parse_int_arg(s, a.value(s));
+      c.size_given = true;
+    } else if (!s.empty() && s[0] == '-') {
+      throw UsageError{"unknown option '" + s + "'"};
+    } else {
+      c.inputs.push_back(PlotInput{s, {}, {}});
+    }
+  }
+  if (c.inputs.empty()) throw UsageError{"missing RESULT (a directory or a map file)"};
+  if (!c.out) throw UsageError{"missing -o FILE (.png or .svg)"};
+  std::string ext = fs::path(*c.out).extension().string();
+  for (auto& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  if (ext != ".png" && ext != ".svg") {
+    throw UsageError{"-o " + *c.out + ": the file name must end in .png or .svg"};
+  }
+  if (c.opt.width < 200 || c.opt.height < 150 || c.opt.width > 20000 || c.opt.height > 20000) {
+    throw UsageError{"--width/--height: must be 200..20000 x 150..20000 pixels"};
+  }
+  if (c.pose_cells && c.truth) throw UsageError{"--truth is in metres: it cannot be drawn in pose cells"};
+  if (c.inputs.size() > 1 && c.truth) {
+    throw UsageError{"--truth draws one robot's ground truth: it takes one RESULT, not a sheet of " +
+                     std::to_string(c.inputs.size())};
+  }
+  return c;
+}
+
+/// One RESULT: one plot. Throws InputError (and std::exception on a failed write).
+void plot_one(PlotCommand c, MapFileReader read_map_file) {
+  const PlotInput& in = c.inputs.front();
+  const MapData map = load_plot_input(in.result, read_map_file, c.pose_cells);
+  std::optional<std::vector<Pose2>> gt;
+  if (c.truth) {
+    std::error_code ec;
+    const fs::path tp = fs::is_directory(*c.truth, ec) ? fs::path(*c.truth) / "groundtruth.csv" : fs::path(*c.truth);
+    gt = read_groundtruth(tp);
+  }
+  if (c.opt.title.empty()) c.opt.title = in.caption;
+  PlotScene scene = input_scene(map, gt, c.opt, c.pose_cells);
+  scene.marks = place_marks(in.marks, map, in.result);
+  plot_to_file(scene, c.opt, *c.out);
+  std::cout << "wrote " << *c.out << " (" << map.experiences.size() << " experiences, " << map.links.size()
+            << " links)\n";
+}
+
+/// Several RESULTs: a sheet of panels.
+void plot_sheet(const PlotCommand& c, MapFileReader read_map_file) {
+  std::vector<SheetPanel> panels;
+  for (const PlotInput& in : c.inputs) {
+    SheetPanel p;
+    p.scene = input_scene(load_plot_input(in.result, read_map_file, c.pose_cells), std::nullopt, c.opt, c.pose_cells);
+    p.scene.marks = place_marks(in.marks, p.scene.map, in.result);
+    p.caption = in.caption;
+    panels.push_back(std::move(p));
+  }
+  SheetOptions so;
+  so.title = c.opt.title;
+  so.columns = c.columns;
+  so.unit = c.opt.unit;
+  if (c.size_given) {
+    so.width = c.opt.width;
+    so.height = c.opt.height;
+  }
+  sheet_to_file(panels, so, *c.out);
+  const SheetGrid g = sheet_grid(panels.size(), so);
+  std::cout << "wrote " << *c.out << " (" << panels.size() << " maps, " << g.columns << " x " << g.rows
+            << " panels)\n";
+}
+
 }  // namespace
 
 int plot_main_reading_map_files(int argc, char** argv, MapFileReader read_map_file) {
-  std::optional<std::string> truth, out;
-  std::vector<PlotInput> inputs;
-  PlotOptions opt;
-  int columns = 0;
-  bool size_given = false, pose_cells = false;
+  PlotCommand c;
   try {
-    Args a(argc, argv);
-    while (!a.done()) {
-      const std::string s = a.next();
-      if (s == "-h" || s == "--help") {
-        std::cout << kPlotUsage;
-        return 0;
-      } else if (s == "-o" || s == "--output") {
-        out = a.value(s);
-      } else if (s == "--truth") {
-        truth = a.value(s);
-      } else if (s == "--title") {
-        opt.title = a.value(s);
-      } else if (s == "--caption" || s == "--mark") {
-        if (inputs.empty()) throw UsageError{s + " applies to the RESULT before it; none is given yet"};
-        if (s == "--caption") {
-          inputs.back().caption = a.value(s);
-        } else {
-          inputs.back().marks.push_back(parse_mark(s, a.value(s)));
-        }
-      } else if (s == "--columns") {
-        columns = parse_int_arg(s, a.value(s));
-        if (columns < 1 || columns > 100) throw UsageError{"--columns: must be 1..100"};
-      } else if (s == "--side-by-side") {
-        a.no_value(s);
-        opt.truth_layout = TruthLayout::SideBySide;
-      } else if (s == "--pose-cells") {
-        a.no_value(s);
-        pose_cells = true;
-        opt.unit = "cells";
-      } else if (s == "--width") {
-        opt.width = parse_int_arg(s, a.value(s));
-        size_given = true;
-      } else if (s == "--height") {
-        opt.height = parse_int_arg(s, a.value(s));
-        size_given = true;
-      } else if (!s.empty() && s[0] == '-') {
-        throw UsageError{"unknown option '" + s + "'"};
-      } else {
-        inputs.push_back(PlotInput{s, {}, {}});
-      }
-    }
-    if (inputs.empty()) throw UsageError{"missing RESULT (a directory or a map file)"};
-    if (!out) throw UsageError{"missing -o FILE (.png or .svg)"};
-    std::string ext = fs::path(*out).extension().string();
-    for (auto& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-    if (ext != ".png" && ext != ".svg") {
-      throw UsageError{"-o " + *out + ": the file name must end in .png or .svg"};
-    }
-    if (opt.width < 200 || opt.height < 150 || opt.width > 20000 || opt.height > 20000) {
-      throw UsageError{"--width/--height: must be 200..20000 x 150..20000 pixels"};
-    }
-    if (pose_cells && truth) throw UsageError{"--truth is in metres: it cannot be drawn in pose cells"};
-    if (inputs.size() > 1 && truth) {
-      throw UsageError{"--truth draws one robot's ground truth: it takes one RESULT, not a sheet of " +
-                       std::to_string(inputs.size())};
-    }
+    c = parse_plot_command(argc, argv);
   } catch (const UsageError& e) {
     return usage_error("plot", kPlotUsage, e.message);
   }
-
+  if (c.help) {
+    std::cout << kPlotUsage;
+    return 0;
+  }
   try {
-    std::error_code ec;
-    if (inputs.size() == 1) {
-      const MapData map = load_plot_input(inputs[0].result, read_map_file, pose_cells);
-      std::optional<std::vector<Pose2>> gt;
-      if (truth) {
-        const fs::path tp = fs::is_directory(*truth, ec) ? fs::path(*truth) / "groundtruth.csv"
-                                                         : fs::path(*truth);
-        gt = read_groundtruth(tp);
-      }
-      if (opt.title.empty()) opt.title = inputs[0].caption;
-      PlotScene scene = input_scene(map, gt, opt, pose_cells);
-      scene.marks = place_marks(inputs[0].marks, map, inputs[0].result);
-      plot_to_file(scene, opt, *out);
-      std::cout << "wrote " << *out << " (" << map.experiences.size() << " experiences, "
-                << map.links.size() << " links)\n";
-      return 0;
+    if (c.inputs.size() == 1) {
+      plot_one(c, read_map_file);
+    } else {
+      plot_sheet(c, read_map_file);
     }
-    std::vector<SheetPanel> panels;
-    for (const PlotInput& in : inputs) {
-      SheetPanel p;
-      p.scene = input_scene(load_plot_input(in.result, read_map_file, pose_cells), std::nullopt, opt, pose_cells);
-      p.scene.marks = place_marks(in.marks, p.scene.map, in.result);
-      p.caption = in.caption;
-      panels.push_back(std::move(p));
-    }
-    SheetOptions so;
-    so.title = opt.title;
-    so.columns = columns;
-    so.unit = opt.unit;
-    if (size_given) {
-      so.width = opt.width;
-      so.height = opt.height;
-    }
-    sheet_to_file(panels, so, *out);
-    const SheetGrid g = sheet_grid(panels.size(), so);
-    std::cout << "wrote " << *out << " (" << panels.size() << " maps, " << g.columns << " x " << g.rows
-              << " panels)\n";
   } catch (const std::exception& e) {
     return input_error("plot", e.what());
   }
