@@ -7,8 +7,9 @@
 namespace ratslam {
 
 struct FleetMember::Peer {
-    Peer(std::uint16_t id, const Params& params, const MergeEvidenceParams& evidence_params)
-        : robot(id), replica(std::make_unique<SharedMap>(params)), evidence(evidence_params) {
+    // A peer merged already (restored from a fleet state) needs no replica.
+    Peer(std::uint16_t id, const Params& params, const MergeEvidenceParams& evidence_params, bool with_replica = true)
+        : robot(id), replica(with_replica ? std::make_unique<SharedMap>(params) : nullptr), evidence(evidence_params) {
         run.reserve(static_cast<std::size_t>(std::max(1, evidence_params.min_matches)));
     }
 
@@ -442,10 +443,9 @@ bool FleetMember::restore_state(const FleetState& s, std::string& error) {
             return fail("merge event " + name(e.id) + " is not this robot's, or is numbered past next_merge_seq " +
                         std::to_string(s.next_merge_seq));
     for (const FleetState::MergedPeer& m : s.merged) {
-        Peer* p = peer(m.robot, true);
-        p->merged = true;
-        p->to_own = m.to_own;
-        p->replica.reset();
+        peers_.push_back(std::make_unique<Peer>(m.robot, params_, fleet_.evidence, false));
+        peers_.back()->merged = true;
+        peers_.back()->to_own = m.to_own;
     }
     twins_ = s.twins;
     merges_ = s.merges;
