@@ -93,64 +93,99 @@ std::string offline_merge_place(const std::string& dir) {
     return std::to_string(e[0].get<unsigned>()) + ":" + std::to_string(e[1].get<unsigned>());
 }
 
-struct SheetMaps {
-    std::string a, seq, off, fleet_a, single;
-    eval::ExperienceEval e_a, e_seq, e_off, e_fleet, e_single;
+// One way of sharing the two robots' maps, and what came of it.
+struct Mode {
+    std::string dir;      // its result (a merged map only if `merged`)
+    bool merged = false;
+    eval::ExperienceEval e;
 };
 
-// The merge step by step, as the thesis's figures 20 to 27 show it: (a) A's map,
-// (b) B's own map at the frame its views matched A's, (c) the two merged then,
-// (d) after B mapped on; beside them the single robot, the offline merge and the
-// fleet (figure 28's comparison). The diamond is the experience of the merge's join.
-int plot_sheet(const std::filesystem::path& png, const std::string& scenario, const SheetMaps& m,
-               const ReplaySummary& session, const FleetSummary& fleet) {
-    const double s = m.e_single.ate_se2.position.rmse;
-    std::vector<std::string> args = {"plot", m.a, "--caption",
-                                     fmt("(a) robot A's map: %zu exp., %.3f m", m.e_a.experiences,
-                                         m.e_a.ate_se2.position.rmse)};
-    const std::string joined = experience_name(session.merge.peer_experience);
-    if (session.merged) {
-        const auto frame = static_cast<unsigned long long>(session.merge.frame);
-        args.insert(args.end(), {m.seq + "/merge-own.rsm", "--caption",
-                                 fmt("(b) robot B's own map when it merged, at its frame %llu", frame),
-                                 m.seq + "/merge-shared.rsm", "--caption",
-                                 fmt("(c) merged at B's frame %llu (%u joins)", frame, session.merge.joins), "--mark",
-                                 joined});
+struct DemoMaps {
+    std::string a, b, single;  // the robots' own maps and the single robot's
+    eval::ExperienceEval e_a, e_b, e_single;
+    Mode seq, off, fleet;
+    std::string fleet_b;       // the fleet's robot B
+    ReplaySummary session;
+    FleetSummary fleet_run;
+};
+
+// Panels of a sheet, lettered in order: --caption "(x) ..." and marks.
+class SheetArgs {
+public:
+    void add(const std::string& map, const std::string& caption, const std::string& mark = {}) {
+        args_.insert(args_.end(), {map, "--caption", fmt("(%c) ", static_cast<char>('a' + panels_++)) + caption});
+        if (!mark.empty()) args_.insert(args_.end(), {"--mark", mark});
     }
-    args.insert(args.end(), {m.seq, "--caption", "(d) after B mapped on: " + figures(m.e_seq, s)});
-    if (session.merged) args.insert(args.end(), {"--mark", joined});
-    args.insert(args.end(), {m.single, "--caption", fmt("(e) one robot, whole route: %zu exp., %.3f m",
-                                                      m.e_single.experiences, s)});
-    args.insert(args.end(), {m.off, "--caption", "(f) merged offline: " + figures(m.e_off, s)});
-    if (const std::string place = offline_merge_place(m.off); !place.empty()) args.insert(args.end(), {"--mark", place});
-    args.insert(args.end(), {m.fleet_a, "--caption", "(g) fleet, A's map: " + figures(m.e_fleet, s)});
-    if (!fleet.robots.empty() && !fleet.robots[0].merges.empty())
-        args.insert(args.end(), {"--mark", experience_name(fleet.robots[0].merges[0].own_experience)});
-    args.insert(args.end(), {"-o", png.string(), "--columns", "4", "--title",
-                             "Brain-to-brain mapping: " + scenario + ", robots A and B (RMSE over the experiences, "
-                             "change on the single robot's)"});
-    return call(plot_main, args);
+    int plot(const std::filesystem::path& png, const std::string& columns, const std::string& title,
+             std::vector<std::string> extra = {}) {
+        std::vector<std::string> args = {"plot"};
+        args.insert(args.end(), args_.begin(), args_.end());
+        args.insert(args.end(), extra.begin(), extra.end());
+        args.insert(args.end(), {"--columns", columns, "-o", png.string(), "--title", title});
+        return call(plot_main, args);
+    }
+
+private:
+    std::vector<std::string> args_;
+    int panels_ = 0;
+};
+
+std::string map_figures(const eval::ExperienceEval& e) {
+    return fmt("%zu exp., %.3f m", e.experiences, e.ate_se2.position.rmse);
+}
+
+// The merge step by step, as the thesis's figures 20 to 27 show it: A's map,
+// B's own map at the frame its views matched A's, the two merged then, after B
+// mapped on; beside them the single robot, the offline merge and the fleet
+// (figure 28's comparison). The diamond is the experience of the merge's join.
+// A mode that did not merge has no panel; without a sequential merge B's own
+// map stands beside A's.
+int plot_sheet(const std::filesystem::path& png, const std::string& scenario, const DemoMaps& m) {
+    const double s = m.e_single.ate_se2.position.rmse;
+    SheetArgs sheet;
+    sheet.add(m.a, "robot A's map: " + map_figures(m.e_a));
+    if (m.seq.merged) {
+        const auto frame = static_cast<unsigned long long>(m.session.merge.frame);
+        const std::string joined = experience_name(m.session.merge.peer_experience);
+        sheet.add(m.seq.dir + "/merge-own.rsm", fmt("robot B's own map when it merged, at its frame %llu", frame));
+        sheet.add(m.seq.dir + "/merge-shared.rsm",
+                  fmt("merged at B's frame %llu (%u joins)", frame, m.session.merge.joins), joined);
+        sheet.add(m.seq.dir, "after B mapped on: " + figures(m.seq.e, s), joined);
+    } else {
+        sheet.add(m.b, "robot B's map, no merge: " + map_figures(m.e_b));
+    }
+    sheet.add(m.single, "one robot, whole route: " + map_figures(m.e_single));
+    if (m.off.merged) sheet.add(m.off.dir, "merged offline: " + figures(m.off.e, s), offline_merge_place(m.off.dir));
+    if (m.fleet.merged)
+        sheet.add(m.fleet.dir, "fleet, A's map: " + figures(m.fleet.e, s),
+                  experience_name(m.fleet_run.robots[0].merges[0].own_experience));
+    return sheet.plot(png, "4",
+                      "Brain-to-brain mapping: " + scenario +
+                          ", robots A and B (RMSE over the experiences, change on the single robot's)");
 }
 
 // The same merge in the robots' pose cells, as the thesis's figures 21 and 22 show
 // it: each experience where it was made in its robot's pose cells. The sequential
 // merge moves B's by f into A's cells; in the fleet each robot keeps its own pose
 // cells and holds its peer's moved into them.
-int plot_pose_cell_sheet(const std::filesystem::path& png, const std::string& scenario, const SheetMaps& m,
-                         const ReplaySummary& session, const std::string& fleet_b) {
-    std::vector<std::string> args = {"plot", m.a, "--caption", "(a) robot A's pose cells"};
-    if (session.merged) {
-        const auto frame = static_cast<unsigned long long>(session.merge.frame);
-        args.insert(args.end(), {m.seq + "/merge-own.rsm", "--caption",
-                                 fmt("(b) robot B's own, when it merged (frame %llu)", frame), m.seq + "/merge-shared.rsm",
-                                 "--caption", "(c) merged: B's moved by f into A's", "--mark",
-                                 experience_name(session.merge.peer_experience)});
+int plot_pose_cell_sheet(const std::filesystem::path& png, const std::string& scenario, const DemoMaps& m) {
+    SheetArgs sheet;
+    sheet.add(m.a, "robot A's pose cells");
+    if (m.seq.merged) {
+        const auto frame = static_cast<unsigned long long>(m.session.merge.frame);
+        sheet.add(m.seq.dir + "/merge-own.rsm", fmt("robot B's own, when it merged (frame %llu)", frame));
+        sheet.add(m.seq.dir + "/merge-shared.rsm", "merged: B's moved by f into A's",
+                  experience_name(m.session.merge.peer_experience));
+    } else {
+        sheet.add(m.b, "robot B's own, no merge");
     }
-    args.insert(args.end(), {m.fleet_a, "--caption", "(d) fleet: robot A's, B's moved into them", fleet_b, "--caption",
-                             "(e) fleet: robot B's own, A's moved into them", m.single, "--caption",
-                             "(f) one robot, whole route", "--pose-cells", "--columns", "3", "-o", png.string(),
-                             "--title", "Brain-to-brain mapping: " + scenario + ", the experiences in the pose cells"});
-    return call(plot_main, args);
+    if (m.fleet.merged) {
+        sheet.add(m.fleet.dir, "fleet: robot A's, B's moved into them");
+        sheet.add(m.fleet_b, "fleet: robot B's own, A's moved into them");
+    }
+    sheet.add(m.single, "one robot, whole route");
+    return sheet.plot(png, "3", "Brain-to-brain mapping: " + scenario + ", the experiences in the pose cells",
+                      {"--pose-cells"});
 }
 
 int plot(const std::string& result, const std::string& png, const std::string& title,
@@ -160,92 +195,135 @@ int plot(const std::string& result, const std::string& png, const std::string& t
     return call(eval::plot_main, args);
 }
 
-// Robots A and B of a scenario: map, merge both ways, evaluate, plot.
-int brain_to_brain(const std::filesystem::path& root, const std::string& scenario) {
-    const std::string data = (root / "data").string();
-    const std::string a = data + "/A", b = data + "/B", single = data + "/single";
-    const std::string map_a = (root / "map-A").string(), map_b = (root / "map-B").string();
-    const std::string seq = (root / "map-AB-sequential").string(), off = (root / "map-AB-offline").string();
-    const std::string map_single = (root / "map-single").string();
-    step("map robot A (" + a + "), robot B (" + b + ") and the single robot of the whole route");
-    if (int rc = replay_into(a, map_a, 0); rc != 0) return rc;
-    if (int rc = replay_into(b, map_b, 1); rc != 0) return rc;
-    if (int rc = replay_into(single, map_single, 0); rc != 0) return rc;
+// The sequential session: B maps on from A's saved map.
+int run_sequential(const std::string& b, const std::string& map_a, DemoMaps& m) {
     step("sequential session: robot B maps on from robot A's map and merges into it");
-    ReplaySummary session;
-    if (int rc = replay_into(b, seq, 1, map_a + "/map.rsm", &session); rc != 0) return rc;
-    if (session.merged)
+    if (int rc = replay_into(b, m.seq.dir, 1, map_a + "/map.rsm", &m.session); rc != 0) return rc;
+    m.seq.merged = m.session.merged;
+    if (m.session.merged)
         std::printf("B merged into A's map at its frame %llu (t %.2f s, at %.2f, %.2f in A's frame): %u consistent "
                     "matches, %u joins, %u matches rejected\n",
-                    static_cast<unsigned long long>(session.merge.frame), session.merge.t, session.merge.own_x,
-                    session.merge.own_y, session.merge.evidence, session.merge.joins, session.merge_rejected);
+                    static_cast<unsigned long long>(m.session.merge.frame), m.session.merge.t, m.session.merge.own_x,
+                    m.session.merge.own_y, m.session.merge.evidence, m.session.merge.joins, m.session.merge_rejected);
     else
         std::printf("B found no consistent run of matches on A's map: no merge\n");
-    step("offline merge of A's and B's own maps");
-    if (int rc = call(merge_main, {"merge", map_a + "/map.rsm", map_b + "/map.rsm", "--out-dir", off, "--config",
-                                   map_a + "/config.toml"});
-        rc != 0)
-        return rc;
+    return 0;
+}
 
+// The offline merge of the two robots' own maps. Finding no shared place is an
+// outcome (the maps stay apart), not a failure; an earlier run's merged map is
+// removed so that nothing stale is shown.
+int run_offline(const std::string& map_a, const std::string& map_b, const std::filesystem::path& root, DemoMaps& m) {
+    step("offline merge of A's and B's own maps");
+    const int rc = call(merge_main, {"merge", map_a + "/map.rsm", map_b + "/map.rsm", "--out-dir", m.off.dir,
+                                     "--config", map_a + "/config.toml"});
+    m.off.merged = rc == 0;
+    if (rc == kMergeNoSharedPlace) {
+        std::filesystem::remove_all(m.off.dir);
+        std::filesystem::remove(root / "map-AB-offline.png");
+        std::printf("no merge: the maps stay apart\n");
+        return 0;
+    }
+    return rc;
+}
+
+// A and B at the same time, sharing only deltas.
+int run_fleet_of_two(const std::string& a, const std::string& b, const std::filesystem::path& root, DemoMaps& m) {
     step("fleet: A and B map at the same time, sharing deltas, and merge on the fly");
     FleetOptions fo;
     fo.datasets = {a, b};
     fo.out_dir = (root / "fleet").string();
     fo.quiet = true;
-    FleetSummary fleet;
-    if (int rc = run_fleet(fo, &fleet); rc != 0) return rc;
-    for (const FleetRobotSummary& r : fleet.robots)
-        for (const FleetMerge& m : r.merges)
+    if (int rc = run_fleet(fo, &m.fleet_run); rc != 0) return rc;
+    for (const FleetRobotSummary& r : m.fleet_run.robots)
+        for (const FleetMerge& fm : r.merges)
             std::printf("robot %s merged robot %u at its frame %llu (t %.2f s) on %s; %u of the peer's places agree, "
                         "%u disagree\n",
-                        r.name.c_str(), m.peer, static_cast<unsigned long long>(m.frame), m.t,
-                        m.via == r.id ? "its own evidence" : "its peer's merge event", m.overlap_agreeing,
-                        m.overlap_disagreeing);
-    std::printf("both robots hold %s structure\n", fleet.converged ? "the same" : "a different");
-    const std::string fleet_a = (root / "fleet" / "A").string();
+                        r.name.c_str(), fm.peer, static_cast<unsigned long long>(fm.frame), fm.t,
+                        fm.via == r.id ? "its own evidence" : "its peer's merge event", fm.overlap_agreeing,
+                        fm.overlap_disagreeing);
+    // Robot A's map is the one the figures show: merged once A holds B.
+    m.fleet.merged = !m.fleet_run.robots.empty() && !m.fleet_run.robots[0].merges.empty();
+    if (!m.fleet.merged) std::printf("no merge: each robot keeps its own map\n");
+    std::printf("both robots hold %s structure\n", m.fleet_run.converged ? "the same" : "a different");
+    return 0;
+}
+
+void report(const DemoMaps& m) {
+    const double s = m.e_single.ate_se2.position.rmse;
+    std::printf("  %-34s %12s %10s %12s\n", "map", "experiences", "rmse (m)", "vs single");
+    auto row = [&](const char* name, const Mode& mode) {
+        if (mode.merged)
+            std::printf("  %-34s %12zu %10.3f %+11.0f%%\n", name, mode.e.experiences, mode.e.ate_se2.position.rmse,
+                        100.0 * (mode.e.ate_se2.position.rmse / s - 1.0));
+        else
+            std::printf("  %-34s %12s\n", name, "no merge");
+    };
+    std::printf("  %-34s %12zu %10.3f\n", "single robot, whole route", m.e_single.experiences,
+                m.e_single.ate_se2.position.rmse);
+    row("A and B, sequential session", m.seq);
+    row("A and B, offline merge", m.off);
+    row("A and B at the same time (fleet)", m.fleet);
+    std::string parts = fmt("  robot A's part, aligned alone: %.3f m in A's map", m.e_a.ate_se2.position.rmse);
+    for (const auto& [name, mode] : {std::pair<const char*, const Mode*>{"sequential", &m.seq},
+                                     {"offline", &m.off}, {"fleet", &m.fleet}})
+        if (mode->merged) parts += fmt(", %.3f m %s", own_part(mode->e, 0), name);
+    std::printf("%s\n", parts.c_str());
+    if (!m.seq.merged && !m.off.merged && !m.fleet.merged)
+        std::printf("  no mode merged: no run of consistent matches of distinct views, so the maps stay apart\n");
+}
+
+// Robots A and B of a scenario: map, merge three ways, evaluate, plot.
+int brain_to_brain(const std::filesystem::path& root, const std::string& scenario) {
+    const std::string data = (root / "data").string();
+    const std::string a = data + "/A", b = data + "/B", single = data + "/single";
+    DemoMaps m;
+    m.a = (root / "map-A").string();
+    m.b = (root / "map-B").string();
+    m.single = (root / "map-single").string();
+    m.seq.dir = (root / "map-AB-sequential").string();
+    m.off.dir = (root / "map-AB-offline").string();
+    m.fleet.dir = (root / "fleet" / "A").string();
+    m.fleet_b = (root / "fleet" / "B").string();
+    step("map robot A (" + a + "), robot B (" + b + ") and the single robot of the whole route");
+    if (int rc = replay_into(a, m.a, 0); rc != 0) return rc;
+    if (int rc = replay_into(b, m.b, 1); rc != 0) return rc;
+    if (int rc = replay_into(single, m.single, 0); rc != 0) return rc;
+    if (int rc = run_sequential(b, m.a, m); rc != 0) return rc;
+    if (int rc = run_offline(m.a, m.b, root, m); rc != 0) return rc;
+    if (int rc = run_fleet_of_two(a, b, root, m); rc != 0) return rc;
 
     step("evaluate: every experience against its robot's ground truth, one alignment per map");
-    const eval::ExperienceEval e_single = evaluate_map(map_single, single, {});
-    const eval::ExperienceEval e_a = evaluate_map(map_a, a, {});
-    const eval::ExperienceEval e_seq = evaluate_map(seq, b, {{0, a}});
-    const eval::ExperienceEval e_off = evaluate_map(off, a, {{1, b}});
-    const eval::ExperienceEval e_fleet = evaluate_map(fleet_a, a, {{1, b}});
-    const double s = e_single.ate_se2.position.rmse;
-    std::printf("  %-34s %12s %10s %12s\n", "map", "experiences", "rmse (m)", "vs single");
-    auto row = [&](const char* name, const eval::ExperienceEval& e) {
-        std::printf("  %-34s %12zu %10.3f %+11.0f%%\n", name, e.experiences, e.ate_se2.position.rmse,
-                    100.0 * (e.ate_se2.position.rmse / s - 1.0));
-    };
-    row("single robot, whole route", e_single);
-    row("A and B, sequential session", e_seq);
-    row("A and B, offline merge", e_off);
-    row("A and B at the same time (fleet)", e_fleet);
-    std::printf("  robot A's part, aligned alone: %.3f m in A's map, %.3f m sequential, %.3f m offline, %.3f m fleet\n",
-                e_a.ate_se2.position.rmse, own_part(e_seq, 0), own_part(e_off, 0), own_part(e_fleet, 0));
+    m.e_single = evaluate_map(m.single, single, {});
+    m.e_a = evaluate_map(m.a, a, {});
+    m.e_b = evaluate_map(m.b, b, {});
+    if (m.seq.merged) m.seq.e = evaluate_map(m.seq.dir, b, {{0, a}});
+    if (m.off.merged) m.off.e = evaluate_map(m.off.dir, a, {{1, b}});
+    if (m.fleet.merged) m.fleet.e = evaluate_map(m.fleet.dir, a, {{1, b}});
+    report(m);
 
     step("plot");
-    if (int rc = plot(map_single, (root / "map-single.png").string(),
+    if (int rc = plot(m.single, (root / "map-single.png").string(),
                       "RatSLAM: " + scenario + ", one robot, whole route", single);
         rc != 0)
         return rc;
-    if (int rc = plot(seq, (root / "map-AB-sequential.png").string(),
-                      "Brain-to-brain: " + scenario + ", B mapped on from A's map");
-        rc != 0)
-        return rc;
-    if (int rc = plot(off, (root / "map-AB-offline.png").string(),
-                      "Brain-to-brain: " + scenario + ", A's and B's maps merged offline");
-        rc != 0)
-        return rc;
-    if (int rc = plot(fleet_a, (root / "map-AB-fleet.png").string(),
-                      "Brain-to-brain: " + scenario + ", A and B at the same time (A's map)");
-        rc != 0)
-        return rc;
-    const SheetMaps sheet{map_a, seq, off, fleet_a, map_single, e_a, e_seq, e_off, e_fleet, e_single};
-    if (int rc = plot_sheet(root / "brain-to-brain.png", scenario, sheet, session, fleet); rc != 0) return rc;
-    if (int rc = plot_pose_cell_sheet(root / "pose-cells.png", scenario, sheet, session,
-                                      (root / "fleet" / "B").string());
-        rc != 0)
-        return rc;
+    struct ModePlot {
+        const Mode& mode;
+        const char* png;
+        const char* title;
+    };
+    for (const ModePlot& p : {ModePlot{m.seq, "map-AB-sequential.png", ", B mapped on from A's map"},
+                              ModePlot{m.off, "map-AB-offline.png", ", A's and B's maps merged offline"},
+                              ModePlot{m.fleet, "map-AB-fleet.png", ", A and B at the same time (A's map)"}}) {
+        const std::filesystem::path png = root / p.png;
+        if (!p.mode.merged) {
+            std::filesystem::remove(png);  // no merged map: no picture of one, nor an earlier run's
+            continue;
+        }
+        if (int rc = plot(p.mode.dir, png.string(), "Brain-to-brain: " + scenario + p.title); rc != 0) return rc;
+    }
+    if (int rc = plot_sheet(root / "brain-to-brain.png", scenario, m); rc != 0) return rc;
+    if (int rc = plot_pose_cell_sheet(root / "pose-cells.png", scenario, m); rc != 0) return rc;
     step("done: " + root.string());
     return 0;
 }

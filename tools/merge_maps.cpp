@@ -268,7 +268,7 @@ int run_merge(const OfflineMergeOptions& o) {
                      r.candidates, o.evidence.min_matches, r.rejected);
         if (!o.json.empty() && !io::write_file_atomic(o.json, report_json(o, r), error))
             std::fprintf(stderr, "ratslam merge: %s\n", error.c_str());
-        return 3;
+        return kMergeNoSharedPlace;
     }
     const std::vector<std::uint8_t> bytes = encode_map(a->robot(), aw, ah);
     const std::string map_bytes(bytes.begin(), bytes.end());

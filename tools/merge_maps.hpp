@@ -15,6 +15,9 @@
 
 namespace ratslam::tools {
 
+// merge_main's exit status when the maps share no place (nothing written).
+constexpr int kMergeNoSharedPlace = 3;
+
 struct OfflineMergeOptions {
     std::string base_map, other_map, out_map;
     std::string config;      // empty: config.toml (or config.ini) beside the base map, else defaults

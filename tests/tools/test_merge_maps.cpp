@@ -13,6 +13,7 @@
 namespace ratslam::tools_test {
 namespace {
 
+using ::testing::ContainsRegex;
 using ::testing::HasSubstr;
 
 struct TwoMaps {
@@ -283,6 +284,35 @@ TEST(ToolsDemo, TheMainJobMapsMergesEvaluatesAndPlotsBrainToBrain) {
         }
         EXPECT_EQ(robots, (std::set<std::string>{"0", "1"})) << dir;
     }
+}
+
+// Where the robots' views never agree on a place (aliased: every corridor view
+// repeats), no mode merges: the demo says so, evaluates and draws what there
+// is, and succeeds, since keeping the maps apart is the right answer there.
+TEST(ToolsDemo, WhereNoModeMergesTheMapsStayApartAndTheDemoSaysSo) {
+    TempDir t;
+    const fs::path out = t / "demo";
+    // An earlier run's merged maps and pictures must not survive as if this run made them.
+    fs::create_directories(out / "map-AB-offline");
+    write_text(out / "map-AB-offline" / "map.rsm", "stale");
+    for (const char* png : {"map-AB-sequential.png", "map-AB-offline.png", "map-AB-fleet.png"})
+        write_text(out / png, "stale");
+    const RunResult r = run_ratslam({"demo", "--scenario", "aliased", "--out", out.string()}, t / "logs");
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_THAT(r.out, HasSubstr("B found no consistent run of matches on A's map: no merge"));
+    EXPECT_THAT(r.err, HasSubstr("ratslam merge: no shared place"));
+    EXPECT_THAT(r.out, HasSubstr("no merge: each robot keeps its own map"));
+    for (const char* row :
+         {"A and B, sequential session", "A and B, offline merge", "A and B at the same time \\(fleet\\)"})
+        EXPECT_THAT(r.out, ContainsRegex(std::string(row) + " +no merge\n")) << row;
+    EXPECT_THAT(r.out, HasSubstr("no mode merged"));
+    EXPECT_FALSE(fs::exists(out / "map-AB-offline"));
+    for (const char* png : {"map-AB-sequential.png", "map-AB-offline.png", "map-AB-fleet.png"})
+        EXPECT_FALSE(fs::exists(out / png)) << png;
+    // A's map, B's beside it, the single robot: no merged panel.
+    EXPECT_THAT(r.out, HasSubstr("brain-to-brain.png (3 maps, 3 x 1 panels)"));
+    EXPECT_THAT(r.out, HasSubstr("pose-cells.png (3 maps, 3 x 1 panels)"));
+    EXPECT_TRUE(fs::is_regular_file(out / "map-single.png"));
 }
 
 }  // namespace
