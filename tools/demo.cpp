@@ -164,8 +164,9 @@ int plot_sheet(const std::filesystem::path& png, const std::string& scenario, co
                           ", robots A and B (RMSE over the experiences, change on the single robot's)");
 }
 
-// The same merge in the robots' pose cells, as the thesis's figures 21 and 22 show
-// it: each experience where it was made in its robot's pose cells. The sequential
+// The same merge in the robots' pose cells, as the thesis's figure 21 shows it:
+// each experience where it was made in its robot's pose cells, seen obliquely
+// with the heading upwards (so that all of f shows). The sequential
 // merge moves B's by f into A's cells; in the fleet each robot keeps its own pose
 // cells and holds its peer's moved into them.
 int plot_pose_cell_sheet(const std::filesystem::path& png, const std::string& scenario, const DemoMaps& m) {
@@ -185,7 +186,7 @@ int plot_pose_cell_sheet(const std::filesystem::path& png, const std::string& sc
     }
     sheet.add(m.single, "one robot, whole route");
     return sheet.plot(png, "3", "Brain-to-brain mapping: " + scenario + ", the experiences in the pose cells",
-                      {"--pose-cells"});
+                      {"--pose-cells-3d"});
 }
 
 int plot(const std::string& result, const std::string& png, const std::string& title,

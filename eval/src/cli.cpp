@@ -48,7 +48,7 @@ constexpr const char* kEvalUsage =
 constexpr const char* kPlotUsage =
     "usage: ratslam plot RESULT [--caption TEXT] [--mark X,Y|R:S]... [RESULT ...] -o map.png|map.svg\n"
     "                    [--truth DATASET] [--title TEXT] [--side-by-side] [--columns N] [--pose-cells]\n"
-    "                    [--width PX] [--height PX]\n"
+    "                    [--pose-cells-3d] [--width PX] [--height PX]\n"
     "  RESULT   replay output directory (experiences.csv, links.csv, trajectory.tum) or map file;\n"
     "           several RESULTs make a sheet of panels, row by row (a merge step by step)\n"
     "  -o FILE  output picture; the extension chooses PNG or SVG\n"
@@ -58,6 +58,8 @@ constexpr const char* kPlotUsage =
     "  --columns N       panels per row of a sheet (default up to 3)\n"
     "  --pose-cells      each experience where it was made in its robot's pose cells, (x, y)\n"
     "                    in cells, instead of in the map (map files, or a directory's map.rsm)\n"
+    "  --pose-cells-3d   the same with the heading upwards, the cells seen obliquely as a box\n"
+    "                    (marks name experiences, R:S, there)\n"
     "  --truth DATASET   draw the ground truth (DATASET/groundtruth.csv, or a CSV file),\n"
     "                    overlaid after SE(2) alignment, or beside the map with --side-by-side\n"
     "  --title TEXT      title above the plot\n"
@@ -284,9 +286,13 @@ std::vector<Point2> place_marks(const std::vector<PlotMark>& marks, const MapDat
   return places;
 }
 
+/// How a map is drawn: in its frame, or in its pose cells (their plane, or seen obliquely).
+enum class CellView { None, Plane, Oblique };
+
 /// A replay output directory, or a map file when a reader for them is given. In pose
 /// cells, a replay directory is read from its map file.
-MapData load_plot_input(std::string result, MapFileReader read_map_file, bool pose_cells) {
+MapData load_plot_input(std::string result, MapFileReader read_map_file, CellView cells) {
+  const bool pose_cells = cells != CellView::None;
   std::error_code ec;
   if (pose_cells && read_map_file && fs::is_regular_file(fs::path(result) / "map.rsm", ec)) {
     result = (fs::path(result) / "map.rsm").string();
@@ -297,6 +303,7 @@ MapData load_plot_input(std::string result, MapFileReader read_map_file, bool po
     long long templates = 0;
     std::string error;
     if (!read_map_file(result, map, robot, templates, error)) throw InputError(error);
+    if (cells == CellView::Oblique) return pose_cell_view_3d(map);
     return pose_cells ? pose_cell_view(map) : map;
   }
   if (!fs::is_directory(result, ec)) {
@@ -307,11 +314,14 @@ MapData load_plot_input(std::string result, MapFileReader read_map_file, bool po
   return load_map_data(result);
 }
 
-/// The scene of one RESULT: in pose cells, the whole of the cells' (x, y) plane is shown.
+/// The scene of one RESULT: in pose cells, the whole of the cells' (x, y) plane, or
+/// their box, is shown.
 PlotScene input_scene(const MapData& map, const std::optional<std::vector<Pose2>>& truth, const PlotOptions& opt,
-                      bool pose_cells) {
+                      CellView cells) {
   PlotScene scene = make_scene(map, truth, opt);
-  if (pose_cells) {
+  if (cells == CellView::Oblique) {
+    scene.cell_box = CellBox{map.pc_dim_xy, map.pc_dim_th};
+  } else if (cells == CellView::Plane) {
     const auto size = static_cast<double>(map.pc_dim_xy);
     scene.extent = {{0.0, 0.0}, {size, size}};
   }
@@ -324,7 +334,8 @@ struct PlotCommand {
   std::optional<std::string> truth, out;
   PlotOptions opt;
   int columns = 0;
-  bool size_given = false, pose_cells = false, help = false;
+  CellView cells = CellView::None;
+  bool size_given = false, help = false;
 };
 
 /// Throws UsageError.
@@ -355,9 +366,10 @@ PlotCommand parse_plot_command(int argc, char** argv) {
     } else if (s == "--side-by-side") {
       a.no_value(s);
       c.opt.truth_layout = TruthLayout::SideBySide;
-    } else if (s == "--pose-cells") {
+    } else if (s == "--pose-cells" || s == "--pose-cells-3d") {
       a.no_value(s);
-      c.pose_cells = true;
+      if (c.cells != CellView::None) throw UsageError{"give one of --pose-cells and --pose-cells-3d"};
+      c.cells = s == "--pose-cells" ? CellView::Plane : CellView::Oblique;
       c.opt.unit = "cells";
     } else if (s == "--width" || s == "--height") {
       (s == "--width" ? c.opt.width : c.opt.height) = parse_int_arg(s, a.value(s));
@@ -378,7 +390,19 @@ PlotCommand parse_plot_command(int argc, char** argv) {
   if (c.opt.width < 200 || c.opt.height < 150 || c.opt.width > 20000 || c.opt.height > 20000) {
     throw UsageError{"--width/--height: must be 200..20000 x 150..20000 pixels"};
   }
-  if (c.pose_cells && c.truth) throw UsageError{"--truth is in metres: it cannot be drawn in pose cells"};
+  if (c.cells != CellView::None && c.truth) {
+    throw UsageError{"--truth is in metres: it cannot be drawn in pose cells"};
+  }
+  if (c.cells == CellView::Oblique) {
+    for (const PlotInput& in : c.inputs) {
+      for (const PlotMark& m : in.marks) {
+        if (!m.experience) {
+          throw UsageError{"--mark " + m.text + ": in the oblique view of the pose cells a mark names an "
+                           "experience, ROBOT:SEQ"};
+        }
+      }
+    }
+  }
   if (c.inputs.size() > 1 && c.truth) {
     throw UsageError{"--truth draws one robot's ground truth: it takes one RESULT, not a sheet of " +
                      std::to_string(c.inputs.size())};
@@ -389,7 +413,7 @@ PlotCommand parse_plot_command(int argc, char** argv) {
 /// One RESULT: one plot. Throws InputError (and std::exception on a failed write).
 void plot_one(PlotCommand c, MapFileReader read_map_file) {
   const PlotInput& in = c.inputs.front();
-  const MapData map = load_plot_input(in.result, read_map_file, c.pose_cells);
+  const MapData map = load_plot_input(in.result, read_map_file, c.cells);
   std::optional<std::vector<Pose2>> gt;
   if (c.truth) {
     std::error_code ec;
@@ -397,7 +421,7 @@ void plot_one(PlotCommand c, MapFileReader read_map_file) {
     gt = read_groundtruth(tp);
   }
   if (c.opt.title.empty()) c.opt.title = in.caption;
-  PlotScene scene = input_scene(map, gt, c.opt, c.pose_cells);
+  PlotScene scene = input_scene(map, gt, c.opt, c.cells);
   scene.marks = place_marks(in.marks, map, in.result);
   plot_to_file(scene, c.opt, *c.out);
   std::cout << "wrote " << *c.out << " (" << map.experiences.size() << " experiences, " << map.links.size()
@@ -409,7 +433,7 @@ void plot_sheet(const PlotCommand& c, MapFileReader read_map_file) {
   std::vector<SheetPanel> panels;
   for (const PlotInput& in : c.inputs) {
     SheetPanel p;
-    p.scene = input_scene(load_plot_input(in.result, read_map_file, c.pose_cells), std::nullopt, c.opt, c.pose_cells);
+    p.scene = input_scene(load_plot_input(in.result, read_map_file, c.cells), std::nullopt, c.opt, c.cells);
     p.scene.marks = place_marks(in.marks, p.scene.map, in.result);
     p.caption = in.caption;
     panels.push_back(std::move(p));

@@ -292,6 +292,10 @@ Bounds truth_bounds(const std::vector<Pose2>& t) {
   return b;
 }
 
+// The oblique view of the pose cells (oblique_cell_point).
+constexpr double kObliqueTurn = 30.0 * 3.14159265358979323846 / 180.0;
+constexpr double kObliqueTilt = 30.0 * 3.14159265358979323846 / 180.0;
+
 constexpr int kMarginLeft = 72;
 constexpr int kMarginRight = 20;
 constexpr int kMarginBottom = 52;
@@ -357,6 +361,57 @@ void draw_axes(Canvas& c, const PanelLayout& p, const std::string& unit) {
   c.text(p.left + p.width / 2.0, p.top + p.height + 42.0, "x (" + unit + ")", 12.0, Anchor::Middle, kBlack);
   // Left-aligned in the margin, so that a longer unit ("cells") still fits.
   c.text(std::max(4.0, p.left - 60.0), p.top - 6.0, "y (" + unit + ")", 12.0, Anchor::Start, kBlack);
+  c.end_group();
+}
+
+/// The corners of the cells' box, projected: bit 0 is x, bit 1 y, bit 2 the heading.
+std::vector<Point2> cell_box_corners(const CellBox& b) {
+  std::vector<Point2> corners;
+  for (int i = 0; i < 8; ++i) {
+    corners.push_back(oblique_cell_point(b, (i & 1) ? b.dim_xy : 0, (i & 2) ? b.dim_xy : 0, (i & 4) ? b.dim_th : 0));
+  }
+  return corners;
+}
+
+/// The pose cells' box in place of the axes: its twelve edges, and scales along the
+/// edges of its outline nearest the viewer: x and y at the bottom, the heading on the
+/// left (in degrees, as its cells stand for a whole turn).
+void draw_cell_box(Canvas& c, const PanelLayout& p, const CellBox& b) {
+  c.begin_group("axes");
+  const std::vector<Point2> k = cell_box_corners(b);
+  std::vector<Point2> edges;
+  for (int i = 0; i < 8; ++i) {
+    for (int bit : {1, 2, 4}) {
+      if (i & bit) continue;
+      edges.push_back({p.px(k[i].x), p.py(k[i].y)});
+      edges.push_back({p.px(k[i | bit].x), p.py(k[i | bit].y)});
+    }
+  }
+  c.segments(edges, kGrey, 1.0);
+  const double font = 11.0, dim = b.dim_xy;
+  std::vector<Point2> ticks;
+  // A tick at the cell point `at`, pointing (dx, dy) pixels away from the box, and its label beyond it.
+  auto tick = [&](Point2 at, double dx, double dy, const std::string& label, Anchor a) {
+    const double x = p.px(at.x), y = p.py(at.y);
+    ticks.push_back({x, y});
+    ticks.push_back({x + dx, y + dy});
+    c.text(x + 2.2 * dx, y + 2.2 * dy + font / 3.0, label, font, a, kBlack);
+  };
+  const double step = nice_tick_step(dim, 4);
+  for (double v = 0.0; v <= dim + 1e-9; v += step) {
+    tick(oblique_cell_point(b, v, 0.0, 0.0), 3.0, 5.0, tick_label(v, step), Anchor::Start);
+    tick(oblique_cell_point(b, 0.0, v, 0.0), -5.0, 3.0, tick_label(v, step), Anchor::End);
+  }
+  // From 90: the corner's 0 is y's last label.
+  for (double deg = 90.0; deg <= 360.0 + 1e-9; deg += 90.0) {
+    tick(oblique_cell_point(b, 0.0, dim, deg / 360.0 * b.dim_th), -6.0, 0.0, tick_label(deg, 90.0), Anchor::End);
+  }
+  c.segments(ticks, kBlack, 1.0);
+  const Point2 x_name = oblique_cell_point(b, 0.5 * dim, 0.0, 0.0), y_name = oblique_cell_point(b, 0.0, 0.5 * dim, 0.0);
+  const Point2 th_name = oblique_cell_point(b, 0.0, dim, b.dim_th);
+  c.text(p.px(x_name.x) + 24.0, p.py(x_name.y) + 38.0, "x (cells)", 12.0, Anchor::Start, kBlack);
+  c.text(p.px(y_name.x) - 34.0, p.py(y_name.y) + 32.0, "y (cells)", 12.0, Anchor::End, kBlack);
+  c.text(p.px(th_name.x), p.py(th_name.y) - 12.0, "heading (deg)", 12.0, Anchor::Middle, kBlack);
   c.end_group();
 }
 
@@ -501,7 +556,11 @@ void draw(Canvas& c, const PlotScene& scene, const PlotOptions& options) {
   const MapData& m = scene.map;
   const RobotColours robot_colour(m);
 
-  draw_axes(c, P, options.unit);
+  if (scene.cell_box) {
+    draw_cell_box(c, P, *scene.cell_box);
+  } else {
+    draw_axes(c, P, options.unit);
+  }
   if (L.truth_panel) draw_axes(c, *L.truth_panel, "m");
 
   // Ground truth under the map (overlay), or in its own panel.
@@ -608,29 +667,63 @@ void write_picture(const fs::path& out, Png png, Svg svg) {
 
 }  // namespace
 
-MapData pose_cell_view(const MapData& map) {
-  if (map.pc_dim_xy <= 0) {
+namespace {
+
+void require_cells(const MapData& map) {
+  if (map.pc_dim_xy <= 0 || map.pc_dim_th <= 0) {
     throw InputError("the map has no pose-cell positions (plot a map file, map.rsm, for them)");
   }
+}
+
+/// A link across a seam of the cells' torus would be drawn right across the picture.
+bool wraps(const Experience& a, const Experience& b, double dim, bool heading, double dim_th) {
+  const double half = 0.5 * dim;
+  if (std::fabs(a.pc_x - b.pc_x) >= half || std::fabs(a.pc_y - b.pc_y) >= half) return true;
+  return heading && std::fabs(a.pc_th - b.pc_th) >= 0.5 * dim_th;
+}
+
+/// The map's experiences placed by `place`, with the links that wrap left out.
+template <typename Place>
+MapData cell_view(const MapData& map, bool heading, Place place) {
+  require_cells(map);
   MapData cells;
   cells.pc_dim_xy = map.pc_dim_xy;
   cells.pc_dim_th = map.pc_dim_th;
   cells.experiences = map.experiences;
   for (auto& e : cells.experiences) {
-    e.x = e.pc_x;
-    e.y = e.pc_y;
+    const Point2 at = place(e);
+    e.x = at.x;
+    e.y = at.y;
     e.th = e.pc_th;
   }
-  // A link across the torus's seam would be drawn right across the picture.
-  const double half = 0.5 * map.pc_dim_xy;
   const auto n = static_cast<std::int64_t>(map.experiences.size());
   for (const auto& l : map.links) {
     if (l.from < 0 || l.to < 0 || l.from >= n || l.to >= n) continue;
-    const auto& a = cells.experiences[static_cast<std::size_t>(l.from)];
-    const auto& b = cells.experiences[static_cast<std::size_t>(l.to)];
-    if (std::fabs(a.x - b.x) < half && std::fabs(a.y - b.y) < half) cells.links.push_back(l);
+    if (!wraps(map.experiences[static_cast<std::size_t>(l.from)], map.experiences[static_cast<std::size_t>(l.to)],
+               map.pc_dim_xy, heading, map.pc_dim_th)) {
+      cells.links.push_back(l);
+    }
   }
   return cells;
+}
+
+}  // namespace
+
+MapData pose_cell_view(const MapData& map) {
+  return cell_view(map, false, [](const Experience& e) { return Point2{e.pc_x, e.pc_y}; });
+}
+
+Point2 oblique_cell_point(const CellBox& box, double x, double y, double th) {
+  const double turn = kObliqueTurn, tilt = kObliqueTilt;
+  const double z = th * static_cast<double>(box.dim_xy) / static_cast<double>(box.dim_th);
+  return Point2{x * std::cos(turn) - y * std::sin(turn),
+                (x * std::sin(turn) + y * std::cos(turn)) * std::sin(tilt) + z * std::cos(tilt)};
+}
+
+MapData pose_cell_view_3d(const MapData& map) {
+  require_cells(map);
+  const CellBox box{map.pc_dim_xy, map.pc_dim_th};
+  return cell_view(map, true, [&](const Experience& e) { return oblique_cell_point(box, e.pc_x, e.pc_y, e.pc_th); });
 }
 
 double PanelLayout::px(double x) const { return left + (x - x_min) * pixels_per_metre; }
@@ -699,6 +792,14 @@ PlotLayout compute_layout(const PlotScene& scene, const PlotOptions& options) {
     Bounds b = map_bounds(scene.map);
     for (const auto& m : scene.marks) b.add(m.x, m.y);
     for (const auto& m : scene.extent) b.add(m.x, m.y);
+    if (scene.cell_box) {
+      // The whole box, and room below and left of it for its scales.
+      const double room = 0.15 * scene.cell_box->dim_xy;
+      for (const auto& k : cell_box_corners(*scene.cell_box)) {
+        b.add(k.x, k.y);
+        b.add(k.x - room, k.y - room);
+      }
+    }
     if (scene.has_truth) {
       for (const auto& p : scene.truth) b.add(p.x, p.y);
     }

@@ -269,6 +269,72 @@ TEST(EvalPlot, InPoseCellsEachExperienceIsWhereItWasMadeInTheCells) {
   EXPECT_EQ(count(svg, "<line "), 3u);
 }
 
+// The thesis's figure 21 draws the pose cells as a box, the heading upwards.
+TEST(EvalPlot, InTheObliqueViewOfThePoseCellsTheHeadingIsUpwardsAndTheBoxACube) {
+  const CellBox box{30, 36};
+  const Point2 origin = oblique_cell_point(box, 0, 0, 0);
+  EXPECT_NEAR(origin.x, 0.0, 1e-12);
+  EXPECT_NEAR(origin.y, 0.0, 1e-12);
+  // x to the front right, y into the picture (left and up), the heading straight up.
+  const Point2 x = oblique_cell_point(box, 30, 0, 0), y = oblique_cell_point(box, 0, 30, 0);
+  const Point2 th = oblique_cell_point(box, 0, 0, 36);
+  EXPECT_NEAR(x.x, 30 * std::cos(M_PI / 6), 1e-9);
+  EXPECT_NEAR(x.y, 30 * std::sin(M_PI / 6) * std::sin(M_PI / 6), 1e-9);
+  EXPECT_NEAR(y.x, -30 * std::sin(M_PI / 6), 1e-9);
+  EXPECT_NEAR(y.y, 30 * std::cos(M_PI / 6) * std::sin(M_PI / 6), 1e-9);
+  EXPECT_NEAR(th.x, 0.0, 1e-12);
+  // A whole turn is drawn as long as a side of x: a cube of 30 cells, seen tilted by 30 degrees.
+  EXPECT_NEAR(th.y, 30 * std::cos(M_PI / 6), 1e-9);
+  // The projection is linear: a cell is the sum of its three steps.
+  const Point2 p = oblique_cell_point(box, 5, 7, 9);
+  EXPECT_NEAR(p.x, (5 * x.x + 7 * y.x + 9 * th.x / 36 * 30) / 30, 1e-9);
+  EXPECT_NEAR(p.y, (5 * x.y + 7 * y.y) / 30 + 9 * th.y / 36, 1e-9);
+
+  MapData m = l_map();
+  EXPECT_THROW(pose_cell_view_3d(m), InputError);
+  m.pc_dim_xy = 30;
+  m.pc_dim_th = 36;
+  // Link 2-3 wraps round the heading (cell 2 to 35 is 3 cells the other way), 3-4 round x.
+  const double cells[5][3] = {{1, 2, 0}, {3, 2, 1}, {5, 2, 2}, {5, 4, 35}, {29, 4, 34}};
+  for (std::size_t i = 0; i < 5; ++i) {
+    m.experiences[i].pc_x = cells[i][0];
+    m.experiences[i].pc_y = cells[i][1];
+    m.experiences[i].pc_th = cells[i][2];
+  }
+  const MapData v = pose_cell_view_3d(m);
+  ASSERT_EQ(v.experiences.size(), 5u);
+  for (std::size_t i = 0; i < 5; ++i) {
+    const Point2 at = oblique_cell_point(box, cells[i][0], cells[i][1], cells[i][2]);
+    EXPECT_EQ(v.experiences[i].x, at.x);
+    EXPECT_EQ(v.experiences[i].y, at.y);
+  }
+  ASSERT_EQ(v.links.size(), 2u);
+  EXPECT_EQ(v.links[1].to, 2);
+  EXPECT_EQ(pose_cell_view(m).links.size(), 3u);  // in the plane the heading does not wrap
+
+  // The box is drawn instead of the axes, whole, and each experience where the layout puts it.
+  PlotOptions opt;
+  opt.unit = "cells";
+  PlotScene scene = make_scene(v, std::nullopt, opt);
+  scene.cell_box = box;
+  const std::string svg = render_svg(scene, opt);
+  EXPECT_NE(svg.find(">heading (deg)<"), std::string::npos);
+  EXPECT_NE(svg.find(">x (cells)<"), std::string::npos);
+  EXPECT_EQ(count(svg, "<line "), 2u);
+  const PlotLayout L = compute_layout(scene, opt);
+  for (int xi : {0, 30})
+    for (int yi : {0, 30})
+      for (int ti : {0, 36}) {
+        const Point2 k = oblique_cell_point(box, xi, yi, ti);
+        EXPECT_GE(L.map.px(k.x), L.map.left);
+        EXPECT_LE(L.map.px(k.x), L.map.left + L.map.width);
+        EXPECT_GE(L.map.py(k.y), L.map.top);
+        EXPECT_LE(L.map.py(k.y), L.map.top + L.map.height);
+      }
+  const cv::Mat img = decode(render_png(scene, opt));
+  EXPECT_FALSE(is_background(img, L.map.px(v.experiences[1].x), L.map.py(v.experiences[1].y)));
+}
+
 TEST(EvalPlot, TruthOverlayIsAlignedIntoTheMapFrame) {
   MapData m = l_map();
   // Truth = trajectory rotated by 90 deg and shifted: after the SE(2) fit it coincides
@@ -393,6 +459,10 @@ TEST(EvalPlotCli, SeveralResultsMakeASheetWithCaptionsAndMarks) {
   EXPECT_EQ(run.code, 1);
   EXPECT_NE(run.err.find("map.rsm"), std::string::npos) << run.err;
   EXPECT_EQ(run_cli(plot_main, {"plot", r, "--pose-cells", "--truth", r, "-o", svg.string()}).code, 2);
+  // Seen obliquely, a point in the picture means nothing: a mark names an experience.
+  EXPECT_EQ(run_cli(plot_main, {"plot", r, "--mark", "1,2", "--pose-cells-3d", "-o", svg.string()}).code, 2);
+  EXPECT_EQ(run_cli(plot_main, {"plot", r, "--pose-cells", "--pose-cells-3d", "-o", svg.string()}).code, 2);
+  EXPECT_EQ(run_cli(plot_main, {"plot", r, "--pose-cells-3d", "-o", svg.string()}).code, 1);
 }
 
 }  // namespace

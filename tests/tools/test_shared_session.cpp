@@ -303,6 +303,10 @@ TEST(ToolsSharedSession, KeepsBothMapsAsTheyWereAtTheMergeForItsFigures) {
                     logs);
     ASSERT_EQ(r.code, 0) << r.err;
     EXPECT_THAT(read_text(by_b), HasSubstr(">x (cells)<"));
+    r = run_ratslam({"plot", (t / "mapAB").string(), "--pose-cells-3d", "--mark", b_joined, "-o", by_b.string()},
+                    logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_THAT(read_text(by_b), HasSubstr(">heading (deg)<"));
 
     // A run that does not merge leaves none of them behind from an earlier one.
     r = run_ratslam({"replay", (t / "sim" / "B").string(), "--robot-id", "1", "--out", (t / "mapAB").string(),

@@ -50,6 +50,17 @@ struct PlotLayout {
   std::optional<PanelLayout> truth_panel;  ///< side-by-side mode only
 };
 
+/// The pose cells as a box, x and y across and the heading upwards, seen obliquely:
+/// the thesis's figure 21 draws a merge that way. The heading's cells are stretched
+/// to the length of the x and y sides, so that the box is a cube.
+struct CellBox {
+  int dim_xy = 0, dim_th = 0;
+};
+/// Where the cell (x, y, th) is drawn: turned 30 degrees about the heading axis and
+/// tilted 30 degrees towards the viewer; x runs to the front right, y into the
+/// picture, th up.
+Point2 oblique_cell_point(const CellBox& box, double x, double y, double th);
+
 /// The content of a plot: the map and, optionally, the truth already placed.
 struct PlotScene {
   MapData map;
@@ -60,6 +71,9 @@ struct PlotScene {
   std::string mark_label = "merge";  ///< their legend entry
   /// Points the range shown must hold besides the map's (not drawn).
   std::vector<Point2> extent;
+  /// A map in pose cells seen obliquely (pose_cell_view_3d): the cells' box is drawn,
+  /// with its scales, instead of the plane's axes.
+  std::optional<CellBox> cell_box;
 };
 
 /// The map in its pose cells instead of its frame, as the thesis's figure 21 shows a
@@ -69,6 +83,9 @@ struct PlotScene {
 /// InputError when the map has no pose-cell positions (a replay directory's
 /// experiences.csv has none; a map file has).
 MapData pose_cell_view(const MapData& map);
+/// The same with the heading: each experience at oblique_cell_point of its cell, the
+/// links that wrap round none of the three axes. Throws InputError as pose_cell_view.
+MapData pose_cell_view_3d(const MapData& map);
 
 /// One panel of a sheet: a scene and the caption above it (its numbers).
 struct SheetPanel {
