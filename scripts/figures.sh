@@ -4,6 +4,7 @@
 # each map in its caption:
 #   lab-brain-to-brain.png  `ratslam demo` (lab, seed 1): robots A and B
 #   lab-pose-cells.png      the same maps in the robots' pose cells
+#   lab-fleet-merges.png    the fleet's merges (A and B at the same time) step by step
 #   roads-in-turn.png       roads, seed 1: robots A..E each map on from the map so far
 #                           (sequential sessions, --merge-matches 3), each merge
 #                           step by step, and the single robot
@@ -20,6 +21,7 @@ echo "== lab: ratslam demo"
 "$ratslam" demo --out "$work/lab" > "$work/lab.log"
 cp "$work/lab/brain-to-brain.png" "$images/lab-brain-to-brain.png"
 cp "$work/lab/pose-cells.png" "$images/lab-pose-cells.png"
+cp "$work/lab/fleet.png" "$images/lab-fleet-merges.png"
 
 echo "== roads: A..E in turn"
 roads=$work/roads
@@ -72,4 +74,4 @@ done
 panels+=("$roads/single" --caption "(${letters[n]}) one robot, whole route: $single m")
 "$ratslam" plot "${panels[@]}" --columns 3 -o "$images/roads-in-turn.png" \
   --title "Brain-to-brain mapping: roads, robots A..E in turn (RMSE over the experiences)"
-echo "wrote $images/lab-brain-to-brain.png, lab-pose-cells.png and roads-in-turn.png (work in $work)"
+echo "wrote $images/lab-brain-to-brain.png, lab-pose-cells.png, lab-fleet-merges.png and roads-in-turn.png (work in $work)"

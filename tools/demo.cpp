@@ -105,6 +105,7 @@ struct DemoMaps {
     eval::ExperienceEval e_a, e_b, e_single;
     Mode seq, off, fleet;
     std::string fleet_b;       // the fleet's robot B
+    eval::ExperienceEval e_fleet_b;
     ReplaySummary session;
     FleetSummary fleet_run;
 };
@@ -187,6 +188,34 @@ int plot_pose_cell_sheet(const std::filesystem::path& png, const std::string& sc
     sheet.add(m.single, "one robot, whole route");
     return sheet.plot(png, "3", "Brain-to-brain mapping: " + scenario + ", the experiences in the pose cells",
                       {"--pose-cells-3d"});
+}
+
+// The fleet's merges step by step: each robot's own map when it merged its peer
+// and the two merged then (each in its own frame), both robots' maps at the end,
+// and the single robot.
+int plot_fleet_sheet(const std::filesystem::path& png, const std::string& scenario, const DemoMaps& m) {
+    const double s = m.e_single.ate_se2.position.rmse;
+    SheetArgs sheet;
+    const std::string dirs[] = {m.fleet.dir, m.fleet_b};
+    for (std::size_t i = 0; i < m.fleet_run.robots.size() && i < 2; ++i) {
+        const FleetRobotSummary& r = m.fleet_run.robots[i];
+        if (r.merges.empty()) continue;
+        const FleetMerge& merge = r.merges.front();
+        const auto frame = static_cast<unsigned long long>(merge.frame);
+        const std::string peer = std::to_string(merge.peer);
+        const std::string how = merge.via == r.id ? "on its own evidence" : "on its peer's merge event";
+        sheet.add(dirs[i] + "/merge-" + peer + "-own.rsm", fmt("robot %s's own map at its frame %llu", r.name.c_str(),
+                                                                  frame));
+        sheet.add(dirs[i] + "/merge-" + peer + "-shared.rsm",
+                  fmt("%s merged then, %s (%u joins)", r.name.c_str(), how.c_str(), merge.joins),
+                  experience_name(merge.own_experience));
+    }
+    sheet.add(m.fleet.dir, "robot A's map at the end: " + figures(m.fleet.e, s));
+    sheet.add(m.fleet_b, "robot B's map at the end: " + figures(m.e_fleet_b, s));
+    sheet.add(m.single, "one robot, whole route: " + map_figures(m.e_single));
+    return sheet.plot(png, "4",
+                      "Brain-to-brain mapping: " + scenario +
+                          ", robots A and B at the same time, each in its own frame (change on the single robot's)");
 }
 
 int plot(const std::string& result, const std::string& png, const std::string& title,
@@ -300,7 +329,10 @@ int brain_to_brain(const std::filesystem::path& root, const std::string& scenari
     m.e_b = evaluate_map(m.b, b, {});
     if (m.seq.merged) m.seq.e = evaluate_map(m.seq.dir, b, {{0, a}});
     if (m.off.merged) m.off.e = evaluate_map(m.off.dir, a, {{1, b}});
-    if (m.fleet.merged) m.fleet.e = evaluate_map(m.fleet.dir, a, {{1, b}});
+    if (m.fleet.merged) {
+        m.fleet.e = evaluate_map(m.fleet.dir, a, {{1, b}});
+        m.e_fleet_b = evaluate_map(m.fleet_b, b, {{0, a}});
+    }
     report(m);
 
     step("plot");
@@ -325,6 +357,11 @@ int brain_to_brain(const std::filesystem::path& root, const std::string& scenari
     }
     if (int rc = plot_sheet(root / "brain-to-brain.png", scenario, m); rc != 0) return rc;
     if (int rc = plot_pose_cell_sheet(root / "pose-cells.png", scenario, m); rc != 0) return rc;
+    if (m.fleet.merged) {
+        if (int rc = plot_fleet_sheet(root / "fleet.png", scenario, m); rc != 0) return rc;
+    } else {
+        std::filesystem::remove(root / "fleet.png");
+    }
     step("done: " + root.string());
     return 0;
 }

@@ -27,11 +27,39 @@ constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 // A robot at rest relaxes on this tick, as the daemon's fleet timer does.
 constexpr double kIdleTickS = 0.05;
 
+// A robot's map as it was just before and just after one of its merges, for
+// the figures of the merge step by step: written as merge-PEER-own.rsm and
+// merge-PEER-shared.rsm beside its map.
+struct MergeMaps {
+    std::uint16_t peer = 0;
+    std::vector<std::uint8_t> own, shared;
+};
+
+// Keeps each merge's two maps (a merge is rare: two map encodings each).
+class MergeMapKeeper final : public MergeObserver {
+public:
+    MergeMapKeeper(int width, int height) : width_(width), height_(height) {}
+    void before_merge(const FleetMember& member, std::uint16_t) override {
+        before_ = encode_map(member.robot(), width_, height_);
+    }
+    void after_merge(const FleetMember& member, const FleetMerge& merge) override {
+        maps_.push_back(MergeMaps{merge.peer, std::move(before_), encode_map(member.robot(), width_, height_)});
+        before_.clear();
+    }
+    const std::vector<MergeMaps>& maps() const { return maps_; }
+
+private:
+    int width_, height_;
+    std::vector<std::uint8_t> before_;
+    std::vector<MergeMaps> maps_;
+};
+
 // One robot of the run: its recording, its engine, what it has been through.
 struct Player {
     std::string name;
     std::unique_ptr<io::FrameSource> source;
     std::unique_ptr<FleetMember> member;
+    std::unique_ptr<MergeMapKeeper> merge_maps;
     io::Frame frame;     // the next frame, when `has_frame`
     bool has_frame = false;
     std::vector<double> times;
@@ -117,6 +145,10 @@ void report_merges(Player& p, bool quiet) {
     }
 }
 
+std::string merge_map_name(std::uint16_t peer, const char* which) {
+    return "merge-" + std::to_string(peer) + "-" + which + ".rsm";
+}
+
 nlohmann::ordered_json robot_json(const FleetRobotSummary& r) {
         nlohmann::ordered_json jr;
         jr["name"] = r.name;
@@ -155,7 +187,8 @@ nlohmann::ordered_json robot_json(const FleetRobotSummary& r) {
                               {"joins", m.joins},
                               {"overlap", {{"agreeing", m.overlap_agreeing}, {"disagreeing", m.overlap_disagreeing}}},
                               {"g", {{"tx", m.transform.tx}, {"ty", m.transform.ty}, {"rot", m.transform.rot}}},
-                              {"f", {m.transform.dx, m.transform.dy, m.transform.dth}}});
+                              {"f", {m.transform.dx, m.transform.dy, m.transform.dth}},
+                              {"maps", {merge_map_name(m.peer, "own"), merge_map_name(m.peer, "shared")}}});
         jr["merges"] = merges;
         return jr;
 }
@@ -172,6 +205,29 @@ nlohmann::ordered_json summary_json(const FleetSummary& s, double latency) {
     j["settle_ticks"] = s.settle_ticks;
     j["wall_s"] = s.wall_s;
     return j;
+}
+
+// Each merge's two maps; and no such file of an earlier run that this one did
+// not make (a figure must not show a merge that did not happen).
+bool write_merge_maps(const std::filesystem::path& dir, const std::vector<MergeMaps>& maps, std::string& error) {
+    std::vector<std::string> written;
+    for (const MergeMaps& m : maps) {
+        for (const auto& [which, bytes] : {std::pair<const char*, const std::vector<std::uint8_t>*>{"own", &m.own},
+                                           {"shared", &m.shared}}) {
+            written.push_back(merge_map_name(m.peer, which));
+            if (!io::write_file_atomic((dir / written.back()).string(), std::string(bytes->begin(), bytes->end()),
+                                       error))
+                return false;
+        }
+    }
+    std::error_code ec;
+    for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+        const std::string name = entry.path().filename().string();
+        const bool merge_map = name.rfind("merge-", 0) == 0 && name.ends_with(".rsm");
+        if (merge_map && std::find(written.begin(), written.end(), name) == written.end())
+            std::filesystem::remove(entry.path(), ec);
+    }
+    return true;
 }
 
 bool write_outputs(const FleetOptions& o, const Params& params, const std::vector<Player>& players,
@@ -204,6 +260,10 @@ bool write_outputs(const FleetOptions& o, const Params& params, const std::vecto
                 std::fprintf(stderr, "ratslam fleet: %s\n", error.c_str());
                 return false;
             }
+        if (!write_merge_maps(dir, p.merge_maps->maps(), error)) {
+            std::fprintf(stderr, "ratslam fleet: %s\n", error.c_str());
+            return false;
+        }
     }
     const std::string json = summary_json(s, o.latency_s).dump(2) + "\n";
     if (!io::write_file_atomic((std::filesystem::path(o.out_dir) / "fleet.json").string(), json, error)) {
@@ -303,6 +363,10 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
     for (std::size_t i = 0; i < players.size(); ++i) {
         Player& p = players[i];
         p.member = std::make_unique<FleetMember>(params, static_cast<std::uint16_t>(i), width, height, fleet);
+        if (!o.out_dir.empty()) {
+            p.merge_maps = std::make_unique<MergeMapKeeper>(width, height);
+            p.member->set_merge_observer(p.merge_maps.get());
+        }
         p.times.reserve(p.source->size());
         p.poses.reserve(p.source->size());
         if (!advance(p, error)) {

@@ -345,6 +345,7 @@ bool FleetMember::merge_peer(Peer& p, std::uint32_t own_template, std::uint32_t 
         joins.push_back(j);
         (p.evidence.agree(t, j.transform) ? agreeing : disagreeing)++;
     }
+    if (observer_ != nullptr) observer_->before_merge(*this, p.robot);
     const std::uint32_t first_new_link = mine.experiences().link_count();
     MergeResult remap;
     std::string error;
@@ -383,6 +384,7 @@ bool FleetMember::merge_peer(Peer& p, std::uint32_t own_template, std::uint32_t 
     record.peer_experience = theirs.experiences().experience(peer_experience).id;
     record.peer_experience_t = theirs.experiences().experience(peer_experience).t_created;
     merges_.push_back(record);
+    if (observer_ != nullptr) observer_->after_merge(*this, record);
 
     MergeDelta event;
     event.id = GlobalId{id(), next_merge_seq_++};

@@ -144,6 +144,50 @@ TEST(ToolsFleet, LabFleetMapIsWithinTenPercentOfTheSingleRobotAndCorrectsEachRob
     }
 }
 
+// For the figures of a merge step by step, each robot keeps its map as it was
+// just before and just after each merge; a merge never moves the robot's own
+// experiences (each keeps its own frame), so its part is the same in both.
+TEST(ToolsFleet, EachMergeKeepsTheRobotsMapJustBeforeAndJustAfterIt) {
+    TempDir t;
+    // An earlier run's merge of a robot that this run does not have must not survive.
+    fs::create_directories(t / "fleet" / "A");
+    write_text(t / "fleet" / "A" / "merge-7-own.rsm", "stale");
+    const std::vector<std::string> robots = {"A", "B"};
+    const FleetRun f = run_fleet(t, "lab", robots);
+    ASSERT_EQ(f.run.code, 0) << f.run.err;
+    EXPECT_FALSE(fs::exists(f.out / "A" / "merge-7-own.rsm"));
+    for (int i = 0; i < 2; ++i) {
+        const nlohmann::json& r = f.fleet.at("robots")[static_cast<std::size_t>(i)];
+        ASSERT_EQ(r.at("merges").size(), 1u);
+        const nlohmann::json& merge = r.at("merges")[0];
+        const int peer = merge.at("peer").get<int>();
+        ASSERT_EQ(peer, 1 - i);
+        const std::string own_name = "merge-" + std::to_string(peer) + "-own.rsm";
+        const std::string shared_name = "merge-" + std::to_string(peer) + "-shared.rsm";
+        EXPECT_EQ(merge.at("maps"), nlohmann::json::array({own_name, shared_name}));
+        const fs::path dir = f.out / robots[static_cast<std::size_t>(i)];
+        const std::string truth = (f.sim / robots[static_cast<std::size_t>(i)]).string();
+        const std::string other = std::to_string(peer) + "=" + (f.sim / robots[static_cast<std::size_t>(peer)]).string();
+        const nlohmann::json own =
+            experience_eval(t.path(), {(dir / own_name).string(), "--truth", truth}, "own" + std::to_string(i));
+        const nlohmann::json shared = experience_eval(
+            t.path(), {(dir / shared_name).string(), "--truth", truth, "--truth-of", other}, "shared" + std::to_string(i));
+        // Before: the robot's experiences made up to the merge, its alone.
+        const double t_merge = merge.at("t").get<double>();
+        std::size_t made = 0;
+        for (const Row& e : csv_rows(dir / "experiences.csv"))
+            if (e.cells[1] == std::to_string(i) && e.num(3) <= t_merge) ++made;
+        ASSERT_GT(made, 5u);
+        EXPECT_EQ(own.at("experiences").get<std::size_t>(), made);
+        EXPECT_EQ(own.at("robots").size(), 1u);
+        // After: the peer's too, and the robot's own part exactly where it was.
+        EXPECT_GT(shared.at("experiences").get<std::size_t>(), made);
+        EXPECT_EQ(shared.at("robots").size(), 2u);
+        EXPECT_NEAR(part_rmse(shared, i), part_rmse(own, i), 1e-12);
+        EXPECT_NEAR(part_rmse(own, i), map_rmse(own), 1e-12);
+    }
+}
+
 TEST(ToolsFleet, LabSeed2MergesThoughTheRobotsTemplatesLagTheirViewsOnTheBends) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build";

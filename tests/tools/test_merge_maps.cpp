@@ -274,6 +274,8 @@ TEST(ToolsDemo, TheMainJobMapsMergesEvaluatesAndPlotsBrainToBrain) {
     EXPECT_EQ(sheet.rows, 40 + 2 * 520);
     // And in the pose cells: A's, B's at the merge, merged, the fleet's two, the single robot.
     EXPECT_THAT(r.out, HasSubstr("pose-cells.png (6 maps, 3 x 2 panels)"));
+    // The fleet's merges: each robot's own map then and merged, both at the end, the single robot.
+    EXPECT_THAT(r.out, HasSubstr("fleet.png (7 maps, 4 x 2 panels)"));
     // Both merged maps hold both robots' experiences.
     for (const char* dir : {"map-AB-sequential", "map-AB-offline", "fleet/A", "fleet/B"}) {
         std::set<std::string> robots;
@@ -295,7 +297,7 @@ TEST(ToolsDemo, WhereNoModeMergesTheMapsStayApartAndTheDemoSaysSo) {
     // An earlier run's merged maps and pictures must not survive as if this run made them.
     fs::create_directories(out / "map-AB-offline");
     write_text(out / "map-AB-offline" / "map.rsm", "stale");
-    for (const char* png : {"map-AB-sequential.png", "map-AB-offline.png", "map-AB-fleet.png"})
+    for (const char* png : {"map-AB-sequential.png", "map-AB-offline.png", "map-AB-fleet.png", "fleet.png"})
         write_text(out / png, "stale");
     const RunResult r = run_ratslam({"demo", "--scenario", "aliased", "--out", out.string()}, t / "logs");
     ASSERT_EQ(r.code, 0) << r.err;
@@ -307,7 +309,7 @@ TEST(ToolsDemo, WhereNoModeMergesTheMapsStayApartAndTheDemoSaysSo) {
         EXPECT_THAT(r.out, ContainsRegex(std::string(row) + " +no merge\n")) << row;
     EXPECT_THAT(r.out, HasSubstr("no mode merged"));
     EXPECT_FALSE(fs::exists(out / "map-AB-offline"));
-    for (const char* png : {"map-AB-sequential.png", "map-AB-offline.png", "map-AB-fleet.png"})
+    for (const char* png : {"map-AB-sequential.png", "map-AB-offline.png", "map-AB-fleet.png", "fleet.png"})
         EXPECT_FALSE(fs::exists(out / png)) << png;
     // A's map, B's beside it, the single robot: no merged panel.
     EXPECT_THAT(r.out, HasSubstr("brain-to-brain.png (3 maps, 3 x 1 panels)"));

@@ -15,28 +15,6 @@ namespace {
 
 using ::testing::HasSubstr;
 
-struct Row {
-    std::vector<std::string> cells;
-    double num(std::size_t i) const { return std::stod(cells[i]); }
-};
-
-std::vector<Row> csv_rows(const fs::path& file) {
-    std::vector<Row> rows;
-    const std::vector<std::string> lines = read_lines(file);
-    for (std::size_t i = 1; i < lines.size(); ++i) {
-        Row r;
-        std::size_t start = 0;
-        for (;;) {
-            const std::size_t comma = lines[i].find(',', start);
-            r.cells.push_back(lines[i].substr(start, comma - start));
-            if (comma == std::string::npos) break;
-            start = comma + 1;
-        }
-        rows.push_back(r);
-    }
-    return rows;
-}
-
 // Ground-truth position nearest in time.
 std::pair<double, double> truth_at(const std::vector<Row>& truth, double t) {
     const Row* best = &truth.front();

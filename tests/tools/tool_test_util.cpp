@@ -257,4 +257,21 @@ double part_rmse(const nlohmann::json& experience_map, int robot) {
     return -1.0;
 }
 
+std::vector<Row> csv_rows(const fs::path& file) {
+    std::vector<Row> rows;
+    const std::vector<std::string> lines = read_lines(file);
+    for (std::size_t i = 1; i < lines.size(); ++i) {
+        Row r;
+        std::size_t start = 0;
+        for (;;) {
+            const std::size_t comma = lines[i].find(',', start);
+            r.cells.push_back(lines[i].substr(start, comma - start));
+            if (comma == std::string::npos) break;
+            start = comma + 1;
+        }
+        rows.push_back(r);
+    }
+    return rows;
+}
+
 }  // namespace ratslam::tools_test

@@ -44,6 +44,13 @@ private:
 std::string read_text(const fs::path& file);  // "" if it cannot be read
 void write_text(const fs::path& file, const std::string& text);
 std::vector<std::string> read_lines(const fs::path& file);  // without the '\n'
+
+// A CSV file's rows after its header, split at commas.
+struct Row {
+    std::vector<std::string> cells;
+    double num(std::size_t i) const { return std::stod(cells[i]); }
+};
+std::vector<Row> csv_rows(const fs::path& file);
 nlohmann::json read_json(const fs::path& file);              // null if unreadable
 
 // `ratslam eval ARGS... --json WORK/NAME.json` (ARGS: a map directory and its

@@ -111,6 +111,19 @@ struct FleetCounters {
     }
 };
 
+class FleetMember;
+
+// Told of each merge as it is made, with the robot's map just before and just
+// after it: for figures of the merge step by step (`ratslam fleet` keeps both
+// maps). A merge is a rare event, off the per-frame budget; the daemon sets
+// no observer.
+class MergeObserver {
+public:
+    virtual ~MergeObserver() = default;
+    virtual void before_merge(const FleetMember& member, std::uint16_t peer) = 0;
+    virtual void after_merge(const FleetMember& member, const FleetMerge& merge) = 0;
+};
+
 class FleetMember {
 public:
     FleetMember(const Params& params, std::uint16_t robot_id, int image_width, int image_height,
@@ -159,6 +172,8 @@ public:
     FleetState saved_state() const;
     bool restore_state(const FleetState& state, std::string& error);
     const FleetCounters& counters() const { return counters_; }
+    // nullptr: none (the default). Not owned; must outlive its use here.
+    void set_merge_observer(MergeObserver* observer) { observer_ = observer; }
     std::uint32_t rejected_matches() const;  // matches that broke a run of evidence
 
 private:
@@ -207,6 +222,7 @@ private:
     std::uint64_t frame_ = 0;
     double t_ = 0.0;
     FleetCounters counters_;
+    MergeObserver* observer_ = nullptr;
 };
 
 }  // namespace ratslam
