@@ -37,10 +37,12 @@ void usage(std::FILE* f) {
         "  Brain-to-brain mapping on a simulated scenario (default: lab): robots A and B map\n"
         "  their parts; B maps on from A's map and merges where it sees A's places (sequential\n"
         "  session), A's and B's own maps are merged offline, and A and B map at the same\n"
-        "  time sharing deltas (fleet); the merged maps are evaluated against the ground truth beside the single robot that drives the whole\n"
-        "  route, and plotted. With --robot NAME (or a scenario without robots A and B), one\n"
-        "  recording is mapped, evaluated and plotted instead. Everything lands in DIR\n"
-        "  (default: out/demo).\n",
+        "  time sharing deltas (fleet). The merged maps are evaluated against the ground truth\n"
+        "  beside the single robot that drives the whole route, and plotted: each merged map,\n"
+        "  and the merges step by step in brain-to-brain.png, pose-cells.png (the pose cells\n"
+        "  seen obliquely) and fleet.png. A mode that finds no shared place says so. With\n"
+        "  --robot NAME (or a scenario without robots A and B), one recording is mapped,\n"
+        "  evaluated and plotted instead. Everything lands in DIR (default: out/demo).\n",
         f);
 }
 
@@ -249,8 +251,9 @@ int run_offline(const std::string& map_a, const std::string& map_b, const std::f
                                      "--config", map_a + "/config.toml"});
     m.off.merged = rc == 0;
     if (rc == kMergeNoSharedPlace) {
-        std::filesystem::remove_all(m.off.dir);
-        std::filesystem::remove(root / "map-AB-offline.png");
+        std::error_code ec;
+        std::filesystem::remove_all(m.off.dir, ec);
+        std::filesystem::remove(root / "map-AB-offline.png", ec);
         std::printf("no merge: the maps stay apart\n");
         return 0;
     }
@@ -303,6 +306,41 @@ void report(const DemoMaps& m) {
         std::printf("  no mode merged: no run of consistent matches of distinct views, so the maps stay apart\n");
 }
 
+// Each merged map on its own, and the sheets of the merges step by step. A
+// mode that did not merge has no picture (an earlier run's is removed).
+int plot_results(const std::filesystem::path& root, const std::string& scenario, const std::string& single,
+                 const DemoMaps& m) {
+    step("plot");
+    std::error_code ec;
+    if (int rc = plot(m.single, (root / "map-single.png").string(),
+                      "RatSLAM: " + scenario + ", one robot, whole route", single);
+        rc != 0)
+        return rc;
+    struct ModePlot {
+        const Mode& mode;
+        const char* png;
+        const char* title;
+    };
+    for (const ModePlot& p : {ModePlot{m.seq, "map-AB-sequential.png", ", B mapped on from A's map"},
+                              ModePlot{m.off, "map-AB-offline.png", ", A's and B's maps merged offline"},
+                              ModePlot{m.fleet, "map-AB-fleet.png", ", A and B at the same time (A's map)"}}) {
+        const std::filesystem::path png = root / p.png;
+        if (!p.mode.merged) {
+            std::filesystem::remove(png, ec);  // no merged map: no picture of one, nor an earlier run's
+            continue;
+        }
+        if (int rc = plot(p.mode.dir, png.string(), "Brain-to-brain: " + scenario + p.title); rc != 0) return rc;
+    }
+    if (int rc = plot_sheet(root / "brain-to-brain.png", scenario, m); rc != 0) return rc;
+    if (int rc = plot_pose_cell_sheet(root / "pose-cells.png", scenario, m); rc != 0) return rc;
+    if (m.fleet.merged) {
+        if (int rc = plot_fleet_sheet(root / "fleet.png", scenario, m); rc != 0) return rc;
+    } else {
+        std::filesystem::remove(root / "fleet.png", ec);
+    }
+    return 0;
+}
+
 // Robots A and B of a scenario: map, merge three ways, evaluate, plot.
 int brain_to_brain(const std::filesystem::path& root, const std::string& scenario) {
     const std::string data = (root / "data").string();
@@ -335,33 +373,7 @@ int brain_to_brain(const std::filesystem::path& root, const std::string& scenari
     }
     report(m);
 
-    step("plot");
-    if (int rc = plot(m.single, (root / "map-single.png").string(),
-                      "RatSLAM: " + scenario + ", one robot, whole route", single);
-        rc != 0)
-        return rc;
-    struct ModePlot {
-        const Mode& mode;
-        const char* png;
-        const char* title;
-    };
-    for (const ModePlot& p : {ModePlot{m.seq, "map-AB-sequential.png", ", B mapped on from A's map"},
-                              ModePlot{m.off, "map-AB-offline.png", ", A's and B's maps merged offline"},
-                              ModePlot{m.fleet, "map-AB-fleet.png", ", A and B at the same time (A's map)"}}) {
-        const std::filesystem::path png = root / p.png;
-        if (!p.mode.merged) {
-            std::filesystem::remove(png);  // no merged map: no picture of one, nor an earlier run's
-            continue;
-        }
-        if (int rc = plot(p.mode.dir, png.string(), "Brain-to-brain: " + scenario + p.title); rc != 0) return rc;
-    }
-    if (int rc = plot_sheet(root / "brain-to-brain.png", scenario, m); rc != 0) return rc;
-    if (int rc = plot_pose_cell_sheet(root / "pose-cells.png", scenario, m); rc != 0) return rc;
-    if (m.fleet.merged) {
-        if (int rc = plot_fleet_sheet(root / "fleet.png", scenario, m); rc != 0) return rc;
-    } else {
-        std::filesystem::remove(root / "fleet.png");
-    }
+    if (int rc = plot_results(root, scenario, single, m); rc != 0) return rc;
     step("done: " + root.string());
     return 0;
 }

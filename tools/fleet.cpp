@@ -221,12 +221,13 @@ bool write_merge_maps(const std::filesystem::path& dir, const std::vector<MergeM
         }
     }
     std::error_code ec;
-    for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
-        const std::string name = entry.path().filename().string();
+    std::vector<std::filesystem::path> stale;
+    for (std::filesystem::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+        const std::string name = it->path().filename().string();
         const bool merge_map = name.rfind("merge-", 0) == 0 && name.ends_with(".rsm");
-        if (merge_map && std::find(written.begin(), written.end(), name) == written.end())
-            std::filesystem::remove(entry.path(), ec);
+        if (merge_map && std::find(written.begin(), written.end(), name) == written.end()) stale.push_back(it->path());
     }
+    for (const auto& path : stale) std::filesystem::remove(path, ec);
     return true;
 }
 
