@@ -150,8 +150,8 @@ int plot_sheet(const std::filesystem::path& png, const std::string& scenario, co
     if (m.seq.merged) {
         const auto frame = static_cast<unsigned long long>(m.session.merge.frame);
         const std::string joined = experience_name(m.session.merge.peer_experience);
-        sheet.add(m.seq.dir + "/merge-own.rsm", fmt("robot B's own map when it merged, at its frame %llu", frame));
-        sheet.add(m.seq.dir + "/merge-shared.rsm",
+        sheet.add(m.seq.dir + "/" + kMergeOwnMap, fmt("robot B's own map when it merged, at its frame %llu", frame));
+        sheet.add(m.seq.dir + "/" + kMergeSharedMap,
                   fmt("merged at B's frame %llu (%u joins)", frame, m.session.merge.joins), joined);
         sheet.add(m.seq.dir, "after B mapped on: " + figures(m.seq.e, s), joined);
     } else {
@@ -177,8 +177,8 @@ int plot_pose_cell_sheet(const std::filesystem::path& png, const std::string& sc
     sheet.add(m.a, "robot A's pose cells");
     if (m.seq.merged) {
         const auto frame = static_cast<unsigned long long>(m.session.merge.frame);
-        sheet.add(m.seq.dir + "/merge-own.rsm", fmt("robot B's own, when it merged (frame %llu)", frame));
-        sheet.add(m.seq.dir + "/merge-shared.rsm", "merged: B's moved by f into A's",
+        sheet.add(m.seq.dir + "/" + kMergeOwnMap, fmt("robot B's own, when it merged (frame %llu)", frame));
+        sheet.add(m.seq.dir + "/" + kMergeSharedMap, "merged: B's moved by f into A's",
                   experience_name(m.session.merge.peer_experience));
     } else {
         sheet.add(m.b, "robot B's own, no merge");
@@ -204,11 +204,10 @@ int plot_fleet_sheet(const std::filesystem::path& png, const std::string& scenar
         if (r.merges.empty()) continue;
         const FleetMerge& merge = r.merges.front();
         const auto frame = static_cast<unsigned long long>(merge.frame);
-        const std::string peer = std::to_string(merge.peer);
         const std::string how = merge.via == r.id ? "on its own evidence" : "on its peer's merge event";
-        sheet.add(dirs[i] + "/merge-" + peer + "-own.rsm", fmt("robot %s's own map at its frame %llu", r.name.c_str(),
-                                                                  frame));
-        sheet.add(dirs[i] + "/merge-" + peer + "-shared.rsm",
+        sheet.add(dirs[i] + "/" + fleet_merge_map_name(merge.peer, false),
+                  fmt("robot %s's own map at its frame %llu", r.name.c_str(), frame));
+        sheet.add(dirs[i] + "/" + fleet_merge_map_name(merge.peer, true),
                   fmt("%s merged then, %s (%u joins)", r.name.c_str(), how.c_str(), merge.joins),
                   experience_name(merge.own_experience));
     }

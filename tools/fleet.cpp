@@ -39,7 +39,7 @@ struct MergeMaps {
 class MergeMapKeeper final : public MergeObserver {
 public:
     MergeMapKeeper(int width, int height) : width_(width), height_(height) {}
-    void before_merge(const FleetMember& member, std::uint16_t) override {
+    void before_merge(const FleetMember& member) override {
         before_ = encode_map(member.robot(), width_, height_);
     }
     void after_merge(const FleetMember& member, const FleetMerge& merge) override {
@@ -145,10 +145,6 @@ void report_merges(Player& p, bool quiet) {
     }
 }
 
-std::string merge_map_name(std::uint16_t peer, const char* which) {
-    return "merge-" + std::to_string(peer) + "-" + which + ".rsm";
-}
-
 nlohmann::ordered_json robot_json(const FleetRobotSummary& r) {
         nlohmann::ordered_json jr;
         jr["name"] = r.name;
@@ -188,7 +184,7 @@ nlohmann::ordered_json robot_json(const FleetRobotSummary& r) {
                               {"overlap", {{"agreeing", m.overlap_agreeing}, {"disagreeing", m.overlap_disagreeing}}},
                               {"g", {{"tx", m.transform.tx}, {"ty", m.transform.ty}, {"rot", m.transform.rot}}},
                               {"f", {m.transform.dx, m.transform.dy, m.transform.dth}},
-                              {"maps", {merge_map_name(m.peer, "own"), merge_map_name(m.peer, "shared")}}});
+                              {"maps", {fleet_merge_map_name(m.peer, false), fleet_merge_map_name(m.peer, true)}}});
         jr["merges"] = merges;
         return jr;
 }
@@ -212,11 +208,10 @@ nlohmann::ordered_json summary_json(const FleetSummary& s, double latency) {
 bool write_merge_maps(const std::filesystem::path& dir, const std::vector<MergeMaps>& maps, std::string& error) {
     std::vector<std::string> written;
     for (const MergeMaps& m : maps) {
-        for (const auto& [which, bytes] : {std::pair<const char*, const std::vector<std::uint8_t>*>{"own", &m.own},
-                                           {"shared", &m.shared}}) {
-            written.push_back(merge_map_name(m.peer, which));
-            if (!io::write_file_atomic((dir / written.back()).string(), std::string(bytes->begin(), bytes->end()),
-                                       error))
+        for (const bool shared : {false, true}) {
+            const std::vector<std::uint8_t>& bytes = shared ? m.shared : m.own;
+            written.push_back(fleet_merge_map_name(m.peer, shared));
+            if (!io::write_file_atomic((dir / written.back()).string(), std::string(bytes.begin(), bytes.end()), error))
                 return false;
         }
     }
@@ -227,7 +222,12 @@ bool write_merge_maps(const std::filesystem::path& dir, const std::vector<MergeM
         const bool merge_map = name.rfind("merge-", 0) == 0 && name.ends_with(".rsm");
         if (merge_map && std::find(written.begin(), written.end(), name) == written.end()) stale.push_back(it->path());
     }
-    for (const auto& path : stale) std::filesystem::remove(path, ec);
+    for (const auto& path : stale) {
+        if (!std::filesystem::remove(path, ec) && ec) {
+            error = path.string() + ": cannot remove the previous run's file: " + ec.message();
+            return false;
+        }
+    }
     return true;
 }
 
@@ -318,6 +318,10 @@ void usage(std::FILE* f) {
 }
 
 }  // namespace
+
+std::string fleet_merge_map_name(std::uint16_t peer, bool shared) {
+    return "merge-" + std::to_string(peer) + (shared ? "-shared.rsm" : "-own.rsm");
+}
 
 int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
     if (o.datasets.size() < 2) {

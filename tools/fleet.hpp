@@ -42,6 +42,10 @@ struct FleetSummary {
     double wall_s = 0.0;
 };
 
+// A robot's map just before (shared = false) or just after one of its merges,
+// of robot `peer`, beside its map.rsm: "merge-P-own.rsm", "merge-P-shared.rsm".
+std::string fleet_merge_map_name(std::uint16_t peer, bool shared);
+
 // Returns the process exit code (0 ok, 1 bad input, 2 bad use).
 int run_fleet(const FleetOptions& options, FleetSummary* summary = nullptr);
 int fleet_main(int argc, char** argv);

@@ -203,8 +203,8 @@ void usage(std::FILE* f) {
 // that none of them is taken for this run's.
 bool write_merge_maps(const std::string& dir, const std::vector<std::uint8_t>& own,
                       const std::vector<std::uint8_t>& shared, std::string& error) {
-    const std::pair<const char*, const std::vector<std::uint8_t>*> files[] = {{"merge-own.rsm", &own},
-                                                                             {"merge-shared.rsm", &shared}};
+    const std::pair<const char*, const std::vector<std::uint8_t>*> files[] = {{kMergeOwnMap, &own},
+                                                                             {kMergeSharedMap, &shared}};
     for (const auto& [name, bytes] : files) {
         const std::string path = (std::filesystem::path(dir) / name).string();
         if (bytes->empty()) {

@@ -52,6 +52,11 @@ struct StageTiming {
     std::size_t samples = 0;
 };
 
+// A sequential session's maps at its merge, beside its map: the robot's own as
+// it was, and the shared one just after the merge.
+constexpr const char* kMergeOwnMap = "merge-own.rsm";
+constexpr const char* kMergeSharedMap = "merge-shared.rsm";
+
 struct ReplaySummary {
     std::string dataset;
     std::uint16_t robot_id = 0;

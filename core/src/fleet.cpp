@@ -345,7 +345,7 @@ bool FleetMember::merge_peer(Peer& p, std::uint32_t own_template, std::uint32_t 
         joins.push_back(j);
         (p.evidence.agree(t, j.transform) ? agreeing : disagreeing)++;
     }
-    if (observer_ != nullptr) observer_->before_merge(*this, p.robot);
+    if (observer_ != nullptr) observer_->before_merge(*this);
     const std::uint32_t first_new_link = mine.experiences().link_count();
     MergeResult remap;
     std::string error;

@@ -40,6 +40,17 @@ MapData l_map() {
   return m;
 }
 
+/// l_map's five experiences made at these pose cells (x, y, th) of 30 x 30 x 36 cells.
+void put_in_cells(MapData& m, const double (&cells)[5][3]) {
+  m.pc_dim_xy = 30;
+  m.pc_dim_th = 36;
+  for (std::size_t i = 0; i < 5; ++i) {
+    m.experiences[i].pc_x = cells[i][0];
+    m.experiences[i].pc_y = cells[i][1];
+    m.experiences[i].pc_th = cells[i][2];
+  }
+}
+
 cv::Mat decode(const std::string& png) {
   const std::vector<std::uint8_t> buf(png.begin(), png.end());
   return cv::imdecode(buf, cv::IMREAD_COLOR);
@@ -241,14 +252,8 @@ TEST(EvalPlot, ASheetLaysItsPanelsOutRowByRowEachAPlotOfItsOwn) {
 TEST(EvalPlot, InPoseCellsEachExperienceIsWhereItWasMadeInTheCells) {
   MapData m = l_map();
   EXPECT_THROW(pose_cell_view(m), InputError);  // a replay directory's map has no cells
-  m.pc_dim_xy = 30;
-  m.pc_dim_th = 36;
   const double cells[5][3] = {{1, 2, 0}, {3, 2, 1}, {5, 2, 2}, {5, 4, 3}, {29, 4, 4}};
-  for (std::size_t i = 0; i < 5; ++i) {
-    m.experiences[i].pc_x = cells[i][0];
-    m.experiences[i].pc_y = cells[i][1];
-    m.experiences[i].pc_th = cells[i][2];
-  }
+  put_in_cells(m, cells);
   const MapData v = pose_cell_view(m);
   ASSERT_EQ(v.experiences.size(), 5u);
   for (std::size_t i = 0; i < 5; ++i) {
@@ -292,15 +297,9 @@ TEST(EvalPlot, InTheObliqueViewOfThePoseCellsTheHeadingIsUpwardsAndTheBoxACube) 
 
   MapData m = l_map();
   EXPECT_THROW(pose_cell_view_3d(m), InputError);
-  m.pc_dim_xy = 30;
-  m.pc_dim_th = 36;
   // Link 2-3 wraps round the heading (cell 2 to 35 is 3 cells the other way), 3-4 round x.
   const double cells[5][3] = {{1, 2, 0}, {3, 2, 1}, {5, 2, 2}, {5, 4, 35}, {29, 4, 34}};
-  for (std::size_t i = 0; i < 5; ++i) {
-    m.experiences[i].pc_x = cells[i][0];
-    m.experiences[i].pc_y = cells[i][1];
-    m.experiences[i].pc_th = cells[i][2];
-  }
+  put_in_cells(m, cells);
   const MapData v = pose_cell_view_3d(m);
   ASSERT_EQ(v.experiences.size(), 5u);
   for (std::size_t i = 0; i < 5; ++i) {

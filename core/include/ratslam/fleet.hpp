@@ -120,7 +120,7 @@ class FleetMember;
 class MergeObserver {
 public:
     virtual ~MergeObserver() = default;
-    virtual void before_merge(const FleetMember& member, std::uint16_t peer) = 0;
+    virtual void before_merge(const FleetMember& member) = 0;
     virtual void after_merge(const FleetMember& member, const FleetMerge& merge) = 0;
 };
 
