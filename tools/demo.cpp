@@ -10,12 +10,14 @@
 
 #include <nlohmann/json.hpp>
 
+#include "demo_figures.hpp"
 #include "fleet.hpp"
 #include "format.hpp"
 #include "merge_maps.hpp"
 #include "plot_map.hpp"
 #include "ratslam_eval/cli.hpp"
 #include "ratslam_eval/evaluate.hpp"
+#include "ratslam_io/files.hpp"
 #include "ratslam_sim/scenarios.hpp"
 #include "replay.hpp"
 
@@ -33,7 +35,7 @@ int call(int (*entry)(int, char**), std::vector<std::string> args) {
 
 void usage(std::FILE* f) {
     std::fputs(
-        "usage: ratslam demo [--scenario NAME] [--robot NAME] [--out DIR] [--seed N]\n"
+        "usage: ratslam demo [--scenario NAME] [--robot NAME] [--out DIR] [--seed N | --seeds LIST]\n"
         "  Brain-to-brain mapping on a simulated scenario (default: lab): robots A and B map\n"
         "  their parts; B maps on from A's map and merges where it sees A's places (sequential\n"
         "  session), A's and B's own maps are merged offline, and A and B map at the same\n"
@@ -42,7 +44,12 @@ void usage(std::FILE* f) {
         "  and the merges step by step in brain-to-brain.png, pose-cells.png (the pose cells\n"
         "  seen obliquely) and fleet.png. A mode that finds no shared place says so. With\n"
         "  --robot NAME (or a scenario without robots A and B), one recording is mapped,\n"
-        "  evaluated and plotted instead. Everything lands in DIR (default: out/demo).\n",
+        "  evaluated and plotted instead. Everything lands in DIR (default: out/demo); the\n"
+        "  figures also in DIR/demo.json.\n"
+        "  --seeds LIST  the brain-to-brain job once per seed (N, N-M or N,M,...; at most 100),\n"
+        "                each into DIR/seed-N, then a table of all: per mode, how many seeds\n"
+        "                merged, came within 10% of the single robot and corrected robot A's\n"
+        "                part, and the median change (also in DIR/seeds.json)\n",
         f);
 }
 
@@ -281,27 +288,50 @@ int run_fleet_of_two(const std::string& a, const std::string& b, const std::file
     return 0;
 }
 
-void report(const DemoMaps& m) {
-    const double s = m.e_single.ate_se2.position.rmse;
+ModeFigures mode_figures(const Mode& mode) {
+    ModeFigures f;
+    f.merged = mode.merged;
+    if (!mode.merged) return f;
+    f.experiences = mode.e.experiences;
+    f.rmse = mode.e.ate_se2.position.rmse;
+    f.a_part = own_part(mode.e, 0);
+    f.b_part = own_part(mode.e, 1);
+    return f;
+}
+
+DemoFigures demo_figures(const std::string& scenario, unsigned long long seed, const DemoMaps& m) {
+    DemoFigures d;
+    d.scenario = scenario;
+    d.seed = seed;
+    d.single_experiences = m.e_single.experiences;
+    d.single = m.e_single.ate_se2.position.rmse;
+    d.a_alone = m.e_a.ate_se2.position.rmse;
+    d.b_alone = m.e_b.ate_se2.position.rmse;
+    d.sequential = mode_figures(m.seq);
+    d.offline = mode_figures(m.off);
+    d.fleet = mode_figures(m.fleet);
+    return d;
+}
+
+void report(const DemoFigures& d) {
     std::printf("  %-34s %12s %10s %12s\n", "map", "experiences", "rmse (m)", "vs single");
-    auto row = [&](const char* name, const Mode& mode) {
+    auto row = [&](const char* name, const ModeFigures& mode) {
         if (mode.merged)
-            std::printf("  %-34s %12zu %10.3f %+11.0f%%\n", name, mode.e.experiences, mode.e.ate_se2.position.rmse,
-                        100.0 * (mode.e.ate_se2.position.rmse / s - 1.0));
+            std::printf("  %-34s %12zu %10.3f %+11.0f%%\n", name, mode.experiences, mode.rmse,
+                        100.0 * change_on_single(d, mode));
         else
             std::printf("  %-34s %12s\n", name, "no merge");
     };
-    std::printf("  %-34s %12zu %10.3f\n", "single robot, whole route", m.e_single.experiences,
-                m.e_single.ate_se2.position.rmse);
-    row("A and B, sequential session", m.seq);
-    row("A and B, offline merge", m.off);
-    row("A and B at the same time (fleet)", m.fleet);
-    std::string parts = fmt("  robot A's part, aligned alone: %.3f m in A's map", m.e_a.ate_se2.position.rmse);
-    for (const auto& [name, mode] : {std::pair<const char*, const Mode*>{"sequential", &m.seq},
-                                     {"offline", &m.off}, {"fleet", &m.fleet}})
-        if (mode->merged) parts += fmt(", %.3f m %s", own_part(mode->e, 0), name);
+    std::printf("  %-34s %12zu %10.3f\n", "single robot, whole route", d.single_experiences, d.single);
+    row("A and B, sequential session", d.sequential);
+    row("A and B, offline merge", d.offline);
+    row("A and B at the same time (fleet)", d.fleet);
+    std::string parts = fmt("  robot A's part, aligned alone: %.3f m in A's map", d.a_alone);
+    for (const auto& [name, mode] : {std::pair<const char*, const ModeFigures*>{"sequential", &d.sequential},
+                                     {"offline", &d.offline}, {"fleet", &d.fleet}})
+        if (mode->merged) parts += fmt(", %.3f m %s", mode->a_part, name);
     std::printf("%s\n", parts.c_str());
-    if (!m.seq.merged && !m.off.merged && !m.fleet.merged)
+    if (!d.sequential.merged && !d.offline.merged && !d.fleet.merged)
         std::printf("  no mode merged: no run of consistent matches of distinct views, so the maps stay apart\n");
 }
 
@@ -340,8 +370,10 @@ int plot_results(const std::filesystem::path& root, const std::string& scenario,
     return 0;
 }
 
-// Robots A and B of a scenario: map, merge three ways, evaluate, plot.
-int brain_to_brain(const std::filesystem::path& root, const std::string& scenario) {
+// Robots A and B of a scenario: map, merge three ways, evaluate (`figures`,
+// also written to ROOT/demo.json), plot.
+int brain_to_brain(const std::filesystem::path& root, const std::string& scenario, unsigned long long seed,
+                   DemoFigures& figures) {
     const std::string data = (root / "data").string();
     const std::string a = data + "/A", b = data + "/B", single = data + "/single";
     DemoMaps m;
@@ -370,55 +402,21 @@ int brain_to_brain(const std::filesystem::path& root, const std::string& scenari
         m.fleet.e = evaluate_map(m.fleet.dir, a, {{1, b}});
         m.e_fleet_b = evaluate_map(m.fleet_b, b, {{0, a}});
     }
-    report(m);
+    figures = demo_figures(scenario, seed, m);
+    report(figures);
+    std::string error;
+    if (!io::write_file_atomic((root / "demo.json").string(), figures_json(figures), error)) {
+        std::fprintf(stderr, "ratslam demo: %s\n", error.c_str());
+        return 1;
+    }
 
     if (int rc = plot_results(root, scenario, single, m); rc != 0) return rc;
     step("done: " + root.string());
     return 0;
 }
 
-}  // namespace
-
-int demo_main(int argc, char** argv) {
-    std::string scenario = "lab", robot, out = "out/demo", seed = "1";
-    for (int i = 1; i < argc; ++i) {
-        const std::string a = argv[i];
-        const bool has_value = i + 1 < argc;
-        if (a == "-h" || a == "--help") {
-            usage(stdout);
-            return 0;
-        } else if (a == "--scenario" && has_value) {
-            scenario = argv[++i];
-        } else if (a == "--robot" && has_value) {
-            robot = argv[++i];
-        } else if (a == "--out" && has_value) {
-            out = argv[++i];
-        } else if (a == "--seed" && has_value) {
-            seed = argv[++i];
-        } else {
-            std::fprintf(stderr, "ratslam demo: unexpected argument '%s'\n", a.c_str());
-            usage(stderr);
-            return 2;
-        }
-    }
-    char* end = nullptr;
-    const unsigned long long seed_value = std::strtoull(seed.c_str(), &end, 10);
-    if (end == seed.c_str() || *end != '\0') {
-        std::fprintf(stderr, "ratslam demo: --seed expects a number, got '%s'\n", seed.c_str());
-        return 2;
-    }
-    const std::filesystem::path root(out);
-    const std::string data = (root / "data").string();
-    std::string error;
-    bool unknown = false;
-    std::printf("== simulate '%s' (seed %llu) into %s\n", scenario.c_str(), seed_value, data.c_str());
-    std::fflush(stdout);
-    if (!sim::generate(scenario, data, seed_value, &error, &unknown)) {
-        std::fprintf(stderr, "ratslam demo: %s\n", error.c_str());
-        return unknown ? 2 : 1;
-    }
-    if (robot.empty() && std::filesystem::exists(root / "data" / "B") && std::filesystem::exists(root / "data" / "single"))
-        return brain_to_brain(root, scenario);
+// One recording of a scenario: map, evaluate, plot.
+int one_recording(const std::filesystem::path& root, const std::string& scenario, std::string robot) {
     if (robot.empty()) robot = std::filesystem::exists(root / "data" / "single") ? "single" : "A";
     const std::string dataset = (root / "data" / robot).string();
     const std::string result = (root / ("map-" + robot)).string();
@@ -443,6 +441,107 @@ int demo_main(int argc, char** argv) {
         return rc;
     std::printf("== done: %s\n", root.string().c_str());
     return 0;
+}
+
+// Simulates one seed of the scenario into ROOT/data and runs the job on it: the
+// brain-to-brain one (`figures` filled, `brain` set) when the scenario has robots
+// A and B and no robot is named, else one recording.
+int run_seed(const std::filesystem::path& root, const std::string& scenario, unsigned long long seed,
+             const std::string& robot, DemoFigures& figures, bool& brain) {
+    const std::string data = (root / "data").string();
+    std::string error;
+    bool unknown = false;
+    std::printf("== simulate '%s' (seed %llu) into %s\n", scenario.c_str(), seed, data.c_str());
+    std::fflush(stdout);
+    if (!sim::generate(scenario, data, seed, &error, &unknown)) {
+        std::fprintf(stderr, "ratslam demo: %s\n", error.c_str());
+        return unknown ? 2 : 1;
+    }
+    brain = robot.empty() && std::filesystem::exists(root / "data" / "B") &&
+            std::filesystem::exists(root / "data" / "single");
+    return brain ? brain_to_brain(root, scenario, seed, figures) : one_recording(root, scenario, robot);
+}
+
+// The brain-to-brain job once per seed, then all of them side by side.
+int compare_seeds(const std::filesystem::path& root, const std::string& scenario,
+                  const std::vector<unsigned long long>& seeds) {
+    std::vector<DemoFigures> runs;
+    for (const unsigned long long seed : seeds) {
+        DemoFigures d;
+        bool brain = false;
+        if (int rc = run_seed(root / fmt("seed-%llu", seed), scenario, seed, {}, d, brain); rc != 0) return rc;
+        if (!brain) {
+            std::fprintf(stderr, "ratslam demo: --seeds compares the brain-to-brain modes, and scenario '%s' has no "
+                                 "robots A and B\n",
+                         scenario.c_str());
+            return 2;
+        }
+        runs.push_back(d);
+    }
+    step(fmt("%zu seeds of '%s': experience-map RMSE (m), its change on the single robot's, robot A's part (m)",
+             runs.size(), scenario.c_str()));
+    print_seeds_table(stdout, runs);
+    std::string error;
+    if (!io::write_file_atomic((root / "seeds.json").string(), seeds_json(runs), error)) {
+        std::fprintf(stderr, "ratslam demo: %s\n", error.c_str());
+        return 1;
+    }
+    step("done: " + root.string());
+    return 0;
+}
+
+}  // namespace
+
+int demo_main(int argc, char** argv) {
+    std::string scenario = "lab", robot, out = "out/demo", seed = "1", seed_list;
+    bool per_seed = false;
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        const bool has_value = i + 1 < argc;
+        if (a == "-h" || a == "--help") {
+            usage(stdout);
+            return 0;
+        } else if (a == "--scenario" && has_value) {
+            scenario = argv[++i];
+        } else if (a == "--robot" && has_value) {
+            robot = argv[++i];
+        } else if (a == "--out" && has_value) {
+            out = argv[++i];
+        } else if (a == "--seed" && has_value) {
+            seed = argv[++i];
+        } else if (a == "--seeds" && has_value) {
+            seed_list = argv[++i];
+            per_seed = true;
+        } else {
+            std::fprintf(stderr, "ratslam demo: unexpected argument '%s'\n", a.c_str());
+            usage(stderr);
+            return 2;
+        }
+    }
+    const std::filesystem::path root(out);
+    if (per_seed) {
+        std::vector<unsigned long long> seeds;
+        if (!parse_seed_list(seed_list, seeds)) {
+            std::fprintf(stderr, "ratslam demo: --seeds expects N, N-M or N,M,... (distinct, at most %zu), got '%s'\n",
+                         kMaxSeeds, seed_list.c_str());
+            return 2;
+        }
+        for (int i = 1; i < argc; ++i)
+            if (std::string(argv[i]) == "--seed" || std::string(argv[i]) == "--robot") {
+                std::fprintf(stderr, "ratslam demo: --seeds runs the brain-to-brain job per seed; drop %s\n", argv[i]);
+                return 2;
+            }
+        return compare_seeds(root, scenario, seeds);
+    }
+    char* end = nullptr;
+    const unsigned long long seed_value = std::strtoull(seed.c_str(), &end, 10);
+    if (end == seed.c_str() || *end != '\0') {
+        std::fprintf(stderr, "ratslam demo: --seed expects a number, got '%s'\n", seed.c_str());
+        return 2;
+    }
+    DemoFigures figures;
+    bool brain = false;
+    return run_seed(root, scenario, seed_value, robot, figures, brain);
 }
 
 }  // namespace ratslam::tools

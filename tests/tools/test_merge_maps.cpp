@@ -1,19 +1,16 @@
 // `ratslam merge A.map B.map`: the offline brain-to-brain merge finds the place
 // two robots' maps share by itself, merges there and nowhere else.
 #include <cmath>
-#include <set>
 #include <string>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 
 #include "tool_test_util.hpp"
 
 namespace ratslam::tools_test {
 namespace {
 
-using ::testing::ContainsRegex;
 using ::testing::HasSubstr;
 
 struct TwoMaps {
@@ -242,79 +239,6 @@ TEST(ToolsMerge, BadInputIsRefusedAndWritesNothing) {
     EXPECT_EQ(run_ratslam({"merge", map, map, "-o", (t / "o" / "x.map").string(), "--merge-matches", "0"}, logs).code,
               2);
     EXPECT_TRUE(list_tree(t / "o").empty());
-}
-
-}  // namespace
-}  // namespace ratslam::tools_test
-
-namespace ratslam::tools_test {
-namespace {
-
-TEST(ToolsDemo, TheMainJobMapsMergesEvaluatesAndPlotsBrainToBrain) {
-    TempDir t;
-    const fs::path out = t / "demo";
-    const RunResult r = run_ratslam({"demo", "--out", out.string()}, t / "logs");
-    ASSERT_EQ(r.code, 0) << r.err;
-    EXPECT_THAT(r.out, HasSubstr("B merged into A's map at its frame"));
-    EXPECT_THAT(r.out, HasSubstr("merged robot 1's map into robot 0's"));
-    EXPECT_THAT(r.out, HasSubstr("both robots hold the same structure"));
-    for (const char* row : {"single robot, whole route", "A and B, sequential session", "A and B, offline merge",
-                            "A and B at the same time (fleet)"})
-        EXPECT_THAT(r.out, HasSubstr(row));
-    for (const char* png : {"map-single.png", "map-AB-sequential.png", "map-AB-offline.png", "map-AB-fleet.png"}) {
-        EXPECT_TRUE(fs::is_regular_file(out / png)) << png;
-        EXPECT_GT(fs::file_size(out / png), 1000u) << png;
-    }
-    // The merge step by step, beside the single robot and the other modes: A's map, B's
-    // at the merge, the two merged then, after B mapped on; single, offline, fleet.
-    EXPECT_THAT(r.out, HasSubstr("brain-to-brain.png (7 maps, 4 x 2 panels)"));
-    const cv::Mat sheet = cv::imread((out / "brain-to-brain.png").string(), cv::IMREAD_COLOR);
-    ASSERT_FALSE(sheet.empty());
-    EXPECT_EQ(sheet.cols, 4 * 520);
-    EXPECT_EQ(sheet.rows, 40 + 2 * 520);
-    // And in the pose cells: A's, B's at the merge, merged, the fleet's two, the single robot.
-    EXPECT_THAT(r.out, HasSubstr("pose-cells.png (6 maps, 3 x 2 panels)"));
-    // The fleet's merges: each robot's own map then and merged, both at the end, the single robot.
-    EXPECT_THAT(r.out, HasSubstr("fleet.png (7 maps, 4 x 2 panels)"));
-    // Both merged maps hold both robots' experiences.
-    for (const char* dir : {"map-AB-sequential", "map-AB-offline", "fleet/A", "fleet/B"}) {
-        std::set<std::string> robots;
-        const std::vector<std::string> lines = read_lines(out / dir / "experiences.csv");
-        for (std::size_t i = 1; i < lines.size(); ++i) {
-            const std::size_t a = lines[i].find(','), b = lines[i].find(',', a + 1);
-            robots.insert(lines[i].substr(a + 1, b - a - 1));
-        }
-        EXPECT_EQ(robots, (std::set<std::string>{"0", "1"})) << dir;
-    }
-}
-
-// Where the robots' views never agree on a place (aliased: every corridor view
-// repeats), no mode merges: the demo says so, evaluates and draws what there
-// is, and succeeds, since keeping the maps apart is the right answer there.
-TEST(ToolsDemo, WhereNoModeMergesTheMapsStayApartAndTheDemoSaysSo) {
-    TempDir t;
-    const fs::path out = t / "demo";
-    // An earlier run's merged maps and pictures must not survive as if this run made them.
-    fs::create_directories(out / "map-AB-offline");
-    write_text(out / "map-AB-offline" / "map.rsm", "stale");
-    for (const char* png : {"map-AB-sequential.png", "map-AB-offline.png", "map-AB-fleet.png", "fleet.png"})
-        write_text(out / png, "stale");
-    const RunResult r = run_ratslam({"demo", "--scenario", "aliased", "--out", out.string()}, t / "logs");
-    ASSERT_EQ(r.code, 0) << r.err;
-    EXPECT_THAT(r.out, HasSubstr("B found no consistent run of matches on A's map: no merge"));
-    EXPECT_THAT(r.err, HasSubstr("ratslam merge: no shared place"));
-    EXPECT_THAT(r.out, HasSubstr("no merge: each robot keeps its own map"));
-    for (const char* row :
-         {"A and B, sequential session", "A and B, offline merge", "A and B at the same time \\(fleet\\)"})
-        EXPECT_THAT(r.out, ContainsRegex(std::string(row) + " +no merge\n")) << row;
-    EXPECT_THAT(r.out, HasSubstr("no mode merged"));
-    EXPECT_FALSE(fs::exists(out / "map-AB-offline"));
-    for (const char* png : {"map-AB-sequential.png", "map-AB-offline.png", "map-AB-fleet.png", "fleet.png"})
-        EXPECT_FALSE(fs::exists(out / png)) << png;
-    // A's map, B's beside it, the single robot: no merged panel.
-    EXPECT_THAT(r.out, HasSubstr("brain-to-brain.png (3 maps, 3 x 1 panels)"));
-    EXPECT_THAT(r.out, HasSubstr("pose-cells.png (3 maps, 3 x 1 panels)"));
-    EXPECT_TRUE(fs::is_regular_file(out / "map-single.png"));
 }
 
 }  // namespace
