@@ -79,7 +79,7 @@ int bag_to_dataset(const ConvertOptions& o) {
     Params params;
     io::GeneralConfig general;
     std::string config_path, error;
-    if (!resolve_config(o.config, o.input, params, general, config_path)) return 1;
+    if (!resolve_config(o.config, o.input, {}, params, general, config_path)) return 1;
     const std::unique_ptr<io::FrameSource> source =
         io::open_frame_source(o.input, io::BagTopics{o.image_topic, o.odom_topic, general.topic_root}, error);
     if (!source) {

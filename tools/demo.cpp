@@ -36,6 +36,7 @@ int call(int (*entry)(int, char**), std::vector<std::string> args) {
 void usage(std::FILE* f) {
     std::fputs(
         "usage: ratslam demo [--scenario NAME] [--robot NAME] [--out DIR] [--seed N | --seeds LIST]\n"
+        "                    [--set KEY=VALUE]...\n"
         "  Brain-to-brain mapping on a simulated scenario (default: lab): robots A and B map\n"
         "  their parts; B maps on from A's map and merges where it sees A's places (sequential\n"
         "  session), A's and B's own maps are merged offline, and A and B map at the same\n"
@@ -46,6 +47,8 @@ void usage(std::FILE* f) {
         "  --robot NAME (or a scenario without robots A and B), one recording is mapped,\n"
         "  evaluated and plotted instead. Everything lands in DIR (default: out/demo); the\n"
         "  figures also in DIR/demo.json.\n"
+        "  --set KEY=VALUE  a configuration key over every dataset's config.ini (repeatable;\n"
+        "                e.g. --set exp_settle_frames=10, to see what a parameter does)\n"
         "  --seeds LIST  the brain-to-brain job once per seed (N, N-M or N,M,...; at most 100),\n"
         "                each into DIR/seed-N, then a table of all: per mode, how many seeds\n"
         "                merged, came within 10% of the single robot and corrected robot A's\n"
@@ -58,10 +61,19 @@ void step(const std::string& what) {
     std::fflush(stdout);
 }
 
+// What the whole job runs on: the scenario, one robot of it or all, and the
+// configuration (empty: each dataset's config.ini).
+struct DemoOptions {
+    std::string scenario = "lab", robot;
+    std::vector<std::string> settings;  // --set KEY=VALUE over each dataset's configuration
+};
+
 int replay_into(const std::string& dataset, const std::string& out, std::uint16_t robot_id,
-                const std::string& shared = {}, ReplaySummary* summary = nullptr) {
+                const std::vector<std::string>& settings, const std::string& shared = {},
+                ReplaySummary* summary = nullptr) {
     ReplayOptions o;
     o.dataset = dataset;
+    o.settings = settings;
     o.out_dir = out;
     o.robot_id = robot_id;
     o.shared_map = shared;
@@ -110,6 +122,7 @@ struct Mode {
 };
 
 struct DemoMaps {
+    std::vector<std::string> settings;  // over each dataset's config.ini
     std::string a, b, single;  // the robots' own maps and the single robot's
     eval::ExperienceEval e_a, e_b, e_single;
     Mode seq, off, fleet;
@@ -236,7 +249,7 @@ int plot(const std::string& result, const std::string& png, const std::string& t
 // The sequential session: B maps on from A's saved map.
 int run_sequential(const std::string& b, const std::string& map_a, DemoMaps& m) {
     step("sequential session: robot B maps on from robot A's map and merges into it");
-    if (int rc = replay_into(b, m.seq.dir, 1, map_a + "/map.rsm", &m.session); rc != 0) return rc;
+    if (int rc = replay_into(b, m.seq.dir, 1, m.settings, map_a + "/map.rsm", &m.session); rc != 0) return rc;
     m.seq.merged = m.session.merged;
     if (m.session.merged)
         std::printf("B merged into A's map at its frame %llu (t %.2f s, at %.2f, %.2f in A's frame): %u consistent "
@@ -271,6 +284,7 @@ int run_fleet_of_two(const std::string& a, const std::string& b, const std::file
     step("fleet: A and B map at the same time, sharing deltas, and merge on the fly");
     FleetOptions fo;
     fo.datasets = {a, b};
+    fo.settings = m.settings;
     fo.out_dir = (root / "fleet").string();
     fo.quiet = true;
     if (int rc = run_fleet(fo, &m.fleet_run); rc != 0) return rc;
@@ -372,11 +386,13 @@ int plot_results(const std::filesystem::path& root, const std::string& scenario,
 
 // Robots A and B of a scenario: map, merge three ways, evaluate (`figures`,
 // also written to ROOT/demo.json), plot.
-int brain_to_brain(const std::filesystem::path& root, const std::string& scenario, unsigned long long seed,
+int brain_to_brain(const std::filesystem::path& root, const DemoOptions& options, unsigned long long seed,
                    DemoFigures& figures) {
+    const std::string& scenario = options.scenario;
     const std::string data = (root / "data").string();
     const std::string a = data + "/A", b = data + "/B", single = data + "/single";
     DemoMaps m;
+    m.settings = options.settings;
     m.a = (root / "map-A").string();
     m.b = (root / "map-B").string();
     m.single = (root / "map-single").string();
@@ -385,9 +401,9 @@ int brain_to_brain(const std::filesystem::path& root, const std::string& scenari
     m.fleet.dir = (root / "fleet" / "A").string();
     m.fleet_b = (root / "fleet" / "B").string();
     step("map robot A (" + a + "), robot B (" + b + ") and the single robot of the whole route");
-    if (int rc = replay_into(a, m.a, 0); rc != 0) return rc;
-    if (int rc = replay_into(b, m.b, 1); rc != 0) return rc;
-    if (int rc = replay_into(single, m.single, 0); rc != 0) return rc;
+    if (int rc = replay_into(a, m.a, 0, m.settings); rc != 0) return rc;
+    if (int rc = replay_into(b, m.b, 1, m.settings); rc != 0) return rc;
+    if (int rc = replay_into(single, m.single, 0, m.settings); rc != 0) return rc;
     if (int rc = run_sequential(b, m.a, m); rc != 0) return rc;
     if (int rc = run_offline(m.a, m.b, root, m); rc != 0) return rc;
     if (int rc = run_fleet_of_two(a, b, root, m); rc != 0) return rc;
@@ -416,7 +432,9 @@ int brain_to_brain(const std::filesystem::path& root, const std::string& scenari
 }
 
 // One recording of a scenario: map, evaluate, plot.
-int one_recording(const std::filesystem::path& root, const std::string& scenario, std::string robot) {
+int one_recording(const std::filesystem::path& root, const DemoOptions& options) {
+    const std::string& scenario = options.scenario;
+    std::string robot = options.robot;
     if (robot.empty()) robot = std::filesystem::exists(root / "data" / "single") ? "single" : "A";
     const std::string dataset = (root / "data" / robot).string();
     const std::string result = (root / ("map-" + robot)).string();
@@ -426,6 +444,7 @@ int one_recording(const std::filesystem::path& root, const std::string& scenario
     ReplayOptions o;
     o.dataset = dataset;
     o.out_dir = result;
+    o.settings = options.settings;
     if (const int rc = run_replay(o); rc != 0) return rc;
 
     std::printf("== evaluate %s against %s\n", result.c_str(), dataset.c_str());
@@ -446,8 +465,9 @@ int one_recording(const std::filesystem::path& root, const std::string& scenario
 // Simulates one seed of the scenario into ROOT/data and runs the job on it: the
 // brain-to-brain one (`figures` filled, `brain` set) when the scenario has robots
 // A and B and no robot is named, else one recording.
-int run_seed(const std::filesystem::path& root, const std::string& scenario, unsigned long long seed,
-             const std::string& robot, DemoFigures& figures, bool& brain) {
+int run_seed(const std::filesystem::path& root, const DemoOptions& options, unsigned long long seed,
+             DemoFigures& figures, bool& brain) {
+    const std::string& scenario = options.scenario;
     const std::string data = (root / "data").string();
     std::string error;
     bool unknown = false;
@@ -457,19 +477,20 @@ int run_seed(const std::filesystem::path& root, const std::string& scenario, uns
         std::fprintf(stderr, "ratslam demo: %s\n", error.c_str());
         return unknown ? 2 : 1;
     }
-    brain = robot.empty() && std::filesystem::exists(root / "data" / "B") &&
+    brain = options.robot.empty() && std::filesystem::exists(root / "data" / "B") &&
             std::filesystem::exists(root / "data" / "single");
-    return brain ? brain_to_brain(root, scenario, seed, figures) : one_recording(root, scenario, robot);
+    return brain ? brain_to_brain(root, options, seed, figures) : one_recording(root, options);
 }
 
 // The brain-to-brain job once per seed, then all of them side by side.
-int compare_seeds(const std::filesystem::path& root, const std::string& scenario,
+int compare_seeds(const std::filesystem::path& root, const DemoOptions& options,
                   const std::vector<unsigned long long>& seeds) {
+    const std::string& scenario = options.scenario;
     std::vector<DemoFigures> runs;
     for (const unsigned long long seed : seeds) {
         DemoFigures d;
         bool brain = false;
-        if (int rc = run_seed(root / fmt("seed-%llu", seed), scenario, seed, {}, d, brain); rc != 0) return rc;
+        if (int rc = run_seed(root / fmt("seed-%llu", seed), options, seed, d, brain); rc != 0) return rc;
         if (!brain) {
             std::fprintf(stderr, "ratslam demo: --seeds compares the brain-to-brain modes, and scenario '%s' has no "
                                  "robots A and B\n",
@@ -493,7 +514,8 @@ int compare_seeds(const std::filesystem::path& root, const std::string& scenario
 }  // namespace
 
 int demo_main(int argc, char** argv) {
-    std::string scenario = "lab", robot, out = "out/demo", seed = "1", seed_list;
+    DemoOptions options;
+    std::string out = "out/demo", seed = "1", seed_list;
     bool per_seed = false;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
@@ -502,13 +524,15 @@ int demo_main(int argc, char** argv) {
             usage(stdout);
             return 0;
         } else if (a == "--scenario" && has_value) {
-            scenario = argv[++i];
+            options.scenario = argv[++i];
         } else if (a == "--robot" && has_value) {
-            robot = argv[++i];
+            options.robot = argv[++i];
         } else if (a == "--out" && has_value) {
             out = argv[++i];
         } else if (a == "--seed" && has_value) {
             seed = argv[++i];
+        } else if (a == "--set" && has_value) {
+            if (!add_setting("demo", argv[++i], options.settings)) return 2;
         } else if (a == "--seeds" && has_value) {
             seed_list = argv[++i];
             per_seed = true;
@@ -531,7 +555,7 @@ int demo_main(int argc, char** argv) {
                 std::fprintf(stderr, "ratslam demo: --seeds runs the brain-to-brain job per seed; drop %s\n", argv[i]);
                 return 2;
             }
-        return compare_seeds(root, scenario, seeds);
+        return compare_seeds(root, options, seeds);
     }
     char* end = nullptr;
     const unsigned long long seed_value = std::strtoull(seed.c_str(), &end, 10);
@@ -541,7 +565,7 @@ int demo_main(int argc, char** argv) {
     }
     DemoFigures figures;
     bool brain = false;
-    return run_seed(root, scenario, seed_value, robot, figures, brain);
+    return run_seed(root, options, seed_value, figures, brain);
 }
 
 }  // namespace ratslam::tools

@@ -297,13 +297,15 @@ void print_summary(const FleetSummary& s) {
 
 void usage(std::FILE* f) {
     std::fputs(
-        "usage: ratslam fleet DATASET DATASET... [--config FILE] [--out DIR] [--merge-matches N]\n"
+        "usage: ratslam fleet DATASET DATASET... [--config FILE] [--set KEY=VALUE]... [--out DIR] [--merge-matches N]\n"
         "                     [--latency S] [--quiet]\n"
         "  Plays the robots' recordings at the same time (interleaved by timestamp), robot i\n"
         "  (id i, from 0) playing the i-th DATASET with its own engine. They share only the\n"
         "  deltas they publish (templates, experiences, links, merge events); each merges a\n"
         "  peer into its own frame on a run of consistent matches, or on a peer's merge event.\n"
         "  --config  TOML or OpenRatSLAM INI; default the first DATASET's config.ini\n"
+        "  --set KEY=VALUE  a configuration key over the configuration (repeatable; any key of\n"
+        "            docs/configuration.md, e.g. --set exp_settle_frames=10)\n"
         "  --out     per robot DIR/NAME/{map.rsm,experiences.csv,links.csv,trajectory.tum,config.toml}\n"
         "            and DIR/fleet.json (merges, digests, counters)\n"
         "  --merge-matches N  distinct consistent matches needed to merge (default 5)\n"
@@ -331,7 +333,7 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
     Params params;
     io::GeneralConfig general;
     std::string config_path, error;
-    if (!resolve_config(o.config, o.datasets.front(), params, general, config_path)) return 1;
+    if (!resolve_config(o.config, o.datasets.front(), o.settings, params, general, config_path)) return 1;
 
     std::vector<Player> players(o.datasets.size());
     for (std::size_t i = 0; i < o.datasets.size(); ++i) {
@@ -490,6 +492,9 @@ int fleet_main(int argc, char** argv) {
             const char* v = value(a.c_str());
             if (v == nullptr) return 2;
             (a == "--config" ? o.config : o.out_dir) = v;
+        } else if (a == "--set") {
+            const char* v = value("--set");
+            if (v == nullptr || !add_setting("fleet", v, o.settings)) return 2;
         } else if (a == "--merge-matches") {
             const char* v = value("--merge-matches");
             if (v == nullptr) return 2;

@@ -14,6 +14,7 @@ namespace ratslam::tools {
 struct FleetOptions {
     std::vector<std::string> datasets;  // robot i (id i) plays datasets[i]
     std::string config;                 // empty: the first dataset's config.ini, else defaults
+    std::vector<std::string> settings;  // --set KEY=VALUE, over the configuration
     std::string out_dir;                // empty: write nothing but the summary
     FleetParams fleet;
     double latency_s = 0.0;             // a delta reaches the peers this long after it was made

@@ -97,7 +97,7 @@ namespace {
 
 void usage(std::FILE* f) {
     std::fputs(
-        "usage: ratslam merge A.map B.map -o AB.map [--config FILE] [--merge-matches N] [--relax N]\n"
+        "usage: ratslam merge A.map B.map -o AB.map [--config FILE] [--set KEY=VALUE]... [--merge-matches N] [--relax N]\n"
         "                     [--json FILE] [--out-dir DIR] [--quiet]\n"
         "  Merges robot B's map into robot A's (brain-to-brain mapping, thesis 3.3.2) after\n"
         "  finding the place they share: B's experiences, in the order B made them, are\n"
@@ -109,6 +109,8 @@ void usage(std::FILE* f) {
         "  AB.map is in A's frame and holds A's robot state (pose cells).\n"
         "  --config  the configuration the maps were made with; default config.toml (or\n"
         "            config.ini) beside A.map, as `ratslam replay --out` leaves it\n"
+        "  --set KEY=VALUE  a configuration key over the configuration (repeatable; any key of\n"
+        "            docs/configuration.md, e.g. --set exp_settle_frames=10)\n"
         "  --relax   relaxation passes over the joined graph (default 1000); the two links of\n"
         "            a step both robots drove (between the same two places) share one\n"
         "            link's correction\n"
@@ -244,10 +246,12 @@ int run_merge(const OfflineMergeOptions& o) {
     }
     const std::string config = o.config.empty() ? config_beside(o.base_map) : o.config;
     Params params;
-    if (!config.empty() && !io::load_config(config, params, error)) {
+    io::GeneralConfig general;
+    if (!config.empty() && !io::load_config(config, params, general, error)) {
         std::fprintf(stderr, "ratslam merge: %s\n", error.c_str());
         return 1;
     }
+    if (!apply_settings(o.settings, params, general)) return 1;
     int aw = 0, ah = 0, bw = 0, bh = 0;
     std::unique_ptr<Engine> a = load_map(o.base_map, a_bytes, a_info, params, b_info, aw, ah, error);
     std::unique_ptr<Engine> b = a ? load_map(o.other_map, b_bytes, b_info, params, MapInfo{}, bw, bh, error) : nullptr;
@@ -310,6 +314,8 @@ int merge_main(int argc, char** argv) {
             return 0;
         } else if ((a == "-o" || a == "--config" || a == "--json" || a == "--out-dir") && has_value) {
             (a == "--config" ? o.config : a == "--json" ? o.json : a == "--out-dir" ? o.out_dir : o.out_map) = argv[++i];
+        } else if (a == "--set" && has_value) {
+            if (!add_setting("merge", argv[++i], o.settings)) return 2;
         } else if (a == "--merge-matches" && has_value) {
             if (!parse_int(argv[++i], 1, 1000, o.evidence.min_matches)) {
                 std::fprintf(stderr, "ratslam merge: --merge-matches expects 1..1000, got '%s'\n", argv[i]);

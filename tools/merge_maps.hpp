@@ -21,6 +21,7 @@ constexpr int kMergeNoSharedPlace = 3;
 struct OfflineMergeOptions {
     std::string base_map, other_map, out_map;
     std::string config;      // empty: config.toml (or config.ini) beside the base map, else defaults
+    std::vector<std::string> settings;  // --set KEY=VALUE, over the configuration
     std::string json;        // also write a JSON report there
     std::string out_dir;     // also write map.rsm, experiences.csv, links.csv, summary.json there
     MergeEvidenceParams evidence;

@@ -176,11 +176,13 @@ bool load_resume(const std::string& path, Robot& robot, int w, int h) {
 
 void usage(std::FILE* f) {
     std::fputs(
-        "usage: ratslam replay DATASET [--config FILE] [--out DIR] [--resume MAP [--moved] | --shared MAP]\n"
+        "usage: ratslam replay DATASET [--config FILE] [--set KEY=VALUE]... [--out DIR] [--resume MAP [--moved] | --shared MAP]\n"
         "                      [--merge-matches N] [--robot-id N] [--odometry wheel|visual] [--no-progress] [--quiet]\n"
         "                      [--image-topic TOPIC] [--odom-topic TOPIC]\n"
         "  DATASET   a dataset directory (frames/, odometry.csv), a video file or a ROS 1 bag (.bag)\n"
         "  --config  TOML (.toml) or OpenRatSLAM INI config; default DATASET/config.ini if present\n"
+        "  --set KEY=VALUE  a configuration key over the configuration (repeatable; any key of\n"
+        "            docs/configuration.md, e.g. --set exp_settle_frames=10)\n"
         "  --out     write experiences.csv, links.csv, trajectory.tum, loop_closures.csv,\n"
         "            summary.txt, summary.json and map.rsm there\n"
         "  --resume  continue from a saved map file\n"
@@ -262,14 +264,34 @@ std::string closures_csv(const SharedMap& map, const std::vector<ClosureRecord>&
     return out;
 }
 
-bool resolve_config(const std::string& explicit_path, const std::string& dataset, Params& params,
-                    std::string& used_path) {
-    io::GeneralConfig general;
-    return resolve_config(explicit_path, dataset, params, general, used_path);
+bool add_setting(const char* tool, const char* setting, std::vector<std::string>& settings) {
+    io::Config scratch;
+    std::string error;
+    if (!io::apply_config_setting(setting, scratch, error)) {
+        std::fprintf(stderr, "ratslam %s: %s\n", tool, error.c_str());
+        return false;
+    }
+    settings.emplace_back(setting);
+    return true;
 }
 
-bool resolve_config(const std::string& explicit_path, const std::string& dataset, Params& params,
-                    io::GeneralConfig& general, std::string& used_path) {
+bool apply_settings(const std::vector<std::string>& settings, Params& params, io::GeneralConfig& general) {
+    io::Config c{params, general};
+    for (const std::string& s : settings) {
+        std::string error;
+        if (!io::apply_config_setting(s, c, error)) {
+            std::fprintf(stderr, "ratslam: %s\n", error.c_str());
+            return false;
+        }
+    }
+    params = c.params;
+    general = c.general;
+    return true;
+}
+
+bool resolve_config(const std::string& explicit_path, const std::string& dataset,
+                    const std::vector<std::string>& settings, Params& params, io::GeneralConfig& general,
+                    std::string& used_path) {
     used_path = explicit_path;
     if (used_path.empty()) {
         std::error_code ec;
@@ -280,20 +302,19 @@ bool resolve_config(const std::string& explicit_path, const std::string& dataset
     }
     params = Params{};
     general = io::GeneralConfig{};
-    if (used_path.empty()) return true;
     std::string error;
-    if (!io::load_config(used_path, params, general, error)) {
+    if (!used_path.empty() && !io::load_config(used_path, params, general, error)) {
         std::fprintf(stderr, "ratslam: %s\n", error.c_str());
         return false;
     }
-    return true;
+    return apply_settings(settings, params, general);
 }
 
 int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     Params params;
     io::GeneralConfig general;
     std::string config_path;
-    if (!resolve_config(o.config, o.dataset, params, general, config_path)) return 1;
+    if (!resolve_config(o.config, o.dataset, o.settings, params, general, config_path)) return 1;
 
     std::string error;
     const std::unique_ptr<io::FrameSource> source =
@@ -473,6 +494,9 @@ int replay_main(int argc, char** argv) {
             const char* v = value(a.c_str());
             if (v == nullptr) return 2;
             *path_target = v;
+        } else if (a == "--set") {
+            const char* v = value("--set");
+            if (v == nullptr || !add_setting("replay", v, o.settings)) return 2;
         } else if (a == "--merge-matches") {
             const char* v = value("--merge-matches");
             if (v == nullptr) return 2;

@@ -16,6 +16,7 @@ namespace ratslam::tools {
 struct ReplayOptions {
     std::string dataset;
     std::string config;       // empty: DATASET/config.ini if present, else defaults
+    std::vector<std::string> settings;  // --set KEY=VALUE, over the configuration
     std::string out_dir;      // empty: write nothing but the summary on stdout
     std::string resume_map;   // continue from this map file
     std::string shared_map;   // start from another robot's shared structure (sequential sessions)
@@ -81,11 +82,15 @@ int run_replay(const ReplayOptions& options, ReplaySummary* summary_out = nullpt
 int replay_main(int argc, char** argv);
 
 // Resolves the configuration the way replay does (explicit file, else the
-// dataset's config.ini, else the defaults). Prints errors; false on failure.
-bool resolve_config(const std::string& explicit_path, const std::string& dataset, Params& params,
+// dataset's config.ini, else the defaults), then applies `settings` (`--set
+// KEY=VALUE`, in order) over it. Prints errors; false on failure.
+bool resolve_config(const std::string& explicit_path, const std::string& dataset,
+                    const std::vector<std::string>& settings, Params& params, io::GeneralConfig& general,
                     std::string& used_path);
-// The same, also giving the [general] section (topic_root).
-bool resolve_config(const std::string& explicit_path, const std::string& dataset, Params& params,
-                    io::GeneralConfig& general, std::string& used_path);
+// `--set KEY=VALUE` as the command line gives it: checked at once (key, type and
+// range; false with the error printed as `tool`'s), then kept in `settings`.
+bool add_setting(const char* tool, const char* setting, std::vector<std::string>& settings);
+// Applies checked settings in order. Prints errors; false on failure.
+bool apply_settings(const std::vector<std::string>& settings, Params& params, io::GeneralConfig& general);
 
 }  // namespace ratslam::tools

@@ -430,6 +430,33 @@ const ConfigKey* find_config_key(std::string_view name) {
     return nullptr;
 }
 
+bool apply_config_setting(std::string_view setting, Config& out, std::string& error) {
+    const std::string prefix = "--set '" + std::string(setting) + "': ";
+    const std::size_t eq = setting.find('=');
+    const std::string_view name = detail::trim(setting.substr(0, eq));
+    if (eq == std::string_view::npos || name.empty()) {
+        error = prefix + "expected KEY=VALUE";
+        return false;
+    }
+    const ConfigKey* key = find_config_key(name);
+    if (key == nullptr) {
+        error = prefix + "unknown key '" + std::string(name) + "'";
+        return false;
+    }
+    if (key->type() == ValueType::Ignored) {
+        error = prefix + "key '" + std::string(name) + "' is one of OpenRatSLAM's graphics keys, which are ignored";
+        return false;
+    }
+    Config changed = out;
+    const std::string problem = assign_text(*key, detail::trim(setting.substr(eq + 1)), changed);
+    if (!problem.empty()) {
+        error = prefix + "key '" + std::string(name) + "': " + problem;
+        return false;
+    }
+    out = changed;
+    return true;
+}
+
 std::string describe_range(const ConfigKey& key) {
     const ValueType type = key.type();
     if (type == ValueType::Ignored) return "anything (ignored)";

@@ -222,6 +222,67 @@ TEST(Config, EveryKeyCanBeSetInBothFormats) {
     }
 }
 
+// `--set KEY=VALUE`: every key the files take, with the same types and ranges.
+TEST(Config, EveryKeyCanBeSetOnTheCommandLine) {
+    Config c;
+    std::size_t i = 0;
+    for (const ConfigKey& key : config_keys()) {
+        ++i;
+        if (key.type() == ValueType::Ignored) continue;
+        std::string error;
+        ASSERT_TRUE(apply_config_setting(std::string(key.name) + "=" + other_value(key, i), c, error)) << error;
+    }
+    // As if every key had been given in a file.
+    const Config defaults;
+    i = 0;
+    for (const ConfigKey& key : config_keys()) {
+        ++i;
+        if (key.type() == ValueType::Ignored) continue;
+        EXPECT_NE(format_value(key, c), format_value(key, defaults)) << key.name;
+        if (key.type() == ValueType::Real)
+            EXPECT_DOUBLE_EQ(std::stod(format_value(key, c)), std::stod(other_value(key, i))) << key.name;
+        else
+            EXPECT_EQ(format_value(key, c), other_value(key, i)) << key.name;
+    }
+}
+
+TEST(Config, ASettingChangesItsKeyAloneAndTheLastOneWins) {
+    Config c;
+    c.params.lv.vt_match_threshold = 0.05;
+    std::string error;
+    ASSERT_TRUE(apply_config_setting(" exp_settle_frames = 10 ", c, error)) << error;
+    ASSERT_TRUE(apply_config_setting("exp_settle_frames=4", c, error)) << error;
+    ASSERT_TRUE(apply_config_setting("topic_root=/irat_red", c, error)) << error;
+    EXPECT_EQ(c.params.em.exp_settle_frames, 4);
+    EXPECT_EQ(c.general.topic_root, "/irat_red");
+    Config expected;
+    expected.params.lv.vt_match_threshold = 0.05;
+    expected.params.em.exp_settle_frames = 4;
+    expected.general.topic_root = "/irat_red";
+    for (const ConfigKey& key : config_keys())
+        EXPECT_EQ(format_value(key, c), format_value(key, expected)) << key.name;
+}
+
+TEST(ConfigErrors, ABadSettingIsNamedAndChangesNothing) {
+    const std::pair<const char*, const char*> cases[] = {
+        {"pc_dim_z=3", "--set 'pc_dim_z=3': unknown key 'pc_dim_z'"},
+        {"pc_dim_xy", "--set 'pc_dim_xy': expected KEY=VALUE"},
+        {"=3", "--set '=3': expected KEY=VALUE"},
+        {"pc_dim_xy=abc", "--set 'pc_dim_xy=abc': key 'pc_dim_xy': expected an integer >= 3, got 'abc'"},
+        {"pc_dim_xy=2", "--set 'pc_dim_xy=2': key 'pc_dim_xy': expected an integer >= 3, got '2'"},
+        {"pc_cell_x_size=0", "--set 'pc_cell_x_size=0': key 'pc_cell_x_size': expected a number > 0, got '0'"},
+        {"enable=1", "--set 'enable=1': key 'enable' is one of OpenRatSLAM's graphics keys, which are ignored"},
+    };
+    for (const auto& [setting, message] : cases) {
+        Config c;
+        c.params.pc.pc_dim_xy = 31;
+        std::string error;
+        EXPECT_FALSE(apply_config_setting(setting, c, error)) << setting;
+        EXPECT_EQ(error, message) << setting;
+        EXPECT_EQ(c.params.pc.pc_dim_xy, 31) << setting;
+    }
+}
+
 // Every field of params.hpp, by name: the table must reach each of them.
 TEST(Config, TableCoversEveryParamsField) {
     std::ostringstream ini;

@@ -14,6 +14,7 @@ ratslam_add_test(tools_tests
   test_shared_session.cpp
   test_merge_maps.cpp
   test_demo.cpp
+  test_settings.cpp
   test_fleet.cpp)
 target_include_directories(tools_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(tools_tests PRIVATE nlohmann_json::nlohmann_json

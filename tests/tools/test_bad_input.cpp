@@ -155,6 +155,24 @@ TEST_F(ToolsBadInput, MissingConfigFile) {
     EXPECT_THAT(r.err, HasSubstr(config.string()));
 }
 
+// `--set KEY=VALUE` is checked as it is given: the same types and ranges as a file.
+TEST_F(ToolsBadInput, BadSetting) {
+    for (const char* bad : {"pc_dim_xy=abc", "pc_dim_z=3", "pc_dim_xy"}) {
+        std::vector<std::string> args = replay(dataset_);
+        args.insert(args.end(), {"--set", bad});
+        const RunResult r = run_failing(args, 2);
+        EXPECT_THAT(r.err, HasSubstr(std::string("ratslam replay: --set '") + bad + "'")) << bad;
+    }
+}
+
+// A setting that contradicts another parameter is refused as the file's would be.
+TEST_F(ToolsBadInput, SettingThatContradictsTheConfiguration) {
+    std::vector<std::string> args = replay(dataset_);
+    args.insert(args.end(), {"--set", "vt_shift_match=400"});
+    const RunResult r = run_failing(args, 1);
+    EXPECT_THAT(r.err, HasSubstr("vt_shift_match"));
+}
+
 TEST_F(ToolsBadInput, TruncatedMapFile) {
     const fs::path map = good_map();
     const std::string bytes = read_text(map);

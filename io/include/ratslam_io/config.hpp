@@ -87,6 +87,13 @@ bool parse_config_ini(std::string_view text, const std::string& name, Config& ou
 bool parse_config_toml(std::string_view text, const std::string& name, Config& out,
                        std::string& error);
 
+// One "KEY=VALUE" given on a command line (`--set`), applied over `out` with
+// the key's own type and range (the section is the key's). On failure returns
+// false, leaves `out` unchanged and sets `error` to "--set 'TEXT': problem".
+// Whether the parameters agree with each other is validate()'s business, as
+// for a file.
+bool apply_config_setting(std::string_view setting, Config& out, std::string& error);
+
 // Writes every key (all sections but [draw]) in the TOML format, so that a run
 // can record its effective configuration. Reading the output back yields
 // exactly the same values.
