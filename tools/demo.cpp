@@ -61,8 +61,8 @@ void step(const std::string& what) {
     std::fflush(stdout);
 }
 
-// What the whole job runs on: the scenario, one robot of it or all, and the
-// configuration (empty: each dataset's config.ini).
+// What the whole job runs on: the scenario, one robot of it (empty: all), and
+// the settings over each dataset's config.ini.
 struct DemoOptions {
     std::string scenario = "lab", robot;
     std::vector<std::string> settings;  // --set KEY=VALUE over each dataset's configuration
