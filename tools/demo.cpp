@@ -463,10 +463,11 @@ int one_recording(const std::filesystem::path& root, const DemoOptions& options)
 }
 
 // Simulates one seed of the scenario into ROOT/data and runs the job on it: the
-// brain-to-brain one (`figures` filled, `brain` set) when the scenario has robots
-// A and B and no robot is named, else one recording.
+// brain-to-brain one (`figures` filled) when the scenario has robots A and B and
+// no robot is named, else one recording, unless `brain_only` (then exit 2 before
+// mapping anything).
 int run_seed(const std::filesystem::path& root, const DemoOptions& options, unsigned long long seed,
-             DemoFigures& figures, bool& brain) {
+             DemoFigures& figures, bool brain_only) {
     const std::string& scenario = options.scenario;
     const std::string data = (root / "data").string();
     std::string error;
@@ -477,9 +478,16 @@ int run_seed(const std::filesystem::path& root, const DemoOptions& options, unsi
         std::fprintf(stderr, "ratslam demo: %s\n", error.c_str());
         return unknown ? 2 : 1;
     }
-    brain = options.robot.empty() && std::filesystem::exists(root / "data" / "B") &&
-            std::filesystem::exists(root / "data" / "single");
-    return brain ? brain_to_brain(root, options, seed, figures) : one_recording(root, options);
+    const bool brain = options.robot.empty() && std::filesystem::exists(root / "data" / "B") &&
+                       std::filesystem::exists(root / "data" / "single");
+    if (brain) return brain_to_brain(root, options, seed, figures);
+    if (brain_only) {
+        std::fprintf(stderr, "ratslam demo: --seeds compares the brain-to-brain modes, and scenario '%s' has no "
+                             "robots A and B\n",
+                     scenario.c_str());
+        return 2;
+    }
+    return one_recording(root, options);
 }
 
 // The brain-to-brain job once per seed, then all of them side by side.
@@ -489,14 +497,7 @@ int compare_seeds(const std::filesystem::path& root, const DemoOptions& options,
     std::vector<DemoFigures> runs;
     for (const unsigned long long seed : seeds) {
         DemoFigures d;
-        bool brain = false;
-        if (int rc = run_seed(root / fmt("seed-%llu", seed), options, seed, d, brain); rc != 0) return rc;
-        if (!brain) {
-            std::fprintf(stderr, "ratslam demo: --seeds compares the brain-to-brain modes, and scenario '%s' has no "
-                                 "robots A and B\n",
-                         scenario.c_str());
-            return 2;
-        }
+        if (int rc = run_seed(root / fmt("seed-%llu", seed), options, seed, d, true); rc != 0) return rc;
         runs.push_back(d);
     }
     step(fmt("%zu seeds of '%s': experience-map RMSE (m), its change on the single robot's, robot A's part (m)",
@@ -517,6 +518,7 @@ int demo_main(int argc, char** argv) {
     DemoOptions options;
     std::string out = "out/demo", seed = "1", seed_list;
     bool per_seed = false;
+    const char* single_run_option = nullptr;  // --seed or --robot, which --seeds excludes
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         const bool has_value = i + 1 < argc;
@@ -527,10 +529,12 @@ int demo_main(int argc, char** argv) {
             options.scenario = argv[++i];
         } else if (a == "--robot" && has_value) {
             options.robot = argv[++i];
+            single_run_option = "--robot";
         } else if (a == "--out" && has_value) {
             out = argv[++i];
         } else if (a == "--seed" && has_value) {
             seed = argv[++i];
+            single_run_option = "--seed";
         } else if (a == "--set" && has_value) {
             if (!add_setting("demo", argv[++i], options.settings)) return 2;
         } else if (a == "--seeds" && has_value) {
@@ -550,11 +554,11 @@ int demo_main(int argc, char** argv) {
                          kMaxSeeds, seed_list.c_str());
             return 2;
         }
-        for (int i = 1; i < argc; ++i)
-            if (std::string(argv[i]) == "--seed" || std::string(argv[i]) == "--robot") {
-                std::fprintf(stderr, "ratslam demo: --seeds runs the brain-to-brain job per seed; drop %s\n", argv[i]);
-                return 2;
-            }
+        if (single_run_option != nullptr) {
+            std::fprintf(stderr, "ratslam demo: --seeds runs the brain-to-brain job per seed; drop %s\n",
+                         single_run_option);
+            return 2;
+        }
         return compare_seeds(root, options, seeds);
     }
     char* end = nullptr;
@@ -564,8 +568,7 @@ int demo_main(int argc, char** argv) {
         return 2;
     }
     DemoFigures figures;
-    bool brain = false;
-    return run_seed(root, options, seed_value, figures, brain);
+    return run_seed(root, options, seed_value, figures, false);
 }
 
 }  // namespace ratslam::tools

@@ -195,6 +195,10 @@ TEST(ToolsDemo, RefusesABadSeedList) {
     EXPECT_EQ(r.code, 2);
     EXPECT_THAT(r.err, HasSubstr("scenario 'loop' has no robots A and B"));
     EXPECT_FALSE(fs::exists(out / "seeds.json"));
+    // Refused once the scenario is known, before anything was mapped.
+    EXPECT_TRUE(fs::is_directory(out / "seed-1" / "data"));
+    EXPECT_FALSE(fs::exists(out / "seed-1" / "map-single"));
+    EXPECT_FALSE(fs::exists(out / "seed-1" / "map-A"));
 }
 
 }  // namespace
