@@ -1,7 +1,9 @@
 // Parsing of the command lines' numeric option values, shared by the sub-commands.
 #pragma once
 
+#include <cerrno>
 #include <cstdlib>
+#include <string>
 
 namespace ratslam::tools {
 
@@ -21,6 +23,15 @@ inline bool parse_real(const char* v, double lo, double hi, double& out) {
     if (end == v || *end != '\0' || !(x >= lo) || !(x <= hi)) return false;
     out = x;
     return true;
+}
+
+// A whole non-negative decimal number: digits only (strtoull alone would take
+// "-1" as 2^64 - 1, and " 5" or "+5"), within unsigned long long.
+inline bool parse_count(const std::string& v, unsigned long long& out) {
+    if (v.empty() || v.find_first_not_of("0123456789") != std::string::npos) return false;
+    errno = 0;
+    out = std::strtoull(v.c_str(), nullptr, 10);
+    return errno == 0;
 }
 
 }  // namespace ratslam::tools

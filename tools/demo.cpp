@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cli_args.hpp"
 #include "demo_figures.hpp"
 #include "fleet.hpp"
 #include "format.hpp"
@@ -561,10 +562,9 @@ int demo_main(int argc, char** argv) {
         }
         return compare_seeds(root, options, seeds);
     }
-    char* end = nullptr;
-    const unsigned long long seed_value = std::strtoull(seed.c_str(), &end, 10);
-    if (end == seed.c_str() || *end != '\0') {
-        std::fprintf(stderr, "ratslam demo: --seed expects a number, got '%s'\n", seed.c_str());
+    unsigned long long seed_value = 0;
+    if (!parse_count(seed, seed_value)) {
+        std::fprintf(stderr, "ratslam demo: --seed expects a non-negative whole number, got '%s'\n", seed.c_str());
         return 2;
     }
     DemoFigures figures;

@@ -1,11 +1,11 @@
 #include "demo_figures.hpp"
 
 #include <algorithm>
-#include <cerrno>
 #include <cstdlib>
 
 #include <nlohmann/json.hpp>
 
+#include "cli_args.hpp"
 #include "format.hpp"
 
 namespace ratslam::tools {
@@ -76,13 +76,6 @@ std::string mode_cell(const DemoFigures& d, const ModeFigures& m) {
     return fmt("%.3f %+4.0f%% A %.3f", m.rmse, 100.0 * change_on_single(d, m), m.a_part);
 }
 
-bool parse_seed(const std::string& text, unsigned long long& out) {
-    if (text.empty() || text.find_first_not_of("0123456789") != std::string::npos) return false;
-    errno = 0;
-    out = std::strtoull(text.c_str(), nullptr, 10);
-    return errno == 0;
-}
-
 }  // namespace
 
 double change_on_single(const DemoFigures& d, const ModeFigures& m) { return m.rmse / d.single - 1.0; }
@@ -144,7 +137,7 @@ bool parse_seed_list(const std::string& text, std::vector<unsigned long long>& s
     const std::size_t dash = text.find('-');
     if (dash != std::string::npos) {
         unsigned long long first = 0, last = 0;
-        if (!parse_seed(text.substr(0, dash), first) || !parse_seed(text.substr(dash + 1), last) || last < first ||
+        if (!parse_count(text.substr(0, dash), first) || !parse_count(text.substr(dash + 1), last) || last < first ||
             last - first >= kMaxSeeds)
             return false;
         for (unsigned long long k = 0; k <= last - first; ++k) add(first + k);
@@ -154,7 +147,7 @@ bool parse_seed_list(const std::string& text, std::vector<unsigned long long>& s
     while (true) {
         const std::size_t comma = text.find(',', start);
         unsigned long long s = 0;
-        if (!parse_seed(text.substr(start, comma == std::string::npos ? std::string::npos : comma - start), s) ||
+        if (!parse_count(text.substr(start, comma == std::string::npos ? std::string::npos : comma - start), s) ||
             !add(s))
             return false;
         if (comma == std::string::npos) return true;

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "cli_args.hpp"
 #include "ratslam_io/dataset.hpp"
 #include "ratslam_io/files.hpp"
 
@@ -38,19 +39,20 @@ bool parse_segment(const std::string& spec, Segment& s, std::string& error) {
     s.whole = false;
     const std::string range = spec.substr(at + 1);
     const std::size_t colon = range.find(':');
-    char* stop = nullptr;
     const std::string first = range.substr(0, colon);
-    s.first = std::strtoull(first.c_str(), &stop, 10);
-    if (colon == std::string::npos || first.empty() || *stop != '\0') {
+    unsigned long long number = 0;
+    if (colon == std::string::npos || !parse_count(first, number)) {
         error = "segment '" + spec + "': expected DATASET@FIRST:END (frame numbers)";
         return false;
     }
+    s.first = static_cast<std::size_t>(number);
     const std::string end = range.substr(colon + 1);
-    s.end = end.empty() ? static_cast<std::size_t>(-1) : std::strtoull(end.c_str(), &stop, 10);
-    if (!end.empty() && *stop != '\0') {
+    if (end.empty()) return true;
+    if (!parse_count(end, number)) {
         error = "segment '" + spec + "': END is not a frame number";
         return false;
     }
+    s.end = static_cast<std::size_t>(number);
     return true;
 }
 

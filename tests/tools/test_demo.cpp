@@ -189,6 +189,12 @@ TEST(ToolsDemo, RefusesABadSeedList) {
         EXPECT_EQ(r.code, 2) << other;
         EXPECT_THAT(r.err, HasSubstr(std::string("drop ") + other)) << other;
     }
+    // One seed, likewise: "-1" is no seed 2^64 - 1.
+    for (const char* bad : {"-1", "+1", " 1", "1x", "18446744073709551616"}) {
+        const RunResult r = run_ratslam({"demo", "--seed", bad, "--out", out.string()}, logs);
+        EXPECT_EQ(r.code, 2) << bad;
+        EXPECT_THAT(r.err, HasSubstr("--seed expects a non-negative whole number")) << bad;
+    }
     EXPECT_FALSE(fs::exists(out));
     // A scenario of one robot has no modes to compare.
     const RunResult r = run_ratslam({"demo", "--scenario", "loop", "--seeds", "1", "--out", out.string()}, logs);

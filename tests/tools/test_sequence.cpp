@@ -206,6 +206,12 @@ TEST(ToolsSequence, BadSegmentsFailWithoutOutput) {
     EXPECT_THAT(r.err, HasSubstr("no frames"));
     r = run_ratslam({"sequence", a.string() + "@x", "--out", seq.string()}, logs);
     EXPECT_EQ(r.code, 2);
+    // Frame numbers are digits: "-1" is no frame 2^64 - 1.
+    for (const char* range : {"@-1:5", "@+1:5", "@ 1:5", "@1:-5", "@1:5x"}) {
+        r = run_ratslam({"sequence", a.string() + range, "--out", seq.string()}, logs);
+        EXPECT_EQ(r.code, 2) << range;
+        EXPECT_THAT(r.err, HasSubstr(std::string("segment '") + a.string() + range + "'")) << range;
+    }
     r = run_ratslam({"sequence", (t / "nowhere").string(), "--out", seq.string()}, logs);
     EXPECT_EQ(r.code, 1);
     EXPECT_THAT(r.err, HasSubstr("nowhere"));
