@@ -57,6 +57,8 @@ private:
 // One robot of the run: its recording, its engine, what it has been through.
 struct Player {
     std::string name;
+    Params params;            // its own configuration (its dataset's, or --config), with --set
+    std::string config_path;  // where it came from; empty: the defaults
     std::unique_ptr<io::FrameSource> source;
     std::unique_ptr<FleetMember> member;
     std::unique_ptr<MergeMapKeeper> merge_maps;
@@ -94,6 +96,39 @@ std::string name_of(const std::string& dataset) {
     std::filesystem::path p(dataset);
     if (p.filename().empty()) p = p.parent_path();
     return p.filename().string();
+}
+
+// The configuration a robot plays with, for messages.
+std::string config_name(const Player& p) {
+    return p.config_path.empty() ? "default configuration" : p.config_path;
+}
+
+// The keys the fleet's shared structure is built on: a peer's templates are
+// matched as they are, and its template-to-pose-cell links are moved into our
+// cells by a shift, so both need the same template and pose-cell geometry (the
+// map file's header records the same, besides the image size). Names the
+// first key that differs, with both values; null when none does.
+const char* structure_key_differing(const Params& p, const Params& first, std::string& values) {
+    struct Key {
+        const char* name;
+        double own, theirs;
+    };
+    const Key keys[] = {
+        {"template_x_size", double(p.lv.template_x_size), double(first.lv.template_x_size)},
+        {"template_y_size", double(p.lv.template_y_size), double(first.lv.template_y_size)},
+        {"vt_panoramic", double(p.lv.vt_panoramic), double(first.lv.vt_panoramic)},
+        {"pc_dim_xy", double(p.pc.pc_dim_xy), double(first.pc.pc_dim_xy)},
+        {"pc_dim_th", double(p.pc.pc_dim_th), double(first.pc.pc_dim_th)},
+        {"pc_cell_x_size", p.pc.pc_cell_x_size, first.pc.pc_cell_x_size},
+    };
+    for (const Key& k : keys)
+        if (k.own != k.theirs) {
+            char text[96];
+            std::snprintf(text, sizeof text, "%g against %g", k.own, k.theirs);
+            values = text;
+            return k.name;
+        }
+    return nullptr;
 }
 
 bool advance(Player& p, std::string& error) {
@@ -231,13 +266,13 @@ bool write_merge_maps(const std::filesystem::path& dir, const std::vector<MergeM
     return true;
 }
 
-bool write_outputs(const FleetOptions& o, const Params& params, const std::vector<Player>& players,
-                   const FleetSummary& s, int width, int height) {
+bool write_outputs(const FleetOptions& o, const std::vector<Player>& players, const FleetSummary& s, int width,
+                   int height) {
     std::string error;
-    std::ostringstream effective;
-    io::save_config_toml(params, effective);
     for (std::size_t i = 0; i < players.size(); ++i) {
         const Player& p = players[i];
+        std::ostringstream effective;
+        io::save_config_toml(p.params, effective);
         const std::filesystem::path dir = std::filesystem::path(o.out_dir) / p.name;
         if (!io::make_directories(dir.string(), error)) {
             std::fprintf(stderr, "ratslam fleet: %s\n", error.c_str());
@@ -303,9 +338,12 @@ void usage(std::FILE* f) {
         "  (id i, from 0) playing the i-th DATASET with its own engine. They share only the\n"
         "  deltas they publish (templates, experiences, links, merge events); each merges a\n"
         "  peer into its own frame on a run of consistent matches, or on a peer's merge event.\n"
-        "  --config  TOML or OpenRatSLAM INI; default the first DATASET's config.ini\n"
-        "  --set KEY=VALUE  a configuration key over the configuration (repeatable; any key of\n"
-        "            docs/configuration.md, e.g. --set exp_settle_frames=10)\n"
+        "  --config  TOML or OpenRatSLAM INI for every robot; default each DATASET's own\n"
+        "            config.ini (else the defaults). The robots' template and pose-cell\n"
+        "            geometry must agree (template_x_size, template_y_size, vt_panoramic,\n"
+        "            pc_dim_xy, pc_dim_th, pc_cell_x_size)\n"
+        "  --set KEY=VALUE  a configuration key over every robot's configuration (repeatable;\n"
+        "            any key of docs/configuration.md, e.g. --set exp_settle_frames=10)\n"
         "  --out     per robot DIR/NAME/{map.rsm,experiences.csv,links.csv,trajectory.tum,config.toml}\n"
         "            and DIR/fleet.json (merges, digests, counters)\n"
         "  --merge-matches N  distinct consistent matches needed to merge (default 5)\n"
@@ -330,17 +368,15 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
         std::fprintf(stderr, "ratslam fleet: give at least two datasets\n");
         return 2;
     }
-    Params params;
-    io::GeneralConfig general;
-    std::string config_path, error;
-    if (!resolve_config(o.config, o.datasets.front(), o.settings, params, general, config_path)) return 1;
-
+    std::string error;
     std::vector<Player> players(o.datasets.size());
     for (std::size_t i = 0; i < o.datasets.size(); ++i) {
         Player& p = players[i];
         p.name = name_of(o.datasets[i]);
         for (std::size_t k = 0; k < i; ++k)
             if (players[k].name == p.name) p.name += "_" + std::to_string(i);
+        io::GeneralConfig general;
+        if (!resolve_config(o.config, o.datasets[i], o.settings, p.params, general, p.config_path)) return 1;
         p.source = io::open_frame_source(o.datasets[i], io::BagTopics{"", "", general.topic_root}, error);
         if (!p.source) {
             std::fprintf(stderr, "ratslam fleet: %s\n", error.c_str());
@@ -357,19 +393,26 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
                          players[0].source->height());
             return 1;
         }
+        if (const ParamError pe = validate(p.params, p.source->width(), p.source->height())) {
+            std::fprintf(stderr, "ratslam fleet: %s: key '%s' %s (images are %dx%d)\n",
+                         config_name(p).c_str(), pe.key, pe.message, p.source->width(), p.source->height());
+            return 1;
+        }
+        std::string values;
+        if (const char* key = structure_key_differing(p.params, players[0].params, values)) {
+            std::fprintf(stderr,
+                         "ratslam fleet: %s: key '%s' differs from %s's (%s): the robots share templates and "
+                         "pose-cell places, which needs the same\n",
+                         config_name(p).c_str(), key, config_name(players[0]).c_str(), values.c_str());
+            return 1;
+        }
     }
     const int width = players[0].source->width(), height = players[0].source->height();
-    if (const ParamError pe = validate(params, width, height)) {
-        std::fprintf(stderr, "ratslam fleet: %s: key '%s' %s (images are %dx%d)\n",
-                     config_path.empty() ? "default configuration" : config_path.c_str(), pe.key, pe.message, width,
-                     height);
-        return 1;
-    }
     FleetParams fleet = o.fleet;
     fleet.max_peers = std::max<std::uint32_t>(fleet.max_peers, static_cast<std::uint32_t>(players.size() - 1));
     for (std::size_t i = 0; i < players.size(); ++i) {
         Player& p = players[i];
-        p.member = std::make_unique<FleetMember>(params, static_cast<std::uint16_t>(i), width, height, fleet);
+        p.member = std::make_unique<FleetMember>(p.params, static_cast<std::uint16_t>(i), width, height, fleet);
         if (!o.out_dir.empty()) {
             p.merge_maps = std::make_unique<MergeMapKeeper>(width, height);
             p.member->set_merge_observer(p.merge_maps.get());
@@ -468,7 +511,7 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
     s.converged = true;
     for (const FleetRobotSummary& r : s.robots) s.converged = s.converged && r.digest == s.robots.front().digest;
 
-    if (!o.out_dir.empty() && !write_outputs(o, params, players, s, width, height)) return 1;
+    if (!o.out_dir.empty() && !write_outputs(o, players, s, width, height)) return 1;
     if (!o.quiet) print_summary(s);
     if (summary_out != nullptr) *summary_out = s;
     return 0;

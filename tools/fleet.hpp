@@ -13,8 +13,8 @@ namespace ratslam::tools {
 
 struct FleetOptions {
     std::vector<std::string> datasets;  // robot i (id i) plays datasets[i]
-    std::string config;                 // empty: the first dataset's config.ini, else defaults
-    std::vector<std::string> settings;  // --set KEY=VALUE, over the configuration
+    std::string config;                 // every robot's; empty: each dataset's config.ini, else defaults
+    std::vector<std::string> settings;  // --set KEY=VALUE, over every robot's configuration
     std::string out_dir;                // empty: write nothing but the summary
     FleetParams fleet;
     double latency_s = 0.0;             // a delta reaches the peers this long after it was made

@@ -276,7 +276,12 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
     MergeTransform t = e.transform;
     const TemplateStore::Info& ours = mine.templates().info(e.own_template);
     const TemplateStore::Info& peers = theirs.templates().info(e.peer_template);
-    fit_f_to_g(t, static_cast<double>(ours.pc_x) - peers.pc_x, static_cast<double>(ours.pc_y) - peers.pc_y);
+    const int dim_th = params_.pc.pc_dim_th;
+    const double frame_turn =
+        map_turn_from_cells(mine.experiences().experience(ours.first_experience), dim_th) -
+        map_turn_from_cells(theirs.experiences().experience(e.own_experience), dim_th);
+    fit_f_to_g(t, static_cast<double>(ours.pc_x) - peers.pc_x, static_cast<double>(ours.pc_y) - peers.pc_y,
+               frame_turn);
     p.confirming = false;
     merge_peer(p, e.own_template, ours.first_experience, e.peer_template, e.own_experience, t, id(),
                static_cast<std::uint32_t>(p.run.size()));

@@ -299,13 +299,18 @@ MergeTransform compose(const MergeTransform& second, const MergeTransform& first
     return r;
 }
 
-void fit_f_to_g(MergeTransform& t, double shift_x, double shift_y) {
+void fit_f_to_g(MergeTransform& t, double shift_x, double shift_y, double frame_turn) {
     const double half_th = 0.5 * t.dim_th;
-    const double turn = wrap_float(t.rot * t.dim_th / (2.0 * kPi) + half_th, t.dim_th) - half_th;
+    const double cells_turn = wrap_angle(t.rot - frame_turn) * t.dim_th / (2.0 * kPi);
+    const double turn = wrap_float(cells_turn + half_th, t.dim_th) - half_th;
     set_shift(turn, t.dim_th, t.dth, t.fine_th);
     const double half = 0.5 * t.dim_xy;
     set_shift(wrap_float(shift_x + half, t.dim_xy) - half, t.dim_xy, t.dx, t.fine_x);
     set_shift(wrap_float(shift_y + half, t.dim_xy) - half, t.dim_xy, t.dy, t.fine_y);
+}
+
+double map_turn_from_cells(const Experience& e, int dim_th) {
+    return wrap_angle(e.th - static_cast<double>(e.pc.th) * 2.0 * kPi / dim_th);
 }
 
 void map_transform(const MapPose& q, const MapPose& r, MergeTransform& t) {

@@ -103,7 +103,7 @@ TEST(MergeTransformAlgebra, FittedFTurnsByExactlyGsRotation) {
     t.rot = 0.61;  // 34.95 degrees: 9.7 heading cells, not a whole number
     t.pivot_x = 10.0f;
     t.pivot_y = 12.0f;
-    fit_f_to_g(t, 3.4, -2.2);
+    fit_f_to_g(t, 3.4, -2.2, 0.0);
     const double cells = 0.61 * kDimTh / (2 * kPi);
     EXPECT_NEAR(t.dth + t.fine_th, cells, 1e-5);
     // The pivot goes by the unrounded shift; an offset from it turns by rot.
@@ -116,6 +116,17 @@ TEST(MergeTransformAlgebra, FittedFTurnsByExactlyGsRotation) {
     EXPECT_NEAR(q.y - p.y, 2.0 * std::sin(0.61), 1e-4);
     // A whole-cell f (compute_transform's) would be off by 0.3 cells of turn.
     EXPECT_GT(std::fabs(cells - std::round(cells)), 0.25);
+}
+
+TEST(MergeTransformAlgebra, FittedFLeavesOutHowMuchFurtherAsMapIsTurnedFromItsCells) {
+    MergeTransform t = identity_transform(kDimXy, kDimTh);
+    t.rot = 0.61 + kPi / 2;  // B's map started a quarter turn short of A's
+    fit_f_to_g(t, 0.0, 0.0, kPi / 2);
+    EXPECT_NEAR(t.dth + t.fine_th, 0.61 * kDimTh / (2 * kPi), 1e-5);
+    MergeTransform u = identity_transform(kDimXy, kDimTh);
+    u.rot = -3.0;  // wraps: -3 - 0.5 is -3.5, i.e. 2 pi - 3.5
+    fit_f_to_g(u, 0.0, 0.0, 0.5);
+    EXPECT_NEAR(u.dth + u.fine_th, (2 * kPi - 3.5) * kDimTh / (2 * kPi), 1e-4);
 }
 
 void drive(Engine& e, const LoopWorld& world, int first, int count) {
@@ -237,10 +248,14 @@ struct Fleet {
     bool solo_matched_at_merge = false;
     static constexpr int kBStart = 20;
 
-    Fleet() {
+    // b_map_turn_deg: B's map starts turned this much further than A's
+    // (exp_initial_em_deg), as robots with their own configurations may.
+    explicit Fleet(double b_map_turn_deg = 0.0) {
         fleet.confirm_m = 2.0;
+        Params params_b = params;
+        params_b.em.exp_initial_em_deg += b_map_turn_deg;
         a = std::make_unique<FleetMember>(params, 0, world.width, world.height, fleet);
-        b = std::make_unique<FleetMember>(params, 1, world.width, world.height, fleet);
+        b = std::make_unique<FleetMember>(params_b, 1, world.width, world.height, fleet);
         solo_a = std::make_unique<Engine>(params, 0, world.width, world.height);
     }
     static void exchange(FleetMember& from, FleetMember& to) {
@@ -360,6 +375,44 @@ TEST(Fleet, TheMergeRecoversTheTrueTransformBetweenTheRobotsFrames) {
     RecordProperty("worst_merged_m", std::to_string(merged));
     RecordProperty("worst_alone_m", std::to_string(alone));
     EXPECT_LT(merged, alone + 0.25) << "merged " << merged << " m, A alone " << alone << " m";
+}
+
+// g turns B's map onto A's, f B's pose cells onto A's cells: with B's map
+// started facing elsewhere g turns that much more, f not at all, and A's
+// merged map is the same (B's template links land on the same cells of A's).
+TEST(Fleet, APeerWhoseMapStartsFacingElsewhereMergesIntoTheSameMap) {
+    Fleet same, turned(90.0);
+    same.run(45);
+    turned.run(45);
+    ASSERT_TRUE(same.a->merged_with(1));
+    ASSERT_TRUE(turned.a->merged_with(1));
+    const MergeTransform& fs = same.a->merges()[0].transform;
+    const MergeTransform& ft = turned.a->merges()[0].transform;
+    EXPECT_NEAR(wrap_angle(ft.rot - (fs.rot - kPi / 2)), 0.0, 1e-6);
+    EXPECT_NEAR(ft.dth + ft.fine_th, fs.dth + fs.fine_th, 1e-4);
+    const SharedMap& ms = same.a->map();
+    const SharedMap& mt = turned.a->map();
+    ASSERT_EQ(mt.templates().size(), ms.templates().size());
+    for (std::uint32_t j = 0; j < ms.templates().size(); ++j) {
+        const TemplateStore::Info& s = ms.templates().info(j);
+        const TemplateStore::Info& t = mt.templates().info(j);
+        ASSERT_TRUE(s.id == t.id);
+        EXPECT_NEAR(cell_gap(t.pc_x, s.pc_x, same.params.pc.pc_dim_xy), 0.0, 1e-3) << "template " << j;
+        EXPECT_NEAR(cell_gap(t.pc_y, s.pc_y, same.params.pc.pc_dim_xy), 0.0, 1e-3) << "template " << j;
+        EXPECT_NEAR(cell_gap(t.pc_th, s.pc_th, same.params.pc.pc_dim_th), 0.0, 1e-3) << "template " << j;
+    }
+    ASSERT_EQ(mt.experiences().size(), ms.experiences().size());
+    for (std::uint32_t e = 0; e < ms.experiences().size(); ++e)
+        expect_same_pose(pose_of(mt.experiences().experience(e)), pose_of(ms.experiences().experience(e)), 1e-6);
+}
+
+TEST(MergeTransformAlgebra, MapTurnFromCellsIsTheMapHeadingLessThePoseCellHeading) {
+    Experience e;
+    e.th = 0.5;
+    e.pc.th = 9.0f;  // a quarter turn of 36 cells
+    EXPECT_NEAR(map_turn_from_cells(e, kDimTh), 0.5 - kPi / 2, 1e-6);
+    e.th = -3.0;
+    EXPECT_NEAR(map_turn_from_cells(e, kDimTh), wrap_angle(-3.0 - kPi / 2), 1e-6);
 }
 
 TEST(Fleet, DeltasDeliveredAgainOrLateChangeNothing) {

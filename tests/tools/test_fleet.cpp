@@ -16,6 +16,8 @@ namespace {
 
 using ::testing::HasSubstr;
 
+constexpr double kPi = 3.14159265358979323846;
+
 struct FleetRun {
     RunResult run;
     nlohmann::json fleet;
@@ -340,6 +342,58 @@ TEST(ToolsFleet, TheSameRecordingTwiceMergesAtOnceOntoItself) {
         EXPECT_TRUE(fs::exists(t / "o" / "A" / file)) << file;
         EXPECT_TRUE(fs::exists(t / "o" / "A_1" / file)) << file;
     }
+}
+
+// Each robot plays with its own dataset's config.ini, as on its own daemon:
+// robot B's map may start facing elsewhere (exp_initial_em_deg); the merge
+// turns B's map by that much more and its pose cells not at all.
+TEST(ToolsFleet, EachRobotPlaysWithItsOwnConfiguration) {
+    TempDir t;
+    const fs::path a = simulate_loop(t / "sim", 1);
+    ASSERT_FALSE(a.empty());
+    const fs::path b = t / "sim" / "B";
+    fs::copy(a, b, fs::copy_options::recursive);
+    std::string ini = read_text(b / "config.ini");
+    const std::string facing = "exp_initial_em_deg=0\n";
+    ASSERT_NE(ini.find(facing), std::string::npos);
+    ini.replace(ini.find(facing), facing.size(), "exp_initial_em_deg=90\n");
+    write_text(b / "config.ini", ini);
+
+    RunResult r = run_ratslam({"fleet", a.string(), a.string(), "--out", (t / "twin").string()}, t / "logs");
+    ASSERT_EQ(r.code, 0) << r.err;
+    r = run_ratslam({"fleet", a.string(), b.string(), "--out", (t / "o").string(), "--set", "exp_loops=7"}, t / "logs");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const std::string config_a = read_text(t / "o" / "A" / "config.toml");
+    const std::string config_b = read_text(t / "o" / "B" / "config.toml");
+    EXPECT_NE(config_a.find("exp_initial_em_deg = 0.0"), std::string::npos);
+    EXPECT_NE(config_b.find("exp_initial_em_deg = 90.0"), std::string::npos);
+    EXPECT_NE(config_a.find("exp_loops = 7"), std::string::npos) << "--set is over every robot's";
+    EXPECT_NE(config_b.find("exp_loops = 7"), std::string::npos) << "--set is over every robot's";
+
+    const nlohmann::json twin = read_json(t / "twin" / "fleet.json");
+    const nlohmann::json j = read_json(t / "o" / "fleet.json");
+    ASSERT_FALSE(j.at("robots")[0].at("merges").empty());
+    const nlohmann::json& m = j.at("robots")[0].at("merges")[0];
+    EXPECT_NEAR(m.at("g").at("rot").get<double>(), -kPi / 2, 0.1);
+    EXPECT_EQ(m.at("f").at(2), 0) << "B's pose cells are not turned";
+    // Robot A merges the same map as with B's map facing as its own.
+    EXPECT_EQ(j.at("robots")[0].at("experiences"), twin.at("robots")[0].at("experiences"));
+    EXPECT_EQ(j.at("robots")[0].at("links"), twin.at("robots")[0].at("links"));
+}
+
+TEST(ToolsFleet, RobotsWhoseTemplatesOrPoseCellsDifferInShapeAreRefusedByKey) {
+    TempDir t;
+    const fs::path a = simulate_loop(t / "sim", 1);
+    ASSERT_FALSE(a.empty());
+    const fs::path b = t / "sim" / "B";
+    fs::copy(a, b, fs::copy_options::recursive);
+    write_text(b / "config.ini", read_text(b / "config.ini") + "pc_dim_th=24\n");
+    const RunResult r = run_ratslam({"fleet", a.string(), b.string(), "--out", (t / "o").string()}, t / "logs");
+    EXPECT_EQ(r.code, 1);
+    EXPECT_THAT(r.err, HasSubstr("'pc_dim_th'"));
+    EXPECT_THAT(r.err, HasSubstr((b / "config.ini").string()));
+    EXPECT_THAT(r.err, HasSubstr((a / "config.ini").string()));
+    EXPECT_FALSE(fs::exists(t / "o"));
 }
 
 }  // namespace

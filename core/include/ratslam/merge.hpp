@@ -78,9 +78,17 @@ MergeTransform inverse(const MergeTransform& t);
 // exact; so is f, whose shifts keep their fractions of a cell in fine_*.
 // Both must have the same dimensions.
 MergeTransform compose(const MergeTransform& second, const MergeTransform& first);
-// f's heading shift made g's rotation exactly (its fraction in fine_th), the
-// (x, y) shift kept unrounded (pc_a - pc_b at the match, given in cells).
-void fit_f_to_g(MergeTransform& t, double shift_x, double shift_y);
+// f's heading shift made exactly g's rotation less `frame_turn` (its fraction
+// in fine_th), the (x, y) shift kept unrounded (pc_a - pc_b at the match, given
+// in cells). g turns B's map onto A's, f B's pose cells onto A's: the two
+// differ by how much further A's map is turned from its pose cells than B's
+// (frame_turn = map_turn_from_cells(A's experience) - that of B's, at the
+// match). Robots that start their maps facing different exp_initial_em_deg
+// differ by that much.
+void fit_f_to_g(MergeTransform& t, double shift_x, double shift_y, double frame_turn);
+// How far an experience's map heading is turned from its pose-cell heading
+// (radians, wrapped): exp_initial_em_deg for a map that has not been relaxed.
+double map_turn_from_cells(const Experience& e, int dim_th);
 // The identity for pose cells of these dimensions.
 MergeTransform identity_transform(int dim_xy, int dim_th);
 
