@@ -27,6 +27,7 @@ bool FleetLink::open(const FleetConfig& config, const Params& params, std::uint1
     // the nonces, which then never repeat across restarts.
     n.session = net::random_session_id();
     n.template_cells = static_cast<std::uint32_t>(params.lv.template_x_size * params.lv.template_y_size);
+    n.structure = structure_tag(params);
     n.max_template_cells = std::max(n.template_cells, n.max_template_cells);
     n.max_peers = static_cast<std::size_t>(config.max_peers);
     n.max_origins = std::min<std::size_t>(static_cast<std::size_t>(config.max_peers) + 1, net::kMaxSummaryOrigins);
@@ -83,6 +84,19 @@ void FleetLink::on_readable(std::int64_t now_ms) {
     node_->take_received([this](const Delta& d) { member_->receive(d); });
     // A peer's merge event may have merged us: our joins go out too.
     offer_published();
+}
+
+bool FleetLink::take_other_geometry(std::uint16_t& robot) {
+    if (!node_) return false;
+    const net::Counters& c = node_->counters();
+    const std::uint64_t drops = c.drops(net::Error::OtherStructure);
+    if (drops == other_geometry_seen_) return false;
+    other_geometry_seen_ = drops;
+    robot = c.other_structure_sender;
+    if (std::find(named_.begin(), named_.begin() + named_count_, robot) != named_.begin() + named_count_) return false;
+    if (named_count_ == named_.size()) return false;
+    named_[named_count_++] = robot;
+    return true;
 }
 
 void FleetLink::on_timer(std::int64_t now_ms) { transport_.flush(*node_, now_ms); }

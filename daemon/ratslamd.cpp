@@ -164,6 +164,7 @@ private:
     bool open_fleet(std::string& error);
     void on_fleet_timer();
     void log_merges();
+    void log_other_geometry();
     bool restore(std::string& error);
     bool resume_recording(std::uint64_t frames, std::string& error);
     void forget_last_frame_time();
@@ -284,6 +285,18 @@ bool Daemon::open_fleet(std::string& error) {
              c_.fleet.multicast ? (" and multicast group " + c_.fleet.multicast_group).c_str() : "",
              c_.fleet.peers.size(), c_.fleet.max_peers, static_cast<double>(fleet_->node()->memory_bytes()) / 1e6);
     return true;
+}
+
+// A robot with the fleet's key but another geometry can never merge with us:
+// said once per robot, since it is a configuration to mend, not traffic.
+void Daemon::log_other_geometry() {
+    std::uint16_t robot = 0;
+    if (fleet_->take_other_geometry(robot))
+        log_line(kWarning,
+                 "fleet: robot %u has another template or pose-cell geometry (template_x_size, template_y_size, "
+                 "vt_panoramic, pc_dim_xy, pc_dim_th and pc_cell_x_size must be the same on every robot): its "
+                 "datagrams are dropped",
+                 robot);
 }
 
 // Every merge is logged with its evidence (or the peer event it followed).
@@ -408,6 +421,7 @@ int Daemon::run() {
         if (fds[4].revents & POLLIN) {
             fleet_->on_readable(monotonic_ms());
             log_merges();
+            log_other_geometry();
         }
         if (fds[5].revents & POLLIN) on_fleet_timer();
         if ((always_ready || (fds[2].revents & (POLLIN | POLLERR | POLLHUP))) && !on_frame_ready()) return exit_code_;

@@ -103,30 +103,16 @@ std::string config_name(const Player& p) {
     return p.config_path.empty() ? "default configuration" : p.config_path;
 }
 
-// The keys the fleet's shared structure is built on: a peer's templates are
-// matched as they are, and its template-to-pose-cell links are moved into our
-// cells by a shift, so both need the same template and pose-cell geometry (the
-// map file's header records the same, besides the image size). Names the
-// first key that differs, with both values; null when none does.
+// The first key of the shared structure's geometry (structure_keys) that
+// differs between the two, with both values; null when none does.
 const char* structure_key_differing(const Params& p, const Params& first, std::string& values) {
-    struct Key {
-        const char* name;
-        double own, theirs;
-    };
-    const Key keys[] = {
-        {"template_x_size", double(p.lv.template_x_size), double(first.lv.template_x_size)},
-        {"template_y_size", double(p.lv.template_y_size), double(first.lv.template_y_size)},
-        {"vt_panoramic", double(p.lv.vt_panoramic), double(first.lv.vt_panoramic)},
-        {"pc_dim_xy", double(p.pc.pc_dim_xy), double(first.pc.pc_dim_xy)},
-        {"pc_dim_th", double(p.pc.pc_dim_th), double(first.pc.pc_dim_th)},
-        {"pc_cell_x_size", p.pc.pc_cell_x_size, first.pc.pc_cell_x_size},
-    };
-    for (const Key& k : keys)
-        if (k.own != k.theirs) {
+    const auto own = structure_keys(p), theirs = structure_keys(first);
+    for (std::size_t k = 0; k < own.size(); ++k)
+        if (own[k].value != theirs[k].value) {
             char text[96];
-            std::snprintf(text, sizeof text, "%g against %g", k.own, k.theirs);
+            std::snprintf(text, sizeof text, "%g against %g", own[k].value, theirs[k].value);
             values = text;
-            return k.name;
+            return own[k].name;
         }
     return nullptr;
 }

@@ -1,5 +1,7 @@
 #include "ratslam/params.hpp"
 
+#include <cstring>
+
 namespace ratslam {
 
 namespace {
@@ -79,6 +81,30 @@ ParamError validate(const Params& p, int image_width, int image_height) {
         if (ry1 > image_height || ry1 <= r.y0) return {r.key_y1, "is outside the image or before its minimum"};
     }
     return {};
+}
+
+std::array<StructureKey, kStructureKeys> structure_keys(const Params& p) {
+    return {{
+        {"template_x_size", static_cast<double>(p.lv.template_x_size)},
+        {"template_y_size", static_cast<double>(p.lv.template_y_size)},
+        {"vt_panoramic", static_cast<double>(p.lv.vt_panoramic)},
+        {"pc_dim_xy", static_cast<double>(p.pc.pc_dim_xy)},
+        {"pc_dim_th", static_cast<double>(p.pc.pc_dim_th)},
+        {"pc_cell_x_size", p.pc.pc_cell_x_size},
+    }};
+}
+
+std::uint16_t structure_tag(const Params& p) {
+    std::uint32_t h = 2166136261u;
+    for (const StructureKey& k : structure_keys(p)) {
+        std::uint64_t bits = 0;
+        std::memcpy(&bits, &k.value, sizeof bits);
+        for (int i = 0; i < 8; ++i) {
+            h ^= static_cast<std::uint8_t>(bits >> (8 * i));
+            h *= 16777619u;
+        }
+    }
+    return static_cast<std::uint16_t>((h >> 16) ^ (h & 0xFFFFu));
 }
 
 }  // namespace ratslam

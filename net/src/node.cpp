@@ -246,6 +246,12 @@ void Node::receive(std::span<const std::uint8_t> datagram, const Endpoint& from,
     std::size_t plain_len = 0;
     const Error ae = open(key_, h, datagram, rx_plain_.data(), plain_len);
     if (ae != Error::Ok) return drop(ae);
+    // A robot of the fleet (it has the key) configured with another geometry:
+    // its templates and pose-cell places mean nothing here. It takes no slot.
+    if (h.structure != config_.structure) {
+        counters_.other_structure_sender = h.sender;
+        return drop(Error::OtherStructure);
+    }
     Peer* peer = peer_for(h.sender, now);
     if (peer == nullptr) return drop(Error::PeerSlotsFull);
     // Replay window per (sender, session). A restart brings a new session; the
@@ -391,6 +397,7 @@ bool Node::send_message(MsgType type, std::uint64_t msg_id, std::span<const std:
         h.msg_id = msg_id;
         h.frag_index = static_cast<std::uint16_t>(i);
         h.frag_count = static_cast<std::uint16_t>(frags);
+        h.structure = config_.structure;
         const std::size_t b = i * kMaxChunk;
         const std::span<const std::uint8_t> chunk = body.subspan(b, std::min(kMaxChunk, body.size() - b));
         const std::size_t n = seal(key_, h, chunk, tx_datagram_);

@@ -23,6 +23,7 @@ const char* to_string(Error e) {
         case Error::Decompress: return "decompression failed";
         case Error::PeerSlotsFull: return "peer slots full";
         case Error::StoreFull: return "store full";
+        case Error::OtherStructure: return "another template or pose-cell geometry";
         case Error::NoSpace: return "no space";
         case Error::Count: break;
     }
@@ -41,7 +42,7 @@ void encode_header(const Header& h, std::uint8_t* out) {
     w.u16(h.frag_index);
     w.u16(h.frag_count);
     w.u16(h.body_len);
-    w.u16(0);  // reserved, must be zero
+    w.u16(h.structure);
 }
 
 Error decode_header(std::span<const std::uint8_t> datagram, Header& h) {
@@ -61,9 +62,8 @@ Error decode_header(std::span<const std::uint8_t> datagram, Header& h) {
     h.frag_index = r.u16();
     h.frag_count = r.u16();
     h.body_len = r.u16();
-    const std::uint16_t reserved = r.u16();
+    h.structure = r.u16();
     if (!r.ok()) return Error::Truncated;
-    if (reserved != 0) return Error::Malformed;
     if (h.frag_count < 1 || h.frag_count > kMaxFragments || h.frag_index >= h.frag_count) return Error::Malformed;
     if (h.body_len != datagram.size() - kHeaderSize) return Error::BadLength;
     if (h.body_len < kTagSize) return Error::Truncated;

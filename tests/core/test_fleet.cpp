@@ -216,6 +216,32 @@ TEST(Deltas, TheDigestSeesAMissingLinkOrExperience) {
     EXPECT_NE(structure_digest(without_experience), structure_digest(a.map()));
 }
 
+// Robots that share one structure must agree on its six geometry keys and
+// only on those: each changes the tag the exchange carries, others do not.
+TEST(StructureTag, EachGeometryKeyChangesItAndNoOtherKeyDoes) {
+    const Params base = LoopWorld::params();
+    const std::uint16_t tag = structure_tag(base);
+    std::vector<Params> changed(kStructureKeys, base);
+    changed[0].lv.template_x_size += 1;
+    changed[1].lv.template_y_size += 1;
+    changed[2].lv.vt_panoramic = 1 - base.lv.vt_panoramic;
+    changed[3].pc.pc_dim_xy += 2;
+    changed[4].pc.pc_dim_th += 2;
+    changed[5].pc.pc_cell_x_size *= 1.5;
+    for (std::size_t k = 0; k < kStructureKeys; ++k) {
+        const auto keys = structure_keys(changed[k]), base_keys = structure_keys(base);
+        for (std::size_t j = 0; j < kStructureKeys; ++j)
+            EXPECT_EQ(keys[j].value != base_keys[j].value, j == k) << keys[j].name;
+        EXPECT_NE(structure_tag(changed[k]), tag) << structure_keys(base)[k].name;
+    }
+    Params other = base;
+    other.em.exp_initial_em_deg += 90.0;
+    other.lv.vt_match_threshold *= 2.0;
+    other.pc.pc_vt_inject_energy *= 2.0;
+    other.em.exp_loops += 5;
+    EXPECT_EQ(structure_tag(other), tag);
+}
+
 TEST(Deltas, AWrongTemplateSizeIsInvalidAndAFullArenaSaysSo) {
     Params p = LoopWorld::params();
     p.lv.vt_max_templates = 1;

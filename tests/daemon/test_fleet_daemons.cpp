@@ -294,21 +294,14 @@ TEST(FleetDaemons, ThreeDaemonsDiscoverEachOtherMergeOnTheFlyAndEndWithTheOfflin
     }
 }
 
-TEST(FleetDaemons, APeerWithAnotherKeyIsNeverHeard) {
-#if defined(__SANITIZE_ADDRESS__)
-    GTEST_SKIP() << "real-time daemons: run in the optimised build";
-#endif
-    TempDir dir;
-    const int port0 = base_port() + 10;
-    const std::string key_a = (dir / "a.key").string(), key_b = (dir / "b.key").string();
-    write_text(key_a, "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff\n");
-    write_text(key_b, "ff112233445566778899aabbccddeeff00112233445566778899aabbccddeeff\n");
+// Two daemons on loopback, robot r with config_text[r] (fleet_config's, its
+// peer list naming the other one), for 6 s: each one's last STATUS line.
+std::vector<std::string> run_two(const TempDir& dir, int port0, std::vector<std::string> config_text) {
     std::vector<std::unique_ptr<NotifySocket>> sockets;
     std::vector<std::unique_ptr<DaemonProcess>> daemons;
     for (int r = 0; r < 2; ++r) {
         const auto config = dir / ("robot" + std::to_string(r) + ".toml");
-        std::string text = fleet_config(dir, r, port0, r == 0 ? key_a : key_b);
-        // Two robots only: robot r's peer list names the other one.
+        std::string& text = config_text[static_cast<std::size_t>(r)];
         const std::string other = "\"127.0.0.1:" + std::to_string(port0 + 1 - r) + "\"";
         const std::size_t p = text.find("peers = [");
         text.replace(p, text.find(']', p) - p + 1, "peers = [" + other + "]");
@@ -325,11 +318,56 @@ TEST(FleetDaemons, APeerWithAnotherKeyIsNeverHeard) {
             for (std::string m = sockets[r]->receive(10); !m.empty(); m = sockets[r]->receive(0))
                 if (m.rfind("STATUS=", 0) == 0) last[r] = m;
     for (int r = 0; r < 2; ++r) daemons[r]->signal(SIGTERM);
-    for (int r = 0; r < 2; ++r) {
+    for (int r = 0; r < 2; ++r)
         EXPECT_EQ(daemons[r]->wait(60000), 0) << read_text(dir / ("stderr" + std::to_string(r) + ".txt"));
+    return last;
+}
+
+TEST(FleetDaemons, APeerWithAnotherKeyIsNeverHeard) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "real-time daemons: run in the optimised build";
+#endif
+    TempDir dir;
+    const int port0 = base_port() + 10;
+    const std::string key_a = (dir / "a.key").string(), key_b = (dir / "b.key").string();
+    write_text(key_a, "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff\n");
+    write_text(key_b, "ff112233445566778899aabbccddeeff00112233445566778899aabbccddeeff\n");
+    const std::vector<std::string> last =
+        run_two(dir, port0, {fleet_config(dir, 0, port0, key_a), fleet_config(dir, 1, port0, key_b)});
+    for (int r = 0; r < 2; ++r) {
         EXPECT_EQ(field(last[r], "peers"), "0") << last[r];
         EXPECT_EQ(field(last[r], "merged"), "0") << last[r];
         EXPECT_NE(field(last[r], "packets dropped"), "0") << "the other key's packets are dropped and counted";
+    }
+}
+
+// The same key, but robot 1 configured with another pose-cell network: its
+// places mean nothing to robot 0 and the other way round. Each says so, once,
+// naming the other robot, and never takes it as a peer.
+TEST(FleetDaemons, APeerOfAnotherGeometryIsNamedAndNeverHeard) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "real-time daemons: run in the optimised build";
+#endif
+    TempDir dir;
+    const int port0 = base_port() + 12;
+    const std::string key = (dir / "fleet.key").string();
+    write_text(key, "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff\n");
+    std::string other = fleet_config(dir, 1, port0, key);
+    const std::string dim = "pc_dim_xy = 30\n";
+    ASSERT_NE(other.find(dim), std::string::npos);
+    other.replace(other.find(dim), dim.size(), "pc_dim_xy = 40\n");
+    const std::vector<std::string> last = run_two(dir, port0, {fleet_config(dir, 0, port0, key), other});
+    for (int r = 0; r < 2; ++r) {
+        EXPECT_EQ(field(last[r], "peers"), "0") << last[r];
+        EXPECT_EQ(field(last[r], "merged"), "0") << last[r];
+        EXPECT_NE(field(last[r], "packets dropped"), "0") << last[r];
+        const std::string log = read_text(dir / ("stderr" + std::to_string(r) + ".txt"));
+        const std::string named = "fleet: robot " + std::to_string(1 - r) + " has another template or pose-cell geometry";
+        const std::size_t at = log.find(named);
+        EXPECT_NE(at, std::string::npos) << log;
+        if (at != std::string::npos) {
+            EXPECT_EQ(log.find(named, at + 1), std::string::npos) << "said once: " << log;
+        }
     }
 }
 

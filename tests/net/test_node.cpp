@@ -279,6 +279,33 @@ TEST(NetNode, WrongKeyReplayedTruncatedOversizedAndFlippedPacketsAreDroppedAndCo
     EXPECT_EQ(rx.counters().duplicates, 0u);  // never reached the store
 }
 
+// A robot with the fleet's key but another template or pose-cell geometry
+// (another structure tag): nothing of it is stored and it takes no peer slot.
+TEST(NetNode, APeerOfAnotherGeometryIsDroppedAndNamed) {
+    const Key k = fleet_key();
+    NodeConfig c = small_config(2, 42);
+    c.structure = 0x1234;
+    Node other(c, k);
+    ASSERT_EQ(other.offer(nettest::make_experience(2, 0)), Error::Ok);
+    const auto dgs = capture(other, 0);
+    ASSERT_EQ(dgs.size(), 2u);
+    NodeConfig own = small_config(1, 43);
+    own.structure = 0x4321;
+    Node rx(own, k);
+    for (const auto& dg : dgs) rx.receive(dg, {2, 1}, 1);
+    EXPECT_EQ(rx.counters().drops(Error::OtherStructure), 2u);
+    EXPECT_EQ(rx.counters().total_drops(), 2u);
+    EXPECT_EQ(rx.counters().other_structure_sender, 2u);
+    EXPECT_EQ(rx.peers(), 0u);
+    EXPECT_EQ(rx.held_total(), 0u);
+    // The same datagrams to a robot of that geometry: taken.
+    own.structure = 0x1234;
+    Node same(own, k);
+    for (const auto& dg : dgs) same.receive(dg, {2, 1}, 1);
+    EXPECT_EQ(same.counters().total_drops(), 0u);
+    EXPECT_EQ(same.held_total(), 1u);
+}
+
 TEST(NetNode, AFloodFromOneAddressStaysWithinTheCaps) {
     const Key k = fleet_key();
     NodeConfig c = small_config(1, 1);

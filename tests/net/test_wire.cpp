@@ -29,6 +29,7 @@ TEST(NetWire, HeaderRoundTripIsLittleEndian) {
     h.frag_index = 1;
     h.frag_count = 3;
     h.body_len = 20;
+    h.structure = 0xBEEF;
     std::vector<std::uint8_t> dg(kHeaderSize + 20, 0);
     encode_header(h, dg.data());
     // magic "RSLN", version, type, sender LE
@@ -42,6 +43,8 @@ TEST(NetWire, HeaderRoundTripIsLittleEndian) {
     EXPECT_EQ(dg[7], 0x01);
     EXPECT_EQ(dg[8], 0x88);
     EXPECT_EQ(dg[15], 0x11);
+    EXPECT_EQ(dg[38], 0xEF);  // the structure tag, last
+    EXPECT_EQ(dg[39], 0xBE);
     Header g;
     ASSERT_EQ(decode_header(dg, g), Error::Ok);
     EXPECT_EQ(g.type, MsgType::Link);
@@ -52,6 +55,7 @@ TEST(NetWire, HeaderRoundTripIsLittleEndian) {
     EXPECT_EQ(g.frag_index, 1);
     EXPECT_EQ(g.frag_count, 3);
     EXPECT_EQ(g.body_len, 20);
+    EXPECT_EQ(g.structure, 0xBEEF);
 }
 
 TEST(NetWire, HeaderRejectsBadInput) {
@@ -65,17 +69,16 @@ TEST(NetWire, HeaderRejectsBadInput) {
     auto bad = dg;
     bad[0] ^= 1;
     EXPECT_EQ(decode_header(bad, g), Error::BadMagic);
-    bad = dg;
-    bad[4] = 2;
-    EXPECT_EQ(decode_header(bad, g), Error::BadVersion);
+    for (const std::uint8_t version : {std::uint8_t{1}, static_cast<std::uint8_t>(kVersion + 1)}) {
+        bad = dg;
+        bad[4] = version;  // 1: before the structure tag
+        EXPECT_EQ(decode_header(bad, g), Error::BadVersion) << int{version};
+    }
     bad = dg;
     bad[5] = 7;
     EXPECT_EQ(decode_header(bad, g), Error::BadType);
     bad = dg;
     bad[32] = 5;  // frag_index 5 >= frag_count 1
-    EXPECT_EQ(decode_header(bad, g), Error::Malformed);
-    bad = dg;
-    bad[38] = 1;  // reserved
     EXPECT_EQ(decode_header(bad, g), Error::Malformed);
     std::vector<std::uint8_t> big(kMaxDatagram + 1, 0);
     EXPECT_EQ(decode_header(big, g), Error::Oversized);

@@ -5,6 +5,7 @@
 // not have are grouped at the end of each struct and documented as ours.
 #pragma once
 
+#include <array>
 #include <cstdint>
 
 namespace ratslam {
@@ -162,5 +163,20 @@ struct ParamError {
 // crop fits, the template fits the crop, kernels fit the network, capacities
 // are at least 1, ...). Checks that do not depend on the image take size 0.
 ParamError validate(const Params& p, int image_width, int image_height);
+
+// The keys robots that share one structure must agree on: a peer's templates
+// are matched as they are, and its template-to-pose-cell links are moved into
+// our cells by a shift (f), so both need the same template and pose-cell
+// geometry (the map file's header records the same, with the image size).
+struct StructureKey {
+    const char* name;
+    double value;
+};
+inline constexpr std::size_t kStructureKeys = 6;
+std::array<StructureKey, kStructureKeys> structure_keys(const Params& p);
+// The same folded to 16 bits (FNV-1a over the values' bit patterns), which
+// every datagram of the fleet's exchange carries: a peer whose tag differs has
+// another geometry (or, one in 65536, the same tag by chance).
+std::uint16_t structure_tag(const Params& p);
 
 }  // namespace ratslam

@@ -51,6 +51,7 @@ struct NodeConfig {
     std::uint16_t robot = 0;
     std::uint64_t session = 0;  // random at each start (random_session_id()); nonce prefix
     std::uint32_t template_cells = 600;
+    std::uint16_t structure = 0;  // structure_tag of our parameters: peers must send the same
     std::uint32_t max_template_cells = 1u << 16;
     std::size_t max_origins = 8;  // this robot included; at most kMaxSummaryOrigins
     std::uint32_t capacity[kKinds] = {2048, 2048, 4096, 256};  // per origin: templates, experiences, links, merges
@@ -69,6 +70,7 @@ struct Counters {
     std::uint64_t dropped[static_cast<int>(Error::Count)] = {};
     std::uint64_t datagrams_in = 0, datagrams_out = 0, bytes_in = 0, bytes_out = 0;
     std::uint64_t own_ignored = 0;   // our own datagrams looped back
+    std::uint16_t other_structure_sender = 0;  // the last robot dropped for OtherStructure
     std::uint64_t applied = 0;       // new deltas stored
     std::uint64_t duplicates = 0;    // deltas already held
     std::uint64_t pulls_sent = 0, pulls_received = 0, pulls_served = 0, summaries_sent = 0;

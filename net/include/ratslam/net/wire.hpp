@@ -30,13 +30,14 @@ enum class Error : std::uint8_t {
     Decompress,     // zstd refused the template pixels
     PeerSlotsFull,  // a new sender and no free peer slot
     StoreFull,      // a delta beyond the store's preallocated capacity
+    OtherStructure, // a peer of another template or pose-cell geometry (structure tag)
     NoSpace,        // an output buffer too small (encoder side)
     Count
 };
 const char* to_string(Error e);
 
 inline constexpr std::uint32_t kMagic = 0x4E4C5352u;  // bytes 'R' 'S' 'L' 'N'
-inline constexpr std::uint8_t kVersion = 1;
+inline constexpr std::uint8_t kVersion = 2;  // 2: the structure tag
 inline constexpr std::size_t kHeaderSize = 40;
 inline constexpr std::size_t kTagSize = 16;  // Poly1305
 inline constexpr std::size_t kMaxDatagram = 1200;
@@ -69,6 +70,7 @@ struct Header {
     std::uint16_t frag_index = 0;   // < frag_count
     std::uint16_t frag_count = 1;   // 1..kMaxFragments
     std::uint16_t body_len = 0;     // ciphertext bytes after the header, tag included
+    std::uint16_t structure = 0;    // the sender's structure_tag (core/params.hpp)
 };
 void encode_header(const Header& h, std::uint8_t* out);  // writes kHeaderSize bytes
 // Checks the datagram's size (Truncated / Oversized), magic, version, type, the
