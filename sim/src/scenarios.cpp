@@ -442,8 +442,14 @@ const RatslamTuning* tuning_for(const std::string& scenario) {
     return nullptr;
 }
 
-std::string config_ini_text(const RatslamTuning& t, double initial_heading_rad) {
-    std::string o = "[ratslam]\n";
+std::string config_ini_text(const RatslamTuning& t, const CameraModel& camera, double initial_heading_rad) {
+    // Visual odometry's section first, so that keys added at the end of the
+    // file land in [ratslam]. Without camera_fov_deg visual odometry would
+    // take the default 50 degrees for the simulated camera's 75 (or a
+    // panorama's 360).
+    std::string o = "[visual_odometry]\n";
+    o += "camera_fov_deg=" + fmt("%.9g", std::round((camera.panoramic ? 2.0 * kPi : camera.hfov) / kDeg * 1e6) / 1e6) +
+         "\n\n[ratslam]\n";
     auto i = [&](const char* k, int v) { o += std::string(k) + "=" + std::to_string(v) + "\n"; };
     auto d = [&](const char* k, double v) { o += std::string(k) + "=" + fmt("%.9g", v) + "\n"; };
     i("image_crop_x_min", t.image_crop_x_min);
@@ -500,7 +506,7 @@ Dataset simulate_run(const Scenario& sc, const RobotRun& run) {
                                    derive_seed(run.seed, 0x100000000ULL + i)));
     }
     if (const RatslamTuning* t = tuning_for(sc.name); t != nullptr && !ds.samples.empty())
-        ds.config_ini = config_ini_text(*t, ds.samples.front().th);
+        ds.config_ini = config_ini_text(*t, sc.camera, ds.samples.front().th);
     ds.source_md = source_md(sc, run, ds);
     return ds;
 }

@@ -111,9 +111,18 @@ void check_dataset(const std::string& dir, const Scenario& sc, Loaded& out) {
                             "pc_dim_xy", "pc_cell_x_size", "exp_delta_pc_threshold", "pc_vt_inject_energy",
                             "exp_loops", "exp_initial_em_deg"})
         EXPECT_EQ(out.config.count(key), 1u) << key;
-    EXPECT_EQ(simtest::read_file(dir + "/config.ini").rfind("[ratslam]\n", 0), 0u);
+    // [ratslam] last, so that keys added at the end of the file are its own.
+    const std::string ini = simtest::read_file(dir + "/config.ini");
+    EXPECT_EQ(ini.rfind("[visual_odometry]\ncamera_fov_deg=", 0), 0u);
+    EXPECT_NE(ini.find("\n\n[ratslam]\n"), std::string::npos);
+    EXPECT_EQ(ini.find('[', ini.find("[ratslam]") + 1), std::string::npos);
     EXPECT_NEAR(std::stod(out.config["exp_initial_em_deg"]), out.gt.rows[0][3] * 180.0 / kPi, 1e-5);
     EXPECT_EQ(std::stoi(out.config["vt_panoramic"]), sc.camera.panoramic ? 1 : 0);
+    // Visual odometry's degrees per column: the camera's horizontal field of view.
+    ASSERT_EQ(out.config.count("camera_fov_deg"), 1u);
+    EXPECT_NEAR(std::stod(out.config["camera_fov_deg"]), sc.camera.panoramic ? 360.0 : sc.camera.hfov * 180.0 / kPi,
+                1e-5);
+
     EXPECT_EQ(std::stoi(out.config["image_crop_x_max"]), sc.camera.width);
     EXPECT_NE(simtest::read_file(dir + "/SOURCE.md").find(sc.name), std::string::npos);
 }

@@ -34,8 +34,10 @@ struct RatslamTuning {
 
 // The tuning row of a scenario (nullptr if unknown).
 const RatslamTuning* tuning_for(const std::string& scenario);
-// config.ini text for a tuning row and the robot's initial heading (rad).
-std::string config_ini_text(const RatslamTuning& tuning, double initial_heading_rad);
+// config.ini text for a tuning row, the scenario's camera (its horizontal
+// field of view, which visual odometry turns columns into radians with) and the
+// robot's initial heading (rad).
+std::string config_ini_text(const RatslamTuning& tuning, const CameraModel& camera, double initial_heading_rad);
 
 struct ScenarioInfo {
     std::string name;
