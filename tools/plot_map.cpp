@@ -21,6 +21,7 @@ bool params_for_map_file(const std::string& bytes, Params& params, int& width, i
     params.lv.vt_panoramic = info.vt_panoramic;
     params.pc.pc_dim_xy = info.pc_dim_xy;
     params.pc.pc_dim_th = info.pc_dim_th;
+    if (info.pc_cell_x_size > 0.0) params.pc.pc_cell_x_size = info.pc_cell_x_size;  // recorded since version 5
     params.lv.vt_max_templates = std::max<std::uint32_t>(1, info.templates);
     params.em.exp_max_experiences = std::max<std::uint32_t>(1, info.experiences);
     params.em.exp_max_links = std::max<std::uint32_t>(1, info.links);

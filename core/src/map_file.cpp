@@ -1,6 +1,7 @@
 #include "ratslam/map_file.hpp"
 
 #include <array>
+#include <cstdio>
 #include <cstring>
 
 namespace ratslam {
@@ -330,6 +331,7 @@ struct Header {
     int image_width, image_height, template_x_size, template_y_size, pc_dim_xy, pc_dim_th, vt_panoramic;
     std::uint32_t templates, experiences, links;
     std::uint64_t frames;
+    double pc_cell_x_size;  // since version 5; 0 before
 };
 
 void write_header(Writer& w, const Header& h) {
@@ -345,9 +347,10 @@ void write_header(Writer& w, const Header& h) {
     w.u32(h.experiences);
     w.u32(h.links);
     w.u64(h.frames);
+    w.f64(h.pc_cell_x_size);
 }
 
-Header read_header(Reader& r) {
+Header read_header(Reader& r, std::uint32_t version) {
     Header h;
     h.robot = r.u16();
     h.image_width = r.i32();
@@ -361,6 +364,7 @@ Header read_header(Reader& r) {
     h.experiences = r.u32();
     h.links = r.u32();
     h.frames = r.u64();
+    h.pc_cell_x_size = version >= 5 ? r.f64() : 0.0;
     return h;
 }
 
@@ -422,7 +426,7 @@ std::vector<std::uint8_t> encode_map(const Robot& robot, int image_width, int im
 
     write_header(w, Header{robot.id(), image_width, image_height, p.lv.template_x_size, p.lv.template_y_size,
                            p.pc.pc_dim_xy, p.pc.pc_dim_th, p.lv.vt_panoramic, store.size(), em.size(),
-                           em.link_count(), s.frame});
+                           em.link_count(), s.frame, p.pc.pc_cell_x_size});
     for (std::uint32_t i = 0; i < store.size(); ++i) {
         const TemplateStore::Info& t = store.info(i);
         write_id(w, t.id);
@@ -499,14 +503,14 @@ bool read_map_info(const std::uint8_t* data, std::size_t size, MapInfo& info, st
     Reader payload(nullptr, 0);
     std::uint32_t version = 0;
     if (!open_envelope(data, size, version, payload, error)) return false;
-    const Header h = read_header(payload);
+    const Header h = read_header(payload, version);
     if (!payload.ok()) {
         error = "truncated map file header";
         return false;
     }
     info = MapInfo{version,       h.robot,     h.image_width, h.image_height, h.template_x_size, h.template_y_size,
                    h.pc_dim_xy,   h.pc_dim_th, h.vt_panoramic, h.templates,   h.experiences,     h.links,
-                   h.frames};
+                   h.frames,      h.pc_cell_x_size};
     return true;
 }
 
@@ -557,7 +561,7 @@ bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int im
     Reader r(nullptr, 0);
     std::uint32_t version = 0;
     if (!open_envelope(data, size, version, r, error)) return false;
-    const Header h = read_header(r);
+    const Header h = read_header(r, version);
     const Params& p = robot.params();
     SharedMap& map = robot.map();
     auto mismatch = [&](const char* what, long file, long config) {
@@ -574,6 +578,14 @@ bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int im
     if (h.pc_dim_xy != p.pc.pc_dim_xy) return mismatch("pc_dim_xy", h.pc_dim_xy, p.pc.pc_dim_xy);
     if (h.pc_dim_th != p.pc.pc_dim_th) return mismatch("pc_dim_th", h.pc_dim_th, p.pc.pc_dim_th);
     if (h.vt_panoramic != p.lv.vt_panoramic) return mismatch("vt_panoramic", h.vt_panoramic, p.lv.vt_panoramic);
+    // Metres per cell: a map of other cells would be read as a map of another size.
+    if (version >= 5 && h.pc_cell_x_size != p.pc.pc_cell_x_size) {
+        char text[128];
+        std::snprintf(text, sizeof text, "map file was made with pc_cell_x_size = %g, the configuration has %g",
+                      h.pc_cell_x_size, p.pc.pc_cell_x_size);
+        error = text;
+        return false;
+    }
     if (h.image_width != image_width) return mismatch("an image width", h.image_width, image_width);
     if (h.image_height != image_height) return mismatch("an image height", h.image_height, image_height);
     if (h.templates > map.templates().capacity()) return mismatch("templates (more than vt_max_templates)", h.templates, map.templates().capacity());

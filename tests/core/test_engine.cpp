@@ -690,12 +690,22 @@ void reseal(std::vector<std::uint8_t>& file) {
     for (int i = 0; i < 4; ++i) file.push_back(static_cast<std::uint8_t>(crc >> (8 * i)));
 }
 
-// An older file made from a version-4 one: version 3 without the fleet state's
-// flag (its last byte before the checksum), version 2 also without the 48 bytes
-// of the pending switch, written after the robot's sequence numbers. `v4` has
-// no fleet state.
-std::vector<std::uint8_t> as_version(const std::vector<std::uint8_t>& v4, std::uint8_t version, const Robot& robot,
+// An older file made from a version-5 one: version 4 without the header's
+// pc_cell_x_size (8 bytes after the 50 of the version-4 header, which follows
+// the 24-byte envelope), version 3 also without the fleet state's flag (its
+// last byte before the checksum), version 2 also without the 48 bytes of the
+// pending switch, written after the robot's sequence numbers. `v5` has no
+// fleet state.
+std::vector<std::uint8_t> as_version(const std::vector<std::uint8_t>& v5, std::uint8_t version, const Robot& robot,
                                      int width) {
+    constexpr std::size_t kCellSizeAt = 24 + 50, kCellSize = 8;
+    std::vector<std::uint8_t> v4 = v5;
+    v4.erase(v4.begin() + kCellSizeAt, v4.begin() + kCellSizeAt + kCellSize);
+    if (version == 4) {
+        v4[8] = version;
+        reseal(v4);
+        return v4;
+    }
     constexpr std::size_t kPending = 48, kFleetFlag = 1, kCrc = 4;
     const std::size_t tail = robot.pose_cells().cell_count() * 4 + robot.map().templates().size() * (4 + 8) + 1 +
                              2 * (4 + static_cast<std::size_t>(width) * 4);
@@ -717,36 +727,66 @@ std::unique_ptr<Engine> driven_engine(const LoopWorld& world, int frames) {
     return engine;
 }
 
-TEST(MapFile, Version2And3FilesStillLoadWithNoSwitchWaitingAndNoFleetState) {
+TEST(MapFile, Version2To4FilesStillLoadWithNoSwitchWaitingNoFleetStateAndNoCellSize) {
     LoopWorld world;
     const Params p = LoopWorld::params();
     const std::unique_ptr<Engine> driven = driven_engine(world, 60);
     const Engine& source = *driven;
     ASSERT_EQ(source.robot().state().pending.target, kNone);
-    const std::vector<std::uint8_t> v4 = encode_map(source.robot(), world.width, world.height);
-    for (std::uint8_t version : {std::uint8_t{2}, std::uint8_t{3}}) {
-        const std::vector<std::uint8_t> old = as_version(v4, version, source.robot(), world.width);
-        ASSERT_EQ(old.size(), v4.size() - 1 - (version == 2 ? 48 : 0));
-        Engine target(p, 1, world.width, world.height);
+    const std::vector<std::uint8_t> v5 = encode_map(source.robot(), world.width, world.height);
+    Params other_cells = p;
+    other_cells.pc.pc_cell_x_size *= 2.0;
+    for (std::uint8_t version : {std::uint8_t{2}, std::uint8_t{3}, std::uint8_t{4}}) {
+        const std::vector<std::uint8_t> old = as_version(v5, version, source.robot(), world.width);
+        ASSERT_EQ(old.size(), v5.size() - 8 - (version <= 3 ? 1 : 0) - (version == 2 ? 48 : 0));
+        MapInfo info;
         std::string error;
+        ASSERT_TRUE(read_map_info(old.data(), old.size(), info, error)) << error;
+        EXPECT_EQ(info.version, version);
+        EXPECT_EQ(info.pc_cell_x_size, 0.0) << "not recorded before version 5";
+        Engine target(p, 1, world.width, world.height);
         FleetState fleet;
         fleet.next_merge_seq = 7;
         ASSERT_TRUE(decode_map(old.data(), old.size(), target.robot(), world.width, world.height, error, &fleet))
             << "version " << int{version} << ": " << error;
         EXPECT_EQ(fleet.next_merge_seq, 0u) << "no fleet state in an old file";
         // Everything an older file holds came back: re-encoded, it is the
-        // version-4 file.
-        EXPECT_EQ(encode_map(target.robot(), world.width, world.height), v4) << "version " << int{version};
+        // version-5 file.
+        EXPECT_EQ(encode_map(target.robot(), world.width, world.height), v5) << "version " << int{version};
+        // With no cell size recorded there is nothing to check it against.
+        Engine other(other_cells, 1, world.width, world.height);
+        EXPECT_TRUE(decode_map(old.data(), old.size(), other.robot(), world.width, world.height, error)) << error;
     }
-    // Versions outside 2..4 are refused by name.
+    // Versions outside 2..5 are refused by name.
     Engine target(p, 1, world.width, world.height);
     std::string error;
-    for (std::uint8_t version : {std::uint8_t{1}, std::uint8_t{5}}) {
-        std::vector<std::uint8_t> other = v4;
+    for (std::uint8_t version : {std::uint8_t{1}, std::uint8_t{6}}) {
+        std::vector<std::uint8_t> other = v5;
         other[8] = version;
         EXPECT_FALSE(decode_map(other.data(), other.size(), target.robot(), world.width, world.height, error));
         EXPECT_NE(error.find("unsupported map file version " + std::to_string(version)), std::string::npos) << error;
     }
+}
+
+// A version-5 file records the pose cells' size in metres: a configuration of
+// other cells would read every place at another scale, so it is refused by
+// name, and the robot is left as it was.
+TEST(MapFile, AMapOfOtherCellSizeIsRefusedByNameChangingNothing) {
+    LoopWorld world;
+    const Params p = LoopWorld::params();
+    const std::unique_ptr<Engine> driven = driven_engine(world, 60);
+    const std::vector<std::uint8_t> file = encode_map(driven->robot(), world.width, world.height);
+    MapInfo info;
+    std::string error;
+    ASSERT_TRUE(read_map_info(file.data(), file.size(), info, error)) << error;
+    EXPECT_EQ(info.pc_cell_x_size, p.pc.pc_cell_x_size);
+    Params other = p;
+    other.pc.pc_cell_x_size = p.pc.pc_cell_x_size + 0.25;
+    Engine target(other, 1, world.width, world.height);
+    const std::vector<std::uint8_t> before = encode_map(target.robot(), world.width, world.height);
+    EXPECT_FALSE(decode_map(file.data(), file.size(), target.robot(), world.width, world.height, error));
+    EXPECT_NE(error.find("pc_cell_x_size"), std::string::npos) << error;
+    EXPECT_EQ(encode_map(target.robot(), world.width, world.height), before);
 }
 
 MergeTransform distinct_transform(int k) {

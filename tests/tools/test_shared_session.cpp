@@ -327,6 +327,13 @@ TEST(ToolsSharedSession, RefusesTheSameRobotIdAndCombiningWithResume) {
     EXPECT_EQ(r.code, 2);
     r = run_ratslam({"replay", a.string(), "--shared", map, "--robot-id", "1", "--merge-matches", "0"}, logs);
     EXPECT_EQ(r.code, 2);
+    // A robot whose pose cells are another size cannot map on from this map.
+    r = run_ratslam({"replay", a.string(), "--shared", map, "--robot-id", "1", "--set", "pc_cell_x_size=0.6", "--out",
+                     (t / "o").string()},
+                    logs);
+    EXPECT_EQ(r.code, 1);
+    EXPECT_THAT(r.err, HasSubstr(map + ": map file was made with pc_cell_x_size = 0.5, the configuration has 0.6"));
+    EXPECT_FALSE(fs::exists(t / "o"));
 }
 
 }  // namespace

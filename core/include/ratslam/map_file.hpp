@@ -21,9 +21,11 @@ namespace ratslam {
 
 // The version written. Version 3 added the robot's pending switch
 // (exp_settle_frames), version 4 the fleet state (FleetState: which peers a
-// fleet robot merged, and how); version 2 and 3 files, which have neither,
-// still load, so a robot's saved map survives the upgrade.
-inline constexpr std::uint32_t kMapFormatVersion = 4;
+// fleet robot merged, and how), version 5 the pose cells' size in metres
+// (pc_cell_x_size) in the header, the last key of the shared structure's
+// geometry (structure_keys) it lacked; version 2 to 4 files still load, so a
+// robot's saved map survives the upgrade (without that check).
+inline constexpr std::uint32_t kMapFormatVersion = 5;
 inline constexpr std::uint32_t kOldestMapFormatVersion = 2;
 
 // What a map file says about itself, readable without a Robot.
@@ -36,6 +38,7 @@ struct MapInfo {
     int vt_panoramic = 0;
     std::uint32_t templates = 0, experiences = 0, links = 0;
     std::uint64_t frames = 0;
+    double pc_cell_x_size = 0.0;  // 0 in files before version 5, which do not record it
 };
 
 // `fleet`: the robot's fleet state (FleetMember::saved_state), or none.
