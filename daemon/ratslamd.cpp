@@ -291,12 +291,13 @@ bool Daemon::open_fleet(std::string& error) {
 // said once per robot, since it is a configuration to mend, not traffic.
 void Daemon::log_other_geometry() {
     std::uint16_t robot = 0;
-    if (fleet_->take_other_geometry(robot))
-        log_line(kWarning,
-                 "fleet: robot %u has another template or pose-cell geometry (template_x_size, template_y_size, "
-                 "vt_panoramic, pc_dim_xy, pc_dim_th and pc_cell_x_size must be the same on every robot): its "
-                 "datagrams are dropped",
-                 robot);
+    if (!fleet_->take_other_geometry(robot)) return;
+    std::string keys;
+    for (const StructureKey& k : structure_keys(Params{})) keys += (keys.empty() ? "" : ", ") + std::string(k.name);
+    log_line(kWarning,
+             "fleet: robot %u has another template or pose-cell geometry (%s must be the same on every robot): its "
+             "datagrams are dropped",
+             robot, keys.c_str());
 }
 
 // Every merge is logged with its evidence (or the peer event it followed).

@@ -344,15 +344,21 @@ TEST(ToolsFleet, TheSameRecordingTwiceMergesAtOnceOntoItself) {
     }
 }
 
+// The loop recording as t/sim/A, and a copy of it as t/sim/B whose
+// config.ini a test may change: two robots on one route.
+bool loop_and_its_copy(const TempDir& t, const fs::path& a, const fs::path& b) {
+    if (simulate_loop(t / "sim", 1) != a) return false;
+    fs::copy(a, b, fs::copy_options::recursive);
+    return true;
+}
+
 // Each robot plays with its own dataset's config.ini, as on its own daemon:
 // robot B's map may start facing elsewhere (exp_initial_em_deg); the merge
 // turns B's map by that much more and its pose cells not at all.
 TEST(ToolsFleet, EachRobotPlaysWithItsOwnConfiguration) {
     TempDir t;
-    const fs::path a = simulate_loop(t / "sim", 1);
-    ASSERT_FALSE(a.empty());
-    const fs::path b = t / "sim" / "B";
-    fs::copy(a, b, fs::copy_options::recursive);
+    const fs::path a = t / "sim" / "A", b = t / "sim" / "B";
+    ASSERT_TRUE(loop_and_its_copy(t, a, b));
     std::string ini = read_text(b / "config.ini");
     const std::string facing = "exp_initial_em_deg=0\n";
     ASSERT_NE(ini.find(facing), std::string::npos);
@@ -383,10 +389,8 @@ TEST(ToolsFleet, EachRobotPlaysWithItsOwnConfiguration) {
 
 TEST(ToolsFleet, RobotsWhoseTemplatesOrPoseCellsDifferInShapeAreRefusedByKey) {
     TempDir t;
-    const fs::path a = simulate_loop(t / "sim", 1);
-    ASSERT_FALSE(a.empty());
-    const fs::path b = t / "sim" / "B";
-    fs::copy(a, b, fs::copy_options::recursive);
+    const fs::path a = t / "sim" / "A", b = t / "sim" / "B";
+    ASSERT_TRUE(loop_and_its_copy(t, a, b));
     write_text(b / "config.ini", read_text(b / "config.ini") + "pc_dim_th=24\n");
     const RunResult r = run_ratslam({"fleet", a.string(), b.string(), "--out", (t / "o").string()}, t / "logs");
     EXPECT_EQ(r.code, 1);
