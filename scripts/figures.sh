@@ -5,6 +5,7 @@
 #   lab-brain-to-brain.png  `ratslam demo` (lab, seed 1): robots A and B
 #   lab-pose-cells.png      the same maps in the robots' pose cells
 #   lab-fleet-merges.png    the fleet's merges (A and B at the same time) step by step
+#   lab-fleet.png           robot A's map at the end of the fleet run
 #   roads-in-turn.png       roads, seed 1: robots A..E each map on from the map so far
 #                           (sequential sessions, --merge-matches 3), each merge
 #                           step by step, and the single robot
@@ -22,6 +23,7 @@ echo "== lab: ratslam demo"
 cp "$work/lab/brain-to-brain.png" "$images/lab-brain-to-brain.png"
 cp "$work/lab/pose-cells.png" "$images/lab-pose-cells.png"
 cp "$work/lab/fleet.png" "$images/lab-fleet-merges.png"
+cp "$work/lab/map-AB-fleet.png" "$images/lab-fleet.png"
 
 echo "== roads: A..E in turn"
 roads=$work/roads
