@@ -312,8 +312,8 @@ void Daemon::log_merges() {
             std::snprintf(how, sizeof how, "robot %u's merge event", m.via);
         log_line(kInfo,
                  "merged robot %u into this robot's frame at frame %" PRIu64 " (t %.2f s, at %.2f, %.2f) on %s: "
-                 "%u joins, %u of its places agree and %u disagree; g = (%.3f m, %.3f m, %.1f deg)",
-                 m.peer, m.frame, m.t, m.x, m.y, how, m.joins, m.overlap_agreeing, m.overlap_disagreeing,
+                 "%u joins (%u closing), %u of its places agree and %u disagree; g = (%.3f m, %.3f m, %.1f deg)",
+                 m.peer, m.frame, m.t, m.x, m.y, how, m.joins, m.closing_joins, m.overlap_agreeing, m.overlap_disagreeing,
                  m.transform.tx, m.transform.ty, m.transform.rot * 57.29577951308232);
     }
 }

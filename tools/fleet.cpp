@@ -158,11 +158,12 @@ void report_merges(Player& p, bool quiet) {
         if (quiet) continue;
         std::fprintf(stderr,
                      "ratslam fleet: robot %u (%s) merged robot %u at its frame %llu (t %.2f s, at %.2f,%.2f): %s; "
-                     "%u joins; overlap %u places agree, %u disagree; g = (%.3f m, %.3f m, %.1f deg)\n",
+                     "%u joins (%u closing); overlap %u places agree, %u disagree; g = (%.3f m, %.3f m, %.1f deg)\n",
                      p.member->id(), p.name.c_str(), m.peer, static_cast<unsigned long long>(m.frame), m.t, m.x, m.y,
                      m.via == p.member->id() ? ("own evidence, " + std::to_string(m.evidence) + " matches").c_str()
                                              : ("robot " + std::to_string(m.via) + "'s merge event").c_str(),
-                     m.joins, m.overlap_agreeing, m.overlap_disagreeing, m.transform.tx, m.transform.ty, m.transform.rot * kRadToDeg);
+                     m.joins, m.closing_joins, m.overlap_agreeing, m.overlap_disagreeing, m.transform.tx, m.transform.ty,
+                     m.transform.rot * kRadToDeg);
     }
 }
 
@@ -202,6 +203,7 @@ nlohmann::ordered_json robot_json(const FleetRobotSummary& r) {
                               {"peer_experience", {m.peer_experience.robot, m.peer_experience.seq, m.peer_experience_t}},
                               {"evidence", m.evidence},
                               {"joins", m.joins},
+                              {"closing_joins", m.closing_joins},
                               {"overlap", {{"agreeing", m.overlap_agreeing}, {"disagreeing", m.overlap_disagreeing}}},
                               {"g", {{"tx", m.transform.tx}, {"ty", m.transform.ty}, {"rot", m.transform.rot}}},
                               {"f", {m.transform.dx, m.transform.dy, m.transform.dth}},

@@ -148,6 +148,7 @@ std::string summary_json(const ReplaySummary& s) {
             m["own_template"] = {s.merge.own_template.robot, s.merge.own_template.seq};
             m["evidence"] = s.merge.evidence;
             m["joins"] = s.merge.joins;
+            m["closing_joins"] = s.merge.closing_joins;
             m["own_experience"] = {s.merge.own_experience.robot, s.merge.own_experience.seq};
             m["peer_experience"] = {s.merge.peer_experience.robot, s.merge.peer_experience.seq};
             m["x"] = s.merge.own_x;

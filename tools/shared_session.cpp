@@ -102,7 +102,13 @@ bool SharedSession::after_frame(const Robot& own, const FrameResult& r, double t
     if (!merge_into(peer_->map(), own.map(), e.peer_template, e.own_template, e.own_experience, peer_experience,
                     e.transform, remap_, error))
         return false;
+    // Every consistent match joins the maps too, then every run of matches
+    // where B's map met A's again after drifting (closing joins): in that
+    // order, as the offline merge does.
     event_.joins = 1 + add_consistent_joins(peer_->map(), joins, *evidence_, e, remap_);
+    std::vector<MapClosure> closures;
+    event_.closing_joins = add_closing_joins(peer_->map(), joins, evidence_->params(), e, remap_, closures);
+    event_.joins += event_.closing_joins;
     merged_ = std::make_unique<Robot>(params_, own.id(), peer_->map(), width_, height_);
     if (!move_robot(own, *merged_, e.transform, remap_, error)) {
         merged_.reset();

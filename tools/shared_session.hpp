@@ -22,6 +22,7 @@ struct MergeEvent {
     std::uint32_t evidence = 0;      // matches in the run that triggered it
     std::uint32_t inconsistent = 0;  // matches rejected before it
     std::uint32_t joins = 0;         // links joining the maps (the matched view's and every consistent match's)
+    std::uint32_t closing_joins = 0;  // of joins, where B's map met A's again after drifting (add_closing_joins)
     MergeTransform transform;
     double own_x = 0.0, own_y = 0.0;  // B's experience where it happened, in the shared frame
     GlobalId own_experience, peer_experience;  // the two experiences the merge joined

@@ -339,8 +339,11 @@ bool FleetMember::merge_peer(Peer& p, std::uint32_t own_template, std::uint32_t 
                              std::uint16_t via, std::uint32_t evidence) {
     SharedMap& mine = engine_.map();
     const SharedMap& theirs = *p.replica;
-    // Every place both saw, matched consistently with t, joins the maps too
-    // (as in the offline merge); found before the merge, in the peer's indices.
+    // Every place both saw joins the maps too, as in the offline merge: those
+    // matched consistently with t, and runs of matches that agree among
+    // themselves where the maps meet again after drifting (a loop closure
+    // between them; roads, --confirm-m 3: the map 0.796 m without, 0.385 m
+    // with). Found before the merge, in the peer's indices.
     std::vector<MergeCandidate> joins;
     std::uint32_t agreeing = 0, disagreeing = 0;
     for (std::uint32_t x = 0; x < theirs.experiences().size(); ++x) {
@@ -362,8 +365,10 @@ bool FleetMember::merge_peer(Peer& p, std::uint32_t own_template, std::uint32_t 
     MergeCandidate used;
     used.own_experience = peer_experience;
     used.transform = t;
-    const std::uint32_t joined = (remap.join_link != kNone ? 1u : 0u) +
-                                 add_consistent_joins(mine, joins, p.evidence, used, remap);
+    std::vector<MapClosure> closures;
+    const std::uint32_t consistent = (remap.join_link != kNone ? 1u : 0u) +
+                                     add_consistent_joins(mine, joins, p.evidence, used, remap);
+    const std::uint32_t closing = add_closing_joins(mine, joins, p.evidence.params(), used, remap, closures);
     rename_joins(first_new_link);
     for (std::uint32_t j = 0; j < theirs.templates().size(); ++j) {
         const std::uint32_t to = remap.template_map[j];
@@ -377,7 +382,8 @@ bool FleetMember::merge_peer(Peer& p, std::uint32_t own_template, std::uint32_t 
     record.frame = frame_;
     record.t = t_;
     record.evidence = evidence;
-    record.joins = joined;
+    record.joins = consistent + closing;
+    record.closing_joins = closing;
     record.overlap_agreeing = agreeing;
     record.overlap_disagreeing = disagreeing;
     record.transform = t;

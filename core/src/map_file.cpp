@@ -229,8 +229,9 @@ void write_merge(Writer& w, const FleetMerge& m) {
     write_id(w, m.peer_experience);
     w.f64(m.own_experience_t);
     w.f64(m.peer_experience_t);
+    w.u32(m.closing_joins);
 }
-FleetMerge read_merge(Reader& r) {
+FleetMerge read_merge(Reader& r, std::uint32_t version) {
     FleetMerge m;
     m.peer = r.u16();
     m.via = r.u16();
@@ -247,9 +248,12 @@ FleetMerge read_merge(Reader& r) {
     m.peer_experience = read_id(r);
     m.own_experience_t = r.f64();
     m.peer_experience_t = r.f64();
+    m.closing_joins = version >= 6 ? r.u32() : 0;  // not recorded before
     return m;
 }
-constexpr std::size_t kMergeBytes = 2 + 2 + 8 + 8 + 4 * 4 + kTransformBytes + 8 + 8 + 2 * kIdBytes + 8 + 8;
+std::size_t merge_bytes(std::uint32_t version) {
+    return 2 + 2 + 8 + 8 + 4 * 4 + kTransformBytes + 8 + 8 + 2 * kIdBytes + 8 + 8 + (version >= 6 ? 4 : 0);
+}
 
 void write_event(Writer& w, const MergeDelta& e) {
     write_id(w, e.id);
@@ -296,7 +300,7 @@ bool read_count(Reader& r, std::size_t bytes, std::uint32_t& n) {
     return r.ok() && n <= r.remaining() / bytes;
 }
 
-bool read_fleet(Reader& r, FleetState& f, std::string& error) {
+bool read_fleet(Reader& r, std::uint32_t version, FleetState& f, std::string& error) {
     f = FleetState{};
     if (r.u8() == 0) return r.ok();
     auto overrun = [&] {
@@ -317,9 +321,9 @@ bool read_fleet(Reader& r, FleetState& f, std::string& error) {
         t.theirs = read_id(r);
         t.ours = read_id(r);
     }
-    if (!read_count(r, kMergeBytes, n)) return overrun();
+    if (!read_count(r, merge_bytes(version), n)) return overrun();
     f.merges.resize(n);
-    for (FleetMerge& m : f.merges) m = read_merge(r);
+    for (FleetMerge& m : f.merges) m = read_merge(r, version);
     if (!read_count(r, kEventBytes, n)) return overrun();
     f.own_events.resize(n);
     for (MergeDelta& e : f.own_events) e = read_event(r);
@@ -703,7 +707,7 @@ bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int im
         return false;
     }
     FleetState fleet_state;
-    if (version >= 4 && !read_fleet(r, fleet_state, error)) {
+    if (version >= 4 && !read_fleet(r, version, fleet_state, error)) {
         if (error.empty()) error = "truncated map file: the fleet state";
         return false;
     }

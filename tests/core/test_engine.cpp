@@ -696,10 +696,10 @@ void reseal(std::vector<std::uint8_t>& file) {
 // last byte before the checksum), version 2 also without the 48 bytes of the
 // pending switch, written after the robot's sequence numbers. `v5` has no
 // fleet state.
-std::vector<std::uint8_t> as_version(const std::vector<std::uint8_t>& v5, std::uint8_t version, const Robot& robot,
+std::vector<std::uint8_t> as_version(const std::vector<std::uint8_t>& v6, std::uint8_t version, const Robot& robot,
                                      int width) {
     constexpr std::size_t kCellSizeAt = 24 + 50, kCellSize = 8;
-    std::vector<std::uint8_t> v4 = v5;
+    std::vector<std::uint8_t> v4 = v6;
     v4.erase(v4.begin() + kCellSizeAt, v4.begin() + kCellSizeAt + kCellSize);
     if (version == 4) {
         v4[8] = version;
@@ -733,12 +733,12 @@ TEST(MapFile, Version2To4FilesStillLoadWithNoSwitchWaitingNoFleetStateAndNoCellS
     const std::unique_ptr<Engine> driven = driven_engine(world, 60);
     const Engine& source = *driven;
     ASSERT_EQ(source.robot().state().pending.target, kNone);
-    const std::vector<std::uint8_t> v5 = encode_map(source.robot(), world.width, world.height);
+    const std::vector<std::uint8_t> v6 = encode_map(source.robot(), world.width, world.height);
     Params other_cells = p;
     other_cells.pc.pc_cell_x_size *= 2.0;
     for (std::uint8_t version : {std::uint8_t{2}, std::uint8_t{3}, std::uint8_t{4}}) {
-        const std::vector<std::uint8_t> old = as_version(v5, version, source.robot(), world.width);
-        ASSERT_EQ(old.size(), v5.size() - 8 - (version <= 3 ? 1 : 0) - (version == 2 ? 48 : 0));
+        const std::vector<std::uint8_t> old = as_version(v6, version, source.robot(), world.width);
+        ASSERT_EQ(old.size(), v6.size() - 8 - (version <= 3 ? 1 : 0) - (version == 2 ? 48 : 0));
         MapInfo info;
         std::string error;
         ASSERT_TRUE(read_map_info(old.data(), old.size(), info, error)) << error;
@@ -751,17 +751,17 @@ TEST(MapFile, Version2To4FilesStillLoadWithNoSwitchWaitingNoFleetStateAndNoCellS
             << "version " << int{version} << ": " << error;
         EXPECT_EQ(fleet.next_merge_seq, 0u) << "no fleet state in an old file";
         // Everything an older file holds came back: re-encoded, it is the
-        // version-5 file.
-        EXPECT_EQ(encode_map(target.robot(), world.width, world.height), v5) << "version " << int{version};
+        // version-6 file.
+        EXPECT_EQ(encode_map(target.robot(), world.width, world.height), v6) << "version " << int{version};
         // With no cell size recorded there is nothing to check it against.
         Engine other(other_cells, 1, world.width, world.height);
         EXPECT_TRUE(decode_map(old.data(), old.size(), other.robot(), world.width, world.height, error)) << error;
     }
-    // Versions outside 2..5 are refused by name.
+    // Versions outside 2..6 are refused by name.
     Engine target(p, 1, world.width, world.height);
     std::string error;
-    for (std::uint8_t version : {std::uint8_t{1}, std::uint8_t{6}}) {
-        std::vector<std::uint8_t> other = v5;
+    for (std::uint8_t version : {std::uint8_t{1}, std::uint8_t{7}}) {
+        std::vector<std::uint8_t> other = v6;
         other[8] = version;
         EXPECT_FALSE(decode_map(other.data(), other.size(), target.robot(), world.width, world.height, error));
         EXPECT_NE(error.find("unsupported map file version " + std::to_string(version)), std::string::npos) << error;
@@ -832,6 +832,7 @@ TEST(MapFile, TheFleetStateComesBackWhole) {
     m.peer_experience = GlobalId{4, 11};
     m.own_experience_t = 0.9;
     m.peer_experience_t = 1.1;
+    m.closing_joins = 3;
     fleet.merges = {m, m};
     fleet.merges[1].peer = 0;
     MergeDelta e;
@@ -845,7 +846,7 @@ TEST(MapFile, TheFleetStateComesBackWhole) {
     fleet.own_events = {e};
     const std::vector<std::uint8_t> bytes = encode_map(source.robot(), world.width, world.height, &fleet);
     ASSERT_EQ(bytes.size(), encode_map(source.robot(), world.width, world.height).size() + 4 + 4 + 2 * 66 + 4 + 12 +
-                                4 + 2 * 144 + 4 + 96);
+                                4 + 2 * 148 + 4 + 96);
 
     Engine target(p, 1, world.width, world.height);
     std::string error;
@@ -857,6 +858,7 @@ TEST(MapFile, TheFleetStateComesBackWhole) {
     EXPECT_EQ(back.merged[1].robot, 4u);
     EXPECT_EQ(back.merged[1].to_own.fine_th, 0.75f);
     EXPECT_EQ(back.merges[1].peer, 0u);
+    EXPECT_EQ(back.merges[1].closing_joins, 3u);
     EXPECT_EQ(back.own_events[0].merged_experience, (GlobalId{0, 6}));
     // A reader that does not ask for it loads the map all the same.
     Engine plain(p, 1, world.width, world.height);
@@ -864,7 +866,7 @@ TEST(MapFile, TheFleetStateComesBackWhole) {
 
     // A count past the end of the file is refused by name, changing nothing.
     std::vector<std::uint8_t> bad = encode_map(source.robot(), world.width, world.height, &back);
-    const std::size_t merged_count = bytes.size() - 4 - (4 + 2 * 66 + 4 + 12 + 4 + 2 * 144 + 4 + 96);
+    const std::size_t merged_count = bytes.size() - 4 - (4 + 2 * 66 + 4 + 12 + 4 + 2 * 148 + 4 + 96);
     bad[merged_count] = 0xFF;
     reseal(bad);
     Engine untouched(p, 2, world.width, world.height);
@@ -872,6 +874,25 @@ TEST(MapFile, TheFleetStateComesBackWhole) {
     EXPECT_FALSE(decode_map(bad.data(), bad.size(), untouched.robot(), world.width, world.height, error, &back));
     EXPECT_NE(error.find("fleet state"), std::string::npos) << error;
     EXPECT_EQ(encode_map(untouched.robot(), world.width, world.height), before);
+
+    // A version-5 file's merge records end before the closing joins (each
+    // merge record is the last 4 bytes shorter): it loads, with none.
+    std::vector<std::uint8_t> v5 = bytes;
+    const std::size_t merges_at = bytes.size() - 4 - (4 + 96) - 2 * 148;
+    for (std::size_t k = 2; k-- > 0;) {
+        const auto end = v5.begin() + static_cast<std::ptrdiff_t>(merges_at + 148 * (k + 1));
+        v5.erase(end - 4, end);
+    }
+    v5[8] = 5;
+    reseal(v5);
+    FleetState old;
+    ASSERT_TRUE(decode_map(v5.data(), v5.size(), target.robot(), world.width, world.height, error, &old)) << error;
+    ASSERT_EQ(old.merges.size(), 2u);
+    EXPECT_EQ(old.merges[1].closing_joins, 0u);
+    FleetState expected = back;
+    for (FleetMerge& x : expected.merges) x.closing_joins = 0;
+    EXPECT_EQ(encode_map(target.robot(), world.width, world.height, &old),
+              encode_map(target.robot(), world.width, world.height, &expected));
 }
 
 TEST(Engine, TemplateArenaFullAssignsTheBestMatch) {

@@ -273,11 +273,12 @@ struct Fleet {
     int merge_frame_a = -1;
     bool solo_matched_at_merge = false;
     static constexpr int kBStart = 20;
+    double b_vrot_bias = 0.0;  // rad/s B's wheel odometry turns too far (its map drifts)
 
     // b_map_turn_deg: B's map starts turned this much further than A's
     // (exp_initial_em_deg), as robots with their own configurations may.
-    explicit Fleet(double b_map_turn_deg = 0.0) {
-        fleet.confirm_m = 2.0;
+    explicit Fleet(double b_map_turn_deg = 0.0, double confirm_m = 2.0) {
+        fleet.confirm_m = confirm_m;
         Params params_b = params;
         params_b.em.exp_initial_em_deg += b_map_turn_deg;
         a = std::make_unique<FleetMember>(params, 0, world.width, world.height, fleet);
@@ -300,7 +301,8 @@ struct Fleet {
                 solo_matched_at_merge = same_own_state();
             }
             exchange(*a, *b);
-            b->process(fb.view(), i * world.dt, &odo);
+            const Odometry odo_b{odo.vtrans, odo.vrot + b_vrot_bias};
+            b->process(fb.view(), i * world.dt, &odo_b);
             exchange(*b, *a);
         }
         // Both stand still a moment so the last deltas settle.
@@ -430,6 +432,43 @@ TEST(Fleet, APeerWhoseMapStartsFacingElsewhereMergesIntoTheSameMap) {
     ASSERT_EQ(mt.experiences().size(), ms.experiences().size());
     for (std::uint32_t e = 0; e < ms.experiences().size(); ++e)
         expect_same_pose(pose_of(mt.experiences().experience(e)), pose_of(ms.experiences().experience(e)), 1e-6);
+}
+
+// B drives on round the loop onto A's first places before A has confirmed
+// its merge; B's odometry turns too far, so there B's map has drifted off
+// the transform of the merge. Those matches agree among themselves: the
+// merge joins them as a closure (merge_evidence.hpp), and relaxation draws
+// B's experiences of A's places onto A's.
+TEST(Fleet, WhereThePeersMapMeetsOursAgainAfterDriftingTheMergeClosesTheLoop) {
+    Fleet f(0.0, 6.0);    // A merges at about its frame 37, after B has met A's places 0 to 7
+    f.b_vrot_bias = 0.1;  // 0.01 rad a frame: B's map of place 50 is 0.3 rad off its place 20
+    f.run(45);
+    ASSERT_TRUE(f.a->merged_with(1));
+    const FleetMerge& m = f.a->merges()[0];
+    ASSERT_EQ(m.via, 0u);
+    auto place = [&](const Experience& x) {
+        return ((x.id.robot == 0 ? 0 : Fleet::kBStart) + static_cast<int>(std::lround(x.t_created / f.world.dt))) %
+               f.world.places;
+    };
+    // B's matches of A's places 0 to 5 disagree with the merge's transform.
+    EXPECT_GE(m.overlap_disagreeing, 5u);
+    // Each is joined (a zero-length link) to A's experience of the same place,
+    // and the relaxed map holds them there.
+    const ExperienceMap& em = f.a->map().experiences();
+    int closing = 0;
+    for (std::uint32_t i = 0; i < em.link_count(); ++i) {
+        const Link& l = em.link(i);
+        const Experience& from = em.experience(l.from);
+        const Experience& to = em.experience(l.to);
+        const Experience& bs = from.id.robot == 1 ? from : to;
+        if (from.id.robot == to.id.robot || l.d != 0.0 || std::lround(bs.t_created / f.world.dt) < 30) continue;
+        ++closing;
+        EXPECT_EQ(place(from), place(to)) << "link " << i;
+        EXPECT_LT(std::hypot(from.x - to.x, from.y - to.y), 0.05) << "link " << i;
+    }
+    EXPECT_GE(closing, 5);
+    EXPECT_EQ(m.closing_joins, static_cast<std::uint32_t>(closing));
+    EXPECT_EQ(structure_digest(f.a->map()), structure_digest(f.b->map()));
 }
 
 TEST(MergeTransformAlgebra, MapTurnFromCellsIsTheMapHeadingLessThePoseCellHeading) {

@@ -154,6 +154,39 @@ TEST(ToolsSharedSession, OnLabsBendsBsMatchesAgreeWhereBSawEachView) {
     }
 }
 
+// Lab seed 2: before the merge B's map already met A's places a second time,
+// off the merge's transform by both robots' drift. Those matches agree among
+// themselves, so the merge joins them too (closing joins, as the offline
+// merge does): the map 0.106 m without them, 0.090 m with. Every join
+// between the robots' experiences is of one place on the ground truth.
+TEST(ToolsSharedSession, WhereBsMapMetAsAgainOffTheMergesTransformTheMergeClosesThatLoopToo) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
+#endif
+    TempDir t;
+    const Session s = run_sequential(t, "lab", 2);
+    ASSERT_EQ(s.code, 0) << s.err;
+    const nlohmann::json& m = s.summary.at("merge");
+    ASSERT_TRUE(m.at("merged").get<bool>());
+    EXPECT_GE(m.at("closing_joins").get<int>(), 5);
+    EXPECT_GT(m.at("joins").get<int>(), m.at("closing_joins").get<int>());
+    const std::vector<Row> truth[2] = {csv_rows(t / "sim" / "A" / "groundtruth.csv"),
+                                       csv_rows(t / "sim" / "B" / "groundtruth.csv")};
+    const std::vector<Row> experiences = csv_rows(t / "mapAB" / "experiences.csv");
+    int joins = 0;
+    for (const Row& l : csv_rows(t / "mapAB" / "links.csv")) {
+        const Row& from = experiences.at(std::stoul(l.cells[0]));
+        const Row& to = experiences.at(std::stoul(l.cells[1]));
+        if (from.cells[1] == to.cells[1] || l.num(2) != 0.0) continue;
+        ++joins;
+        const auto pf = truth_at(truth[std::stoi(from.cells[1])], from.num(3));
+        const auto pt = truth_at(truth[std::stoi(to.cells[1])], to.num(3));
+        EXPECT_LT(std::hypot(pf.first - pt.first, pf.second - pt.second), 0.5)
+            << "the join of experiences " << l.cells[0] << " and " << l.cells[1];
+    }
+    EXPECT_EQ(joins, m.at("joins").get<int>());
+}
+
 TEST(ToolsSharedSession, LabMergedMapBeatsTheSingleRobotWithoutBendingAsPart) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";

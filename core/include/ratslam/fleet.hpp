@@ -65,6 +65,10 @@ struct FleetMerge {
     double t = 0.0;
     std::uint32_t evidence = 0;     // consistent matches (own evidence only)
     std::uint32_t joins = 0;        // links joining the maps
+    // Of `joins`, those where the peer's map met ours again after drifting,
+    // off the merge's transform: a loop closure between the maps
+    // (add_closing_joins).
+    std::uint32_t closing_joins = 0;
     // The peer's experiences that match our templates where the merge puts
     // them, and those that match elsewhere (a sign of repeated places).
     std::uint32_t overlap_agreeing = 0, overlap_disagreeing = 0;

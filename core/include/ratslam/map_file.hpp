@@ -23,9 +23,10 @@ namespace ratslam {
 // (exp_settle_frames), version 4 the fleet state (FleetState: which peers a
 // fleet robot merged, and how), version 5 the pose cells' size in metres
 // (pc_cell_x_size) in the header, the last key of the shared structure's
-// geometry (structure_keys) it lacked; version 2 to 4 files still load, so a
-// robot's saved map survives the upgrade (without that check).
-inline constexpr std::uint32_t kMapFormatVersion = 5;
+// geometry (structure_keys) it lacked, version 6 each fleet merge's closing
+// joins (FleetMerge::closing_joins); version 2 to 5 files still load, so a
+// robot's saved map survives the upgrade (without what they lack).
+inline constexpr std::uint32_t kMapFormatVersion = 6;
 inline constexpr std::uint32_t kOldestMapFormatVersion = 2;
 
 // What a map file says about itself, readable without a Robot.
