@@ -89,13 +89,8 @@ void FleetLink::on_readable(std::int64_t now_ms) {
 bool FleetLink::take_other_geometry(std::uint16_t& robot) {
     if (!node_) return false;
     const net::Counters& c = node_->counters();
-    const std::uint64_t drops = c.drops(net::Error::OtherStructure);
-    if (drops == other_geometry_seen_) return false;
-    other_geometry_seen_ = drops;
-    robot = c.other_structure_sender;
-    if (std::find(named_.begin(), named_.begin() + named_count_, robot) != named_.begin() + named_count_) return false;
-    if (named_count_ == named_.size()) return false;
-    named_[named_count_++] = robot;
+    if (named_ == c.other_structure_count) return false;
+    robot = c.other_structure_senders[named_++];
     return true;
 }
 

@@ -7,7 +7,6 @@
 //     after a frame   -> after_frame(now) (evidence, publishing)
 #pragma once
 
-#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -40,12 +39,12 @@ public:
     std::uint64_t refused() const { return refused_; }
     const net::Node* node() const { return node_.get(); }
     // A robot of the fleet whose datagrams were dropped for another template
-    // or pose-cell geometry, once per robot (the first kMaxNamed of them):
-    // true with its id, for the log.
+    // or pose-cell geometry, once per robot (the first
+    // net::Counters::kOtherStructureSenders of them): true with its id, for
+    // the log.
     bool take_other_geometry(std::uint16_t& robot);
 
 private:
-    static constexpr std::size_t kMaxNamed = 8;
     void offer_published();
 
     FleetMember* member_ = nullptr;
@@ -53,9 +52,7 @@ private:
     net::UdpTransport transport_;
     std::vector<Delta> published_;  // reserved at open
     std::uint64_t offered_ = 0, refused_ = 0;
-    std::uint64_t other_geometry_seen_ = 0;  // OtherStructure drops already looked at
-    std::array<std::uint16_t, kMaxNamed> named_{};
-    std::size_t named_count_ = 0;
+    std::size_t named_ = 0;  // of the node's other-structure senders, those taken
 };
 
 }  // namespace ratslam::daemon

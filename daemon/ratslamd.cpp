@@ -292,8 +292,7 @@ bool Daemon::open_fleet(std::string& error) {
 void Daemon::log_other_geometry() {
     std::uint16_t robot = 0;
     if (!fleet_->take_other_geometry(robot)) return;
-    std::string keys;
-    for (const StructureKey& k : structure_keys(Params{})) keys += (keys.empty() ? "" : ", ") + std::string(k.name);
+    const std::string keys = structure_key_names();
     log_line(kWarning,
              "fleet: robot %u has another template or pose-cell geometry (%s must be the same on every robot): its "
              "datagrams are dropped",

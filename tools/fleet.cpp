@@ -98,11 +98,6 @@ std::string name_of(const std::string& dataset) {
     return p.filename().string();
 }
 
-// The configuration a robot plays with, for messages.
-std::string config_name(const Player& p) {
-    return p.config_path.empty() ? "default configuration" : p.config_path;
-}
-
 // The first key of the shared structure's geometry (structure_keys) that
 // differs between the two, with both values; null when none does.
 const char* structure_key_differing(const Params& p, const Params& first, std::string& values) {
@@ -327,9 +322,19 @@ void usage(std::FILE* f) {
         "  deltas they publish (templates, experiences, links, merge events); each merges a\n"
         "  peer into its own frame on a run of consistent matches, or on a peer's merge event.\n"
         "  --config  TOML or OpenRatSLAM INI for every robot; default each DATASET's own\n"
-        "            config.ini (else the defaults). The robots' template and pose-cell\n"
-        "            geometry must agree (template_x_size, template_y_size, vt_panoramic,\n"
-        "            pc_dim_xy, pc_dim_th, pc_cell_x_size)\n"
+        "            config.ini (else the defaults). The robots' template and pose-cell\n",
+        f);
+    // The keys of structure_keys, wrapped at the usage text's width.
+    std::string line = "            geometry must agree:";
+    for (const StructureKey& k : structure_keys(Params{})) {
+        if (line.size() + 1 + std::strlen(k.name) > 88) {
+            std::fprintf(f, "%s\n", line.c_str());
+            line = "           ";
+        }
+        line += std::string(" ") + k.name;
+    }
+    std::fprintf(f, "%s\n", line.c_str());
+    std::fputs(
         "  --set KEY=VALUE  a configuration key over every robot's configuration (repeatable;\n"
         "            any key of docs/configuration.md, e.g. --set exp_settle_frames=10)\n"
         "  --out     per robot DIR/NAME/{map.rsm,experiences.csv,links.csv,trajectory.tum,config.toml}\n"
@@ -383,7 +388,7 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
         }
         if (const ParamError pe = validate(p.params, p.source->width(), p.source->height())) {
             std::fprintf(stderr, "ratslam fleet: %s: key '%s' %s (images are %dx%d)\n",
-                         config_name(p).c_str(), pe.key, pe.message, p.source->width(), p.source->height());
+                         config_label(p.config_path).c_str(), pe.key, pe.message, p.source->width(), p.source->height());
             return 1;
         }
         std::string values;
@@ -391,7 +396,7 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
             std::fprintf(stderr,
                          "ratslam fleet: %s: key '%s' differs from %s's (%s): the robots share templates and "
                          "pose-cell places, which needs the same\n",
-                         config_name(p).c_str(), key, config_name(players[0]).c_str(), values.c_str());
+                         config_label(p.config_path).c_str(), key, config_label(players[0].config_path).c_str(), values.c_str());
             return 1;
         }
     }

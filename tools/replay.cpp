@@ -332,7 +332,7 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
         std::fprintf(stderr, "ratslam replay: %s\n", reader.description().c_str());
     if (const ParamError pe = validate(params, reader.width(), reader.height())) {
         std::fprintf(stderr, "ratslam replay: %s: key '%s' %s (images are %dx%d)\n",
-                     config_path.empty() ? "default configuration" : config_path.c_str(), pe.key, pe.message,
+                     config_label(config_path).c_str(), pe.key, pe.message,
                      reader.width(), reader.height());
         return 1;
     }

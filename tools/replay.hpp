@@ -87,6 +87,11 @@ int replay_main(int argc, char** argv);
 bool resolve_config(const std::string& explicit_path, const std::string& dataset,
                     const std::vector<std::string>& settings, Params& params, io::GeneralConfig& general,
                     std::string& used_path);
+// How messages name the configuration resolve_config used: its file, or
+// "default configuration" when there was none.
+inline std::string config_label(const std::string& used_path) {
+    return used_path.empty() ? "default configuration" : used_path;
+}
 // `--set KEY=VALUE` as the command line gives it: checked at once (key, type and
 // range; false with the error printed as `tool`'s), then kept in `settings`.
 bool add_setting(const char* tool, const char* setting, std::vector<std::string>& settings);

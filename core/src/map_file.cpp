@@ -558,6 +558,30 @@ bool lists_consistent(const std::vector<TemplateStore::Info>& infos, const std::
     return true;
 }
 
+// The shared structure's geometry (structure_keys) the file was made with
+// must be the configuration's: templates of another size, or pose cells of
+// another shape or size (metres per cell: read as a map of another scale),
+// would be misread. Before version 5 the cell size is not recorded.
+bool same_structure(const Header& h, std::uint32_t version, const Params& config, std::string& error) {
+    Params made = config;
+    made.lv.template_x_size = h.template_x_size;
+    made.lv.template_y_size = h.template_y_size;
+    made.lv.vt_panoramic = h.vt_panoramic;
+    made.pc.pc_dim_xy = h.pc_dim_xy;
+    made.pc.pc_dim_th = h.pc_dim_th;
+    if (version >= 5) made.pc.pc_cell_x_size = h.pc_cell_x_size;
+    const auto file = structure_keys(made), ours = structure_keys(config);
+    for (std::size_t k = 0; k < file.size(); ++k) {
+        if (file[k].value == ours[k].value) continue;
+        char text[160];
+        std::snprintf(text, sizeof text, "map file was made with %s = %g, the configuration has %g", file[k].name,
+                      file[k].value, ours[k].value);
+        error = text;
+        return false;
+    }
+    return true;
+}
+
 }  // namespace
 
 bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int image_width, int image_height,
@@ -577,19 +601,7 @@ bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int im
         error = "truncated map file header";
         return false;
     }
-    if (h.template_x_size != p.lv.template_x_size) return mismatch("template_x_size", h.template_x_size, p.lv.template_x_size);
-    if (h.template_y_size != p.lv.template_y_size) return mismatch("template_y_size", h.template_y_size, p.lv.template_y_size);
-    if (h.pc_dim_xy != p.pc.pc_dim_xy) return mismatch("pc_dim_xy", h.pc_dim_xy, p.pc.pc_dim_xy);
-    if (h.pc_dim_th != p.pc.pc_dim_th) return mismatch("pc_dim_th", h.pc_dim_th, p.pc.pc_dim_th);
-    if (h.vt_panoramic != p.lv.vt_panoramic) return mismatch("vt_panoramic", h.vt_panoramic, p.lv.vt_panoramic);
-    // Metres per cell: a map of other cells would be read as a map of another size.
-    if (version >= 5 && h.pc_cell_x_size != p.pc.pc_cell_x_size) {
-        char text[128];
-        std::snprintf(text, sizeof text, "map file was made with pc_cell_x_size = %g, the configuration has %g",
-                      h.pc_cell_x_size, p.pc.pc_cell_x_size);
-        error = text;
-        return false;
-    }
+    if (!same_structure(h, version, p, error)) return false;
     if (h.image_width != image_width) return mismatch("an image width", h.image_width, image_width);
     if (h.image_height != image_height) return mismatch("an image height", h.image_height, image_height);
     if (h.templates > map.templates().capacity()) return mismatch("templates (more than vt_max_templates)", h.templates, map.templates().capacity());

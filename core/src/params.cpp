@@ -94,6 +94,12 @@ std::array<StructureKey, kStructureKeys> structure_keys(const Params& p) {
     }};
 }
 
+std::string structure_key_names() {
+    std::string names;
+    for (const StructureKey& k : structure_keys(Params{})) names += (names.empty() ? "" : ", ") + std::string(k.name);
+    return names;
+}
+
 std::uint16_t structure_tag(const Params& p) {
     std::uint32_t h = 2166136261u;
     for (const StructureKey& k : structure_keys(p)) {

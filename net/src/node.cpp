@@ -232,6 +232,13 @@ Node::Peer* Node::peer_for(std::uint16_t robot, std::int64_t now) {
     return p;
 }
 
+void Node::note_other_structure(std::uint16_t sender) {
+    auto& seen = counters_.other_structure_senders;
+    const auto end = seen.begin() + static_cast<std::ptrdiff_t>(counters_.other_structure_count);
+    if (std::find(seen.begin(), end, sender) == end && counters_.other_structure_count < seen.size())
+        seen[counters_.other_structure_count++] = sender;
+}
+
 void Node::receive(std::span<const std::uint8_t> datagram, const Endpoint& from, std::int64_t now) {
     ++counters_.datagrams_in;
     counters_.bytes_in += datagram.size();
@@ -249,7 +256,7 @@ void Node::receive(std::span<const std::uint8_t> datagram, const Endpoint& from,
     // A robot of the fleet (it has the key) configured with another geometry:
     // its templates and pose-cell places mean nothing here. It takes no slot.
     if (h.structure != config_.structure) {
-        counters_.other_structure_sender = h.sender;
+        note_other_structure(h.sender);
         return drop(Error::OtherStructure);
     }
     Peer* peer = peer_for(h.sender, now);

@@ -768,10 +768,11 @@ TEST(MapFile, Version2To4FilesStillLoadWithNoSwitchWaitingNoFleetStateAndNoCellS
     }
 }
 
-// A version-5 file records the pose cells' size in metres: a configuration of
-// other cells would read every place at another scale, so it is refused by
-// name, and the robot is left as it was.
-TEST(MapFile, AMapOfOtherCellSizeIsRefusedByNameChangingNothing) {
+// A map file records the shared structure's geometry (structure_keys; the
+// pose cells' size in metres since version 5): a configuration of other
+// templates or cells would misread every template or place, so each key is
+// refused by name with both values, and the robot is left as it was.
+TEST(MapFile, AMapOfOtherTemplateOrPoseCellGeometryIsRefusedByKeyChangingNothing) {
     LoopWorld world;
     const Params p = LoopWorld::params();
     const std::unique_ptr<Engine> driven = driven_engine(world, 60);
@@ -780,13 +781,25 @@ TEST(MapFile, AMapOfOtherCellSizeIsRefusedByNameChangingNothing) {
     std::string error;
     ASSERT_TRUE(read_map_info(file.data(), file.size(), info, error)) << error;
     EXPECT_EQ(info.pc_cell_x_size, p.pc.pc_cell_x_size);
-    Params other = p;
-    other.pc.pc_cell_x_size = p.pc.pc_cell_x_size + 0.25;
-    Engine target(other, 1, world.width, world.height);
-    const std::vector<std::uint8_t> before = encode_map(target.robot(), world.width, world.height);
-    EXPECT_FALSE(decode_map(file.data(), file.size(), target.robot(), world.width, world.height, error));
-    EXPECT_NE(error.find("pc_cell_x_size"), std::string::npos) << error;
-    EXPECT_EQ(encode_map(target.robot(), world.width, world.height), before);
+    std::vector<Params> changed(kStructureKeys, p);
+    changed[0].lv.template_x_size -= 4;
+    changed[1].lv.template_y_size -= 2;
+    changed[2].lv.vt_panoramic = 1 - p.lv.vt_panoramic;
+    changed[3].pc.pc_dim_xy += 2;
+    changed[4].pc.pc_dim_th += 2;
+    changed[5].pc.pc_cell_x_size += 0.25;
+    for (std::size_t k = 0; k < kStructureKeys; ++k) {
+        const StructureKey made = structure_keys(p)[k], ours = structure_keys(changed[k])[k];
+        ASSERT_NE(made.value, ours.value) << made.name;
+        Engine target(changed[k], 1, world.width, world.height);
+        const std::vector<std::uint8_t> before = encode_map(target.robot(), world.width, world.height);
+        EXPECT_FALSE(decode_map(file.data(), file.size(), target.robot(), world.width, world.height, error));
+        char expected[160];
+        std::snprintf(expected, sizeof expected, "map file was made with %s = %g, the configuration has %g", made.name,
+                      made.value, ours.value);
+        EXPECT_EQ(error, expected);
+        EXPECT_EQ(encode_map(target.robot(), world.width, world.height), before) << made.name;
+    }
 }
 
 MergeTransform distinct_transform(int k) {

@@ -295,9 +295,24 @@ TEST(NetNode, APeerOfAnotherGeometryIsDroppedAndNamed) {
     for (const auto& dg : dgs) rx.receive(dg, {2, 1}, 1);
     EXPECT_EQ(rx.counters().drops(Error::OtherStructure), 2u);
     EXPECT_EQ(rx.counters().total_drops(), 2u);
-    EXPECT_EQ(rx.counters().other_structure_sender, 2u);
+    ASSERT_EQ(rx.counters().other_structure_count, 1u);
+    EXPECT_EQ(rx.counters().other_structure_senders[0], 2u);
     EXPECT_EQ(rx.peers(), 0u);
     EXPECT_EQ(rx.held_total(), 0u);
+    // Each such robot is named once, in the order first heard, however their
+    // datagrams interleave; past the list's size they are dropped unnamed.
+    for (std::uint16_t robot = 3; robot < 3 + Counters::kOtherStructureSenders; ++robot) {
+        NodeConfig r = small_config(robot, 50u + robot);
+        r.structure = 0x1234;
+        Node n(r, k);
+        ASSERT_EQ(n.offer(nettest::make_experience(robot, 0)), Error::Ok);
+        for (const auto& dg : capture(n, 0)) rx.receive(dg, {robot, 1}, 2);
+        for (const auto& dg : dgs) rx.receive(dg, {2, 1}, 2);
+    }
+    ASSERT_EQ(rx.counters().other_structure_count, Counters::kOtherStructureSenders);
+    for (std::size_t i = 0; i < Counters::kOtherStructureSenders; ++i)
+        EXPECT_EQ(rx.counters().other_structure_senders[i], 2u + i) << i;
+    EXPECT_EQ(rx.peers(), 0u);
     // The same datagrams to a robot of that geometry: taken.
     own.structure = 0x1234;
     Node same(own, k);

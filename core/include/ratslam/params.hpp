@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cstdint>
+#include <string>
 
 namespace ratslam {
 
@@ -174,6 +175,8 @@ struct StructureKey {
 };
 inline constexpr std::size_t kStructureKeys = 6;
 std::array<StructureKey, kStructureKeys> structure_keys(const Params& p);
+// Their names, ", " between, for messages and usage texts.
+std::string structure_key_names();
 // The same folded to 16 bits (FNV-1a over the values' bit patterns), which
 // every datagram of the fleet's exchange carries: a peer whose tag differs has
 // another geometry (or, one in 65536, the same tag by chance).

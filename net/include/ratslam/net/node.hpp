@@ -28,6 +28,7 @@
 // (the fleet merge logic holds unresolved items until their targets come).
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -70,7 +71,11 @@ struct Counters {
     std::uint64_t dropped[static_cast<int>(Error::Count)] = {};
     std::uint64_t datagrams_in = 0, datagrams_out = 0, bytes_in = 0, bytes_out = 0;
     std::uint64_t own_ignored = 0;   // our own datagrams looped back
-    std::uint16_t other_structure_sender = 0;  // the last robot dropped for OtherStructure
+    // The robots dropped for OtherStructure, each once, in the order first
+    // dropped (the first kOtherStructureSenders of them: fixed memory).
+    static constexpr std::size_t kOtherStructureSenders = 8;
+    std::array<std::uint16_t, kOtherStructureSenders> other_structure_senders{};
+    std::size_t other_structure_count = 0;
     std::uint64_t applied = 0;       // new deltas stored
     std::uint64_t duplicates = 0;    // deltas already held
     std::uint64_t pulls_sent = 0, pulls_received = 0, pulls_served = 0, summaries_sent = 0;
@@ -180,6 +185,7 @@ private:
     Origin* origin_for(std::uint16_t id);
     Peer* peer_for(std::uint16_t robot, std::int64_t now);
     void drop(Error e) { ++counters_.dropped[static_cast<int>(e)]; }
+    void note_other_structure(std::uint16_t sender);
     void handle(MsgType type, std::span<const std::uint8_t> body, Peer& peer, std::int64_t now);
     void on_summary(const Summary& s, Peer& peer, std::int64_t now);
     void pull_holes(Origin& o, int k, std::uint32_t end, Peer& peer, std::int64_t now);
