@@ -254,9 +254,10 @@ int run_sequential(const std::string& b, const std::string& map_a, DemoMaps& m) 
     m.seq.merged = m.session.merged;
     if (m.session.merged)
         std::printf("B merged into A's map at its frame %llu (t %.2f s, at %.2f, %.2f in A's frame): %u consistent "
-                    "matches, %u joins, %u matches rejected\n",
+                    "matches, %u joins (%u closing), %u matches rejected\n",
                     static_cast<unsigned long long>(m.session.merge.frame), m.session.merge.t, m.session.merge.own_x,
-                    m.session.merge.own_y, m.session.merge.evidence, m.session.merge.joins, m.session.merge_rejected);
+                    m.session.merge.own_y, m.session.merge.evidence, m.session.merge.joins, m.session.merge.closing_joins,
+                    m.session.merge_rejected);
     else
         std::printf("B found no consistent run of matches on A's map: no merge\n");
     return 0;
@@ -292,10 +293,10 @@ int run_fleet_of_two(const std::string& a, const std::string& b, const std::file
     for (const FleetRobotSummary& r : m.fleet_run.robots)
         for (const FleetMerge& fm : r.merges)
             std::printf("robot %s merged robot %u at its frame %llu (t %.2f s) on %s; %u of the peer's places agree, "
-                        "%u disagree\n",
+                        "%u disagree; %u joins (%u closing)\n",
                         r.name.c_str(), fm.peer, static_cast<unsigned long long>(fm.frame), fm.t,
                         fm.via == r.id ? "its own evidence" : "its peer's merge event", fm.overlap_agreeing,
-                        fm.overlap_disagreeing);
+                        fm.overlap_disagreeing, fm.joins, fm.closing_joins);
     // Robot A's map is the one the figures show: merged once A holds B.
     m.fleet.merged = !m.fleet_run.robots.empty() && !m.fleet_run.robots[0].merges.empty();
     if (!m.fleet.merged) std::printf("no merge: each robot keeps its own map\n");
