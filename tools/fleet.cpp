@@ -98,20 +98,6 @@ std::string name_of(const std::string& dataset) {
     return p.filename().string();
 }
 
-// The first key of the shared structure's geometry (structure_keys) that
-// differs between the two, with both values; null when none does.
-const char* structure_key_differing(const Params& p, const Params& first, std::string& values) {
-    const auto own = structure_keys(p), theirs = structure_keys(first);
-    for (std::size_t k = 0; k < own.size(); ++k)
-        if (own[k].value != theirs[k].value) {
-            char text[96];
-            std::snprintf(text, sizeof text, "%g against %g", own[k].value, theirs[k].value);
-            values = text;
-            return own[k].name;
-        }
-    return nullptr;
-}
-
 bool advance(Player& p, std::string& error) {
     p.has_frame = p.source->next(p.frame, error);
     return p.has_frame || error.empty();
@@ -391,12 +377,12 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
                          config_label(p.config_path).c_str(), pe.key, pe.message, p.source->width(), p.source->height());
             return 1;
         }
-        std::string values;
-        if (const char* key = structure_key_differing(p.params, players[0].params, values)) {
+        if (const StructureDifference d = structure_difference(p.params, players[0].params); d.name != nullptr) {
             std::fprintf(stderr,
-                         "ratslam fleet: %s: key '%s' differs from %s's (%s): the robots share templates and "
-                         "pose-cell places, which needs the same\n",
-                         config_label(p.config_path).c_str(), key, config_label(players[0].config_path).c_str(), values.c_str());
+                         "ratslam fleet: %s: key '%s' differs from %s's (%g against %g): the robots share templates "
+                         "and pose-cell places, which needs the same\n",
+                         config_label(p.config_path).c_str(), d.name, config_label(players[0].config_path).c_str(), d.a,
+                         d.b);
             return 1;
         }
     }

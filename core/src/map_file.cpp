@@ -570,16 +570,12 @@ bool same_structure(const Header& h, std::uint32_t version, const Params& config
     made.pc.pc_dim_xy = h.pc_dim_xy;
     made.pc.pc_dim_th = h.pc_dim_th;
     if (version >= 5) made.pc.pc_cell_x_size = h.pc_cell_x_size;
-    const auto file = structure_keys(made), ours = structure_keys(config);
-    for (std::size_t k = 0; k < file.size(); ++k) {
-        if (file[k].value == ours[k].value) continue;
-        char text[160];
-        std::snprintf(text, sizeof text, "map file was made with %s = %g, the configuration has %g", file[k].name,
-                      file[k].value, ours[k].value);
-        error = text;
-        return false;
-    }
-    return true;
+    const StructureDifference d = structure_difference(made, config);
+    if (d.name == nullptr) return true;
+    char text[160];
+    std::snprintf(text, sizeof text, "map file was made with %s = %g, the configuration has %g", d.name, d.a, d.b);
+    error = text;
+    return false;
 }
 
 }  // namespace

@@ -100,6 +100,13 @@ std::string structure_key_names() {
     return names;
 }
 
+StructureDifference structure_difference(const Params& a, const Params& b) {
+    const auto ka = structure_keys(a), kb = structure_keys(b);
+    for (std::size_t k = 0; k < ka.size(); ++k)
+        if (ka[k].value != kb[k].value) return {ka[k].name, ka[k].value, kb[k].value};
+    return {};
+}
+
 std::uint16_t structure_tag(const Params& p) {
     std::uint32_t h = 2166136261u;
     for (const StructureKey& k : structure_keys(p)) {

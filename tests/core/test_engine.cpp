@@ -690,12 +690,12 @@ void reseal(std::vector<std::uint8_t>& file) {
     for (int i = 0; i < 4; ++i) file.push_back(static_cast<std::uint8_t>(crc >> (8 * i)));
 }
 
-// An older file made from a version-5 one: version 4 without the header's
+// An older file made from a version-6 one without a fleet state (whose bytes
+// are then a version-5 file's): version 4 without the header's
 // pc_cell_x_size (8 bytes after the 50 of the version-4 header, which follows
 // the 24-byte envelope), version 3 also without the fleet state's flag (its
 // last byte before the checksum), version 2 also without the 48 bytes of the
-// pending switch, written after the robot's sequence numbers. `v5` has no
-// fleet state.
+// pending switch, written after the robot's sequence numbers.
 std::vector<std::uint8_t> as_version(const std::vector<std::uint8_t>& v6, std::uint8_t version, const Robot& robot,
                                      int width) {
     constexpr std::size_t kCellSizeAt = 24 + 50, kCellSize = 8;

@@ -233,6 +233,11 @@ TEST(StructureTag, EachGeometryKeyChangesItAndNoOtherKeyDoes) {
         for (std::size_t j = 0; j < kStructureKeys; ++j)
             EXPECT_EQ(keys[j].value != base_keys[j].value, j == k) << keys[j].name;
         EXPECT_NE(structure_tag(changed[k]), tag) << structure_keys(base)[k].name;
+        const StructureDifference d = structure_difference(changed[k], base);
+        ASSERT_NE(d.name, nullptr) << base_keys[k].name;
+        EXPECT_STREQ(d.name, base_keys[k].name);
+        EXPECT_EQ(d.a, keys[k].value);
+        EXPECT_EQ(d.b, base_keys[k].value);
     }
     Params other = base;
     other.em.exp_initial_em_deg += 90.0;
@@ -240,6 +245,7 @@ TEST(StructureTag, EachGeometryKeyChangesItAndNoOtherKeyDoes) {
     other.pc.pc_vt_inject_energy *= 2.0;
     other.em.exp_loops += 5;
     EXPECT_EQ(structure_tag(other), tag);
+    EXPECT_EQ(structure_difference(other, base).name, nullptr);
 }
 
 TEST(Deltas, AWrongTemplateSizeIsInvalidAndAFullArenaSaysSo) {

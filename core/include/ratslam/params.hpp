@@ -177,6 +177,13 @@ inline constexpr std::size_t kStructureKeys = 6;
 std::array<StructureKey, kStructureKeys> structure_keys(const Params& p);
 // Their names, ", " between, for messages and usage texts.
 std::string structure_key_names();
+// The first of those keys on which two configurations differ, with both
+// values; `name` is null when they agree on all.
+struct StructureDifference {
+    const char* name = nullptr;
+    double a = 0.0, b = 0.0;
+};
+StructureDifference structure_difference(const Params& a, const Params& b);
 // The same folded to 16 bits (FNV-1a over the values' bit patterns), which
 // every datagram of the fleet's exchange carries: a peer whose tag differs has
 // another geometry (or, one in 65536, the same tag by chance).
