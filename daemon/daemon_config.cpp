@@ -318,6 +318,13 @@ bool assign_fleet(std::string_view key, const toml::node& n, const std::string& 
         return true;
     }
     if (key == "confirm_m") return get_real(n, file, key, 0.0, false, f.confirm_m, error);
+    if (key == "confirm_compass_m") return get_real(n, file, key, 0.0, false, f.confirm_compass_m, error);
+    if (key == "merge_compass_deg") {
+        if (!get_real(n, file, key, 0.0, false, f.merge_compass_deg, error)) return false;
+        if (f.merge_compass_deg <= 180.0) return true;
+        error = where(file, n, key) + "expected degrees in 0..180";
+        return false;
+    }
     if (key == "confirm_gap_m") return get_real(n, file, key, 0.0, false, f.confirm_gap_m, error);
     if (key == "rate_bytes_per_s") return get_real(n, file, key, 0.0, true, f.rate_bytes_per_s, error);
     if (key == "max_peers") {

@@ -52,6 +52,8 @@ struct FleetConfig {
     std::string key_credential;                     // a systemd credential ($CREDENTIALS_DIRECTORY/NAME)
     int merge_matches = 5;                          // MergeEvidenceParams::min_matches
     double confirm_m = 5.0;                         // FleetParams::confirm_m
+    double confirm_compass_m = 2.0;                 // FleetParams::confirm_compass_m
+    double merge_compass_deg = 45.0;                // MergeEvidenceParams::compass_tolerance, degrees
     double confirm_gap_m = 1.0;                     // FleetParams::confirm_gap_m
     double rate_bytes_per_s = 100000.0;             // send cap (token bucket)
     int max_peers = 8;

@@ -89,7 +89,7 @@ StepResult FrameLoop::step() {
     // Whatever arrived since the loop last drained belongs to this interval.
     odometry_failed_ = !wheel_->drain();
     const drivers::Motion m = wheel_->motion_until(frame_.t);
-    const Odometry odometry{m.vtrans, m.vrot};
+    const Odometry odometry{m.vtrans, m.vrot, m.compass};
     last_ = engine_.process(view, frame_.t, &odometry);
     return StepResult::kProcessed;
 }

@@ -2,8 +2,11 @@
 #pragma once
 
 #include <cerrno>
+#include <cstdio>
 #include <cstdlib>
 #include <string>
+
+#include "ratslam/merge_evidence.hpp"
 
 namespace ratslam::tools {
 
@@ -32,6 +35,18 @@ inline bool parse_count(const std::string& v, unsigned long long& out) {
     errno = 0;
     out = std::strtoull(v.c_str(), nullptr, 10);
     return errno == 0;
+}
+
+// --compass-deg D (0..180) into evidence.compass_tolerance (radians); on a
+// bad value prints "ratslam COMMAND: --compass-deg expects ..." and returns false.
+inline bool parse_compass_deg(const char* command, const char* v, MergeEvidenceParams& evidence) {
+    double deg = 0.0;
+    if (!parse_real(v, 0.0, 180.0, deg)) {
+        std::fprintf(stderr, "ratslam %s: --compass-deg expects degrees in 0..180, got '%s'\n", command, v);
+        return false;
+    }
+    evidence.compass_tolerance = deg * 3.141592653589793 / 180.0;
+    return true;
 }
 
 }  // namespace ratslam::tools

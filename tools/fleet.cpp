@@ -171,7 +171,8 @@ nlohmann::ordered_json robot_json(const FleetRobotSummary& r) {
                         {"cancelled_rival", r.counters.cancelled_rival},
                         {"cancelled_unseen", r.counters.cancelled_unseen},
                         {"cancelled_ambiguous", r.counters.cancelled_ambiguous},
-                        {"peers_refused", r.counters.peers_refused}};
+                        {"peers_refused", r.counters.peers_refused},
+                        {"compass_disagreeing", r.counters.compass_disagreeing}};
         nlohmann::ordered_json merges = nlohmann::ordered_json::array();
         for (const FleetMerge& m : r.merges)
             merges.push_back({{"peer", m.peer},
@@ -327,6 +328,10 @@ void usage(std::FILE* f) {
         "            and DIR/fleet.json (merges, digests, counters)\n"
         "  --merge-matches N  distinct consistent matches needed to merge (default 5)\n"
         "  --confirm-m M      metres a run of evidence must stand before the merge (default 5)\n"
+        "  --confirm-compass-m M  the same for a run every match of which both robots'\n"
+        "                     compasses checked (compass.csv; default 2)\n"
+        "  --compass-deg D    a match of views the robots' compasses say were seen facing\n"
+        "                     more than D degrees apart is no evidence (default 45; 0: off)\n"
         "  --confirm-gap-m M  metres (and 10 frames) without a match that agrees with the run\n"
         "                     that end it (default 1)\n"
         "  --latency S        seconds a delta takes to reach the peers (default 0)\n"
@@ -426,7 +431,7 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
         }
         const io::Frame& f = next->frame;
         const ImageView view{f.pixels.data(), f.width, f.height, f.width};
-        const Odometry wheel{f.vtrans, f.vrot};
+        const Odometry wheel{f.vtrans, f.vrot, f.compass};
         if (f.odometry_gap) {
             next->member->robot().mark_odometry_gap();
             ++next->odometry_gaps;
@@ -531,10 +536,16 @@ int fleet_main(int argc, char** argv) {
                 std::fprintf(stderr, "ratslam fleet: --latency expects seconds in 0..3600, got '%s'\n", v);
                 return 2;
             }
-        } else if (a == "--confirm-m" || a == "--confirm-gap-m") {
+        } else if (a == "--compass-deg") {
+            const char* v = value("--compass-deg");
+            if (v == nullptr || !parse_compass_deg("fleet", v, o.fleet.evidence)) return 2;
+        } else if (a == "--confirm-m" || a == "--confirm-gap-m" || a == "--confirm-compass-m") {
             const char* v = value(a.c_str());
             if (v == nullptr) return 2;
-            if (!parse_real(v, 0.0, 1000.0, a == "--confirm-m" ? o.fleet.confirm_m : o.fleet.confirm_gap_m)) {
+            double& metres = a == "--confirm-m"           ? o.fleet.confirm_m
+                             : a == "--confirm-compass-m" ? o.fleet.confirm_compass_m
+                                                          : o.fleet.confirm_gap_m;
+            if (!parse_real(v, 0.0, 1000.0, metres)) {
                 std::fprintf(stderr, "ratslam fleet: %s expects metres in 0..1000, got '%s'\n", a.c_str(), v);
                 return 2;
             }

@@ -43,7 +43,7 @@ bool merge_offline(Robot& base, const Robot& other, const Params& params, const 
     std::vector<MergeCandidate> candidates;
     for (std::uint32_t e = 0; e < b.experiences().size(); ++e) {
         MergeCandidate c;
-        if (experience_candidate(matcher, a, b, e, params, evidence.ambiguous_spread, c)) {
+        if (experience_candidate(matcher, a, b, e, params, evidence, c)) {
             ++report.candidates;
             candidates.push_back(c);
             if (!ready) ready = run.add(c);
@@ -98,7 +98,7 @@ namespace {
 void usage(std::FILE* f) {
     std::fputs(
         "usage: ratslam merge A.map B.map -o AB.map [--config FILE] [--set KEY=VALUE]... [--merge-matches N] [--relax N]\n"
-        "                     [--json FILE] [--out-dir DIR] [--quiet]\n"
+        "                     [--compass-deg D] [--json FILE] [--out-dir DIR] [--quiet]\n"
         "  Merges robot B's map into robot A's (brain-to-brain mapping, thesis 3.3.2) after\n"
         "  finding the place they share: B's experiences, in the order B made them, are\n"
         "  matched against A's templates, and a run of N distinct matches (--merge-matches,\n"
@@ -111,6 +111,8 @@ void usage(std::FILE* f) {
         "            config.ini) beside A.map, as `ratslam replay --out` leaves it\n"
         "  --set KEY=VALUE  a configuration key over the configuration (repeatable; any key of\n"
         "            docs/configuration.md, e.g. --set exp_settle_frames=10)\n"
+        "  --compass-deg D  a match of templates learned facing more than D degrees apart, by\n"
+        "            the robots' compasses, is no evidence (default 45; 0: off)\n"
         "  --relax   relaxation passes over the joined graph (default 1000); the two links of\n"
         "            a step both robots drove (between the same two places) share one\n"
         "            link's correction\n"
@@ -321,6 +323,8 @@ int merge_main(int argc, char** argv) {
                 std::fprintf(stderr, "ratslam merge: --merge-matches expects 1..1000, got '%s'\n", argv[i]);
                 return 2;
             }
+        } else if (a == "--compass-deg" && has_value) {
+            if (!parse_compass_deg("merge", argv[++i], o.evidence)) return 2;
         } else if (a == "--relax" && has_value) {
             if (!parse_int(argv[++i], 0, 1000000, o.relax_loops)) {
                 std::fprintf(stderr, "ratslam merge: --relax expects 0..1000000, got '%s'\n", argv[i]);

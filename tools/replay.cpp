@@ -178,7 +178,7 @@ bool load_resume(const std::string& path, Robot& robot, int w, int h) {
 void usage(std::FILE* f) {
     std::fputs(
         "usage: ratslam replay DATASET [--config FILE] [--set KEY=VALUE]... [--out DIR] [--resume MAP [--moved] | --shared MAP]\n"
-        "                      [--merge-matches N] [--robot-id N] [--odometry wheel|visual] [--no-progress] [--quiet]\n"
+        "                      [--merge-matches N] [--compass-deg D] [--robot-id N] [--odometry wheel|visual] [--no-progress] [--quiet]\n"
         "                      [--image-topic TOPIC] [--odom-topic TOPIC]\n"
         "  DATASET   a dataset directory (frames/, odometry.csv), a video file or a ROS 1 bag (.bag)\n"
         "  --config  TOML (.toml) or OpenRatSLAM INI config; default DATASET/config.ini if present\n"
@@ -192,7 +192,9 @@ void usage(std::FILE* f) {
         "            view goes on; otherwise it relocalises or starts an island)\n"
         "  --shared  start from another robot's map (sequential sessions): map in this robot's\n"
         "            own frame until its views match that map's templates in a consistent run\n"
-        "            (--merge-matches N distinct views, default 5), then merge and map on in it\n"
+        "            (--merge-matches N distinct views, default 5), then merge and map on in it;\n"
+        "            --compass-deg D: a match of views the robots' compasses (compass.csv) say\n"
+        "            were seen facing more than D degrees apart is no evidence (default 45; 0: off)\n"
         "  --odometry visual  ignore the odometry columns and use visual odometry\n"
         "  --image-topic, --odom-topic  a bag's topics; default from the config's topic_root as\n"
         "            OpenRatSLAM names them (<root>/camera/image[/compressed], <root>/odom); a bag\n"
@@ -366,7 +368,7 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     const Clock::time_point t0 = Clock::now();
     while (reader.next(frame, error)) {
         const ImageView view{frame.pixels.data(), frame.width, frame.height, frame.width};
-        const Odometry wheel{frame.vtrans, frame.vrot};
+        const Odometry wheel{frame.vtrans, frame.vrot, frame.compass};
         if (frame.odometry_gap || (o.moved && frame.index == 0)) {
             robot->mark_odometry_gap();
             ++odometry_gaps;
@@ -498,6 +500,9 @@ int replay_main(int argc, char** argv) {
         } else if (a == "--set") {
             const char* v = value("--set");
             if (v == nullptr || !add_setting("replay", v, o.settings)) return 2;
+        } else if (a == "--compass-deg") {
+            const char* v = value("--compass-deg");
+            if (v == nullptr || !parse_compass_deg("replay", v, o.merge)) return 2;
         } else if (a == "--merge-matches") {
             const char* v = value("--merge-matches");
             if (v == nullptr) return 2;

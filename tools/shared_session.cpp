@@ -67,7 +67,10 @@ bool SharedSession::after_frame(const Robot& own, const FrameResult& r, double t
                         peer_->map().templates().info(m.index).first_experience != kNone &&
                         // A view either robot saw in more than one place is no evidence of where.
                         !template_is_ambiguous(peer_->map(), m.index, evidence_->params().ambiguous_spread) &&
-                        !template_is_ambiguous(own.map(), own_template, evidence_->params().ambiguous_spread);
+                        !template_is_ambiguous(own.map(), own_template, evidence_->params().ambiguous_spread) &&
+                        // Seen facing another way: a scene that only looks alike.
+                        compass_agrees(peer_->map().templates().info(m.index).compass, r.odometry.compass,
+                                       m.relative_heading, evidence_->params().compass_tolerance);
     if (!usable) {
         evidence_->miss(frame);
         return false;
@@ -95,7 +98,7 @@ bool SharedSession::after_frame(const Robot& own, const FrameResult& r, double t
     std::vector<MergeCandidate> joins;
     for (std::uint32_t x = 0; x < own.map().experiences().size(); ++x) {
         MergeCandidate j;
-        if (experience_candidate(matcher, peer_->map(), own.map(), x, params_, evidence_->params().ambiguous_spread, j))
+        if (experience_candidate(matcher, peer_->map(), own.map(), x, params_, evidence_->params(), j))
             joins.push_back(j);
     }
     const std::uint32_t peer_experience = peer_->map().templates().info(e.peer_template).first_experience;

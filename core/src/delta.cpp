@@ -16,6 +16,7 @@ Delta template_delta(const TemplateStore& store, std::uint32_t i) {
     d.templ.pc_x = info.pc_x;
     d.templ.pc_y = info.pc_y;
     d.templ.pc_th = info.pc_th;
+    d.templ.compass = info.compass;
     d.templ.pixels = store.pixels(i);
     d.templ.cells = static_cast<std::uint32_t>(store.cells());
     return d;
@@ -60,6 +61,7 @@ ApplyStatus apply_template(SharedMap& map, const TemplateDelta& d, const MergeTr
     info.pc_x = c.x;
     info.pc_y = c.y;
     info.pc_th = c.th;
+    info.compass = d.compass;
     return store.add(d.id, d.pixels, info) == kNone ? ApplyStatus::Full : ApplyStatus::Applied;
 }
 

@@ -105,6 +105,7 @@ std::uint32_t Robot::select_template(const ViewMatch& match, bool& created) {
     info.pc_x = best_.x;
     info.pc_y = best_.y;
     info.pc_th = best_.th;
+    info.compass = static_cast<float>(compass_);
     const std::uint32_t index = store.add(GlobalId{id_, next_template_seq_++}, local_view_.current(), info);
     decay_[index] = static_cast<float>(p_.pc.vt_active_decay);
     decay_frame_[index] = frame_;
@@ -346,6 +347,9 @@ FrameResult Robot::process(const ImageView& image, double t, const Odometry* whe
     const bool gap = gap_next_;
     gap_next_ = false;
     if (gap) result.odometry = Odometry{};
+    // A compass reads the heading, whatever the gap or the source of motion.
+    compass_ = wheel != nullptr ? wheel->compass : kNoCompass;
+    result.odometry.compass = compass_;
 
     local_view_.make_template(image);
     result.view = local_view_.match(map_.templates());

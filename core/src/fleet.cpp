@@ -26,6 +26,9 @@ struct FleetMember::Peer {
     double confirm_last_agreeing = 0.0;
     std::uint64_t confirm_last_agreeing_frame = 0;
     std::uint32_t confirm_agreeing = 0, confirm_disagreeing = 0;  // matches meanwhile
+    // Every match of the run and every agreeing one since was compass-checked:
+    // the run need stand only confirm_compass_m.
+    bool compass_checked = false;
     // The closest match (lowest view error) of the run and of those that
     // agreed meanwhile: the merge is made on it.
     MergeCandidate best;
@@ -229,7 +232,19 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
     const ViewMatch m = own.local_view().match(theirs.templates());
     const std::uint32_t own_template = r.view.index;
     const float threshold = static_cast<float>(params_.lv.vt_match_threshold);
-    const bool usable = m.index != kNone && m.error <= threshold && r.experience != kNone &&
+    const bool matched = m.index != kNone && m.error <= threshold;
+    // Seen facing another way: a scene that only looks alike.
+    // Seen facing another way than the peer's template, or than our own
+    // template (our view is an alias of our own): a scene that only looks
+    // alike.
+    const double tolerance = p.evidence.params().compass_tolerance;
+    const float peer_compass = matched ? theirs.templates().info(m.index).compass : kNoTemplateCompass;
+    const float own_compass = own_template != kNone ? mine.templates().info(own_template).compass : kNoTemplateCompass;
+    const bool faced_alike =
+        !matched || (compass_agrees(peer_compass, r.odometry.compass, m.relative_heading, tolerance) &&
+                     compass_agrees(own_compass, r.odometry.compass, r.view.relative_heading, tolerance));
+    if (!faced_alike) ++counters_.compass_disagreeing;
+    const bool usable = matched && faced_alike && r.experience != kNone &&
                         own_template != kNone &&
                         mine.experiences().experience(r.experience).template_index == own_template &&
                         theirs.templates().info(m.index).first_experience != kNone &&
@@ -248,6 +263,8 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
         c.own_template = own_template;
         c.own_experience = theirs.templates().info(m.index).first_experience;  // the peer's experience of it
         c.error = m.error;
+        c.compass_checked = tolerance > 0.0 && !std::isnan(peer_compass) && !std::isnan(own_compass) &&
+                            !std::isnan(r.odometry.compass);
         // The peer's view minus our template's heading: both are measured
         // against our current view.
         c.relative_heading = r.view.relative_heading - m.relative_heading;
@@ -269,7 +286,7 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
     if (p.confirming && p.confirm_travel - p.confirm_last_agreeing > fleet_.confirm_gap_m &&
         frame_ - p.confirm_last_agreeing_frame > static_cast<std::uint64_t>(p.evidence.params().max_gap_frames))
         cancel_candidate(p, counters_.cancelled_unseen);
-    if (!p.confirming || p.confirm_travel < fleet_.confirm_m) return;
+    if (!p.confirming || p.confirm_travel < (p.compass_checked ? fleet_.confirm_compass_m : fleet_.confirm_m)) return;
     const MergeCandidate e = p.best;
     // This robot never rolls its pose cells, so f need not be whole cells:
     // fitted to g, a peer's experiences stay as near their pose cells as ours.
@@ -298,7 +315,11 @@ void FleetMember::start_confirming(Peer& p) {
     for (std::size_t i = 0; i < p.evidence.count(); ++i)
         if (p.evidence.at(i).error < p.best.error) p.best = p.evidence.at(i);
     p.run.clear();
-    for (std::size_t i = 0; i < p.evidence.count(); ++i) p.run.push_back(p.evidence.at(i));
+    p.compass_checked = true;
+    for (std::size_t i = 0; i < p.evidence.count(); ++i) {
+        p.run.push_back(p.evidence.at(i));
+        p.compass_checked = p.compass_checked && p.evidence.at(i).compass_checked;
+    }
 }
 
 void FleetMember::confirm_match(Peer& p, const MergeCandidate& c) {
@@ -307,6 +328,7 @@ void FleetMember::confirm_match(Peer& p, const MergeCandidate& c) {
     if (agrees) {
         p.confirm_last_agreeing = p.confirm_travel;
         p.confirm_last_agreeing_frame = frame_;
+        p.compass_checked = p.compass_checked && c.compass_checked;
         if (c.error < p.best.error) p.best = c;
     }
     // One stray match among many that agree is noise (a view met twice on a
@@ -348,7 +370,7 @@ bool FleetMember::merge_peer(Peer& p, std::uint32_t own_template, std::uint32_t 
     std::uint32_t agreeing = 0, disagreeing = 0;
     for (std::uint32_t x = 0; x < theirs.experiences().size(); ++x) {
         MergeCandidate j;
-        if (!experience_candidate(matcher_, mine, theirs, x, params_, p.evidence.params().ambiguous_spread, j))
+        if (!experience_candidate(matcher_, mine, theirs, x, params_, p.evidence.params(), j))
             continue;
         joins.push_back(j);
         (p.evidence.agree(t, j.transform) ? agreeing : disagreeing)++;

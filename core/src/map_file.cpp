@@ -1,6 +1,7 @@
 #include "ratslam/map_file.hpp"
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 
@@ -438,6 +439,7 @@ std::vector<std::uint8_t> encode_map(const Robot& robot, int image_width, int im
         w.f32(t.pc_x);
         w.f32(t.pc_y);
         w.f32(t.pc_th);
+        w.f32(t.compass);
         w.u32(t.first_experience);
         w.bytes(store.pixels(i), static_cast<std::size_t>(store.cells()));
     }
@@ -621,9 +623,15 @@ bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int im
         t.pc_x = r.f32();
         t.pc_y = r.f32();
         t.pc_th = r.f32();
+        if (version >= 7) t.compass = r.f32();  // before: none
         t.first_experience = r.u32();
         const std::uint8_t* px = r.bytes(cells);
         if (px == nullptr) break;
+        if (!std::isnan(t.compass) && !(std::fabs(t.compass) <= 3.1416f)) {
+            error = "corrupted map file: template " + std::to_string(i) + "'s compass heading is " +
+                    std::to_string(t.compass) + " rad, not in [-pi, pi]";
+            return false;
+        }
         std::memcpy(pixels.data() + static_cast<std::size_t>(i) * cells, px, cells);
     }
     auto bad_index = [&](std::uint32_t v, std::uint32_t n) { return v != kNone && v >= n; };

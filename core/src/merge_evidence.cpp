@@ -63,8 +63,17 @@ bool MergeEvidence::add(const MergeCandidate& c) {
 
 // One of B's experiences seen as a view: does it match one of A's templates,
 // and which transform would that match imply?
+bool compass_agrees(float peer_compass, double own_compass, float relative_heading, double tolerance) {
+    if (!(tolerance > 0.0) || std::isnan(peer_compass) || std::isnan(own_compass)) return true;
+    // The view is the template seen relative_heading further round: the
+    // robot faced that much further round than the template's learner.
+    const double learner_facing = own_compass - static_cast<double>(relative_heading);
+    return std::fabs(wrap_angle(learner_facing - static_cast<double>(peer_compass))) <= tolerance;
+}
+
 bool experience_candidate(const LocalView& matcher, const SharedMap& a, const SharedMap& b, std::uint32_t b_experience,
-                   const Params& params, double spread, MergeCandidate& c) {
+                          const Params& params, const MergeEvidenceParams& evidence, MergeCandidate& c) {
+    const double spread = evidence.ambiguous_spread;
     const Experience& e = b.experiences().experience(b_experience);
     const std::uint32_t b_template = e.template_index;
     const TemplateStore& bt = b.templates();
@@ -73,6 +82,9 @@ bool experience_candidate(const LocalView& matcher, const SharedMap& a, const Sh
     if (a.templates().info(m.index).first_experience == kNone) return false;
     // A view either robot saw in more than one place is no evidence of where.
     if (template_is_ambiguous(a, m.index, spread) || template_is_ambiguous(b, b_template, spread)) return false;
+    if (!compass_agrees(a.templates().info(m.index).compass, bt.info(b_template).compass, m.relative_heading,
+                        evidence.compass_tolerance))
+        return false;
     c.frame = b_experience;
     c.peer_template = m.index;
     c.own_template = b_template;

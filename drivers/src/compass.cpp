@@ -260,11 +260,13 @@ Motion CompassFusedOdometry::motion_until(double t) {
     if (compass_.read(field) != CompassRead::kOk) {
         ++stats_.failures;
         m.vrot = fusion_.coast(m.vrot, dt);
-        return m;
+    } else {
+        const double h = heading(field, offsets_, z_down_);
+        if (dt > 0.0) m.vrot = fusion_.update(m.vrot, h, dt);
+        else fusion_.update(0.0, h, 1.0);  // the first reading only sets the heading
     }
-    const double h = heading(field, offsets_, z_down_);
-    if (dt > 0.0) m.vrot = fusion_.update(m.vrot, h, dt);
-    else fusion_.update(0.0, h, 1.0);  // the first reading only sets the heading
+    // The fused heading, steadier than one reading, for the templates' compass.
+    if (fusion_.started()) m.compass = fusion_.heading();
     return m;
 }
 

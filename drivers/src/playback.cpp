@@ -101,7 +101,7 @@ ReadResult DatasetPlayback::next(GreyFrame& out, Motion& motion) {
     const io::Frame& f = reader_->frame;
     std::memcpy(out.pixels.data(), f.pixels.data(), out.pixels.size());
     out.t = f.t;
-    motion = {f.vtrans, f.vrot};
+    motion = {f.vtrans, f.vrot, f.compass};
     return ReadResult::kFrame;
 }
 
@@ -144,7 +144,7 @@ ReadResult SimPlayback::next(GreyFrame& out, Motion& motion) {
     const sim::Sample& sample = run_->data.samples[index_];
     std::memcpy(out.pixels.data(), image.pixels.data(), out.pixels.size());
     out.t = sample.t;
-    motion = {sample.vtrans, sample.vrot};
+    motion = {sample.vtrans, sample.vrot, sample.compass};
     return ReadResult::kFrame;
 }
 

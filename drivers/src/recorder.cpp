@@ -4,7 +4,9 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -115,8 +117,23 @@ RecordResult DatasetRecorder::add(const GreyFrame& frame, const Motion& motion) 
         return RecordResult::kError;
     }
     if (!write_frame(frame)) return RecordResult::kError;
-    rows_.push_back({frame.t, motion.vtrans, motion.vrot});  // within the reserved capacity
+    rows_.push_back({frame.t, motion.vtrans, motion.vrot, motion.compass});  // within the reserved capacity
     return RecordResult::kOk;
+}
+
+bool DatasetRecorder::write_csv(const char* name, const char* header, int (*line)(FILE*, const Row&),
+                                std::string& error) const {
+    const std::string csv = tmp_ + "/" + name;
+    FILE* f = std::fopen(csv.c_str(), "wx");
+    bool ok = f != nullptr;
+    if (ok) {
+        ok = std::fputs(header, f) >= 0;
+        for (const Row& r : rows_) ok = ok && line(f, r) > 0;
+        ok = (std::fflush(f) == 0) && ok && ::fsync(fileno(f)) == 0;
+        ok = (std::fclose(f) == 0) && ok;
+    }
+    if (!ok) error = csv + ": " + std::strerror(errno);
+    return ok;
 }
 
 bool DatasetRecorder::finish(std::string& error) {
@@ -124,20 +141,16 @@ bool DatasetRecorder::finish(std::string& error) {
         error = "no recording is open";
         return false;
     }
-    const std::string csv = tmp_ + "/odometry.csv";
-    FILE* f = std::fopen(csv.c_str(), "wx");
-    bool ok = f != nullptr;
-    if (ok) {
-        ok = std::fputs("t,vtrans,vrot\n", f) >= 0;
-        for (const Row& r : rows_)
-            ok = ok && std::fprintf(f, "%.17g,%.17g,%.17g\n", r.t, r.vtrans, r.vrot) > 0;
-        ok = (std::fflush(f) == 0) && ok && ::fsync(fileno(f)) == 0;
-        ok = (std::fclose(f) == 0) && ok;
-    }
-    if (!ok) {
-        error = csv + ": " + std::strerror(errno);
+    if (!write_csv("odometry.csv", "t,vtrans,vrot\n",
+                   [](FILE* f, const Row& r) { return std::fprintf(f, "%.17g,%.17g,%.17g\n", r.t, r.vtrans, r.vrot); },
+                   error))
         return false;
-    }
+    // A heading on every frame or no compass.csv (a file of N rows or none).
+    const bool compass = std::none_of(rows_.begin(), rows_.end(), [](const Row& r) { return std::isnan(r.compass); });
+    if (compass && !write_csv("compass.csv", "t,heading\n",
+                              [](FILE* f, const Row& r) { return std::fprintf(f, "%.17g,%.17g\n", r.t, r.compass); },
+                              error))
+        return false;
     // The frames were written without fsync; syncfs makes all of them durable
     // at once, then the directories, then the rename, then the parent.
     const int dfd = ::open(tmp_.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);

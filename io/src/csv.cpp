@@ -1,5 +1,6 @@
 #include "ratslam_io/csv.hpp"
 
+#include <cmath>
 #include <cstdio>
 
 #include "ratslam_io/files.hpp"
@@ -119,6 +120,16 @@ bool read_groundtruth_csv(const std::string& path, std::vector<Pose>& rows, std:
     for (std::size_t i = 0; i < rows.size(); ++i) {
         rows[i] = Pose{v[4 * i], v[4 * i + 1], v[4 * i + 2], v[4 * i + 3]};
     }
+    return true;
+}
+
+bool read_compass_csv(const std::string& path, std::vector<CompassRow>& rows, std::string& error) {
+    std::vector<double> v;
+    if (!read_number_csv(path, "t,heading", 2, v, error)) return false;
+    if (!check_increasing(v, 2, path, error)) return false;
+    rows.resize(v.size() / 2);
+    for (std::size_t i = 0; i < rows.size(); ++i)
+        rows[i] = CompassRow{v[2 * i], std::remainder(v[2 * i + 1], 2.0 * 3.141592653589793)};
     return true;
 }
 

@@ -110,6 +110,7 @@ struct DatasetReader::Impl {
     bool video = false;
     std::vector<OdometryRow> odometry;
     std::vector<Pose> groundtruth;
+    std::vector<CompassRow> compass;  // compass.csv, one row per frame (empty: none)
     std::vector<std::size_t> gaps;    // odometry_gaps.csv
     std::vector<std::string> frames;  // image paths (directory datasets)
     int width = 0;
@@ -127,6 +128,10 @@ struct DatasetReader::Impl {
     bool open_directory(std::string& error);
     bool open_video(std::string& error);
     bool load_groundtruth(const std::string& gt_path, std::string& error);
+    bool load_compass(const std::string& compass_path, std::string& error);
+    // A file with one row per frame: as many rows as the odometry, at its times.
+    template <typename Row>
+    bool rows_match_odometry(const std::string& file, const std::vector<Row>& rows, std::string& error) const;
     bool read_image(std::size_t i, cv::Mat& out, std::string& error);
     bool read_video_frame(cv::Mat& out, std::string& error);
     bool start_video(std::string& error);
@@ -149,22 +154,30 @@ std::size_t DatasetReader::Impl::count_video_frames() const {
     return n;
 }
 
-bool DatasetReader::Impl::load_groundtruth(const std::string& gt_path, std::string& error) {
-    if (!read_groundtruth_csv(gt_path, groundtruth, error)) return false;
-    if (groundtruth.size() != odometry.size()) {
-        error = gt_path + ": " + std::to_string(groundtruth.size()) + " rows but " + odometry_path +
-                " has " + std::to_string(odometry.size());
+template <typename Row>
+bool DatasetReader::Impl::rows_match_odometry(const std::string& file, const std::vector<Row>& rows,
+                                              std::string& error) const {
+    if (rows.size() != odometry.size()) {
+        error = file + ": " + std::to_string(rows.size()) + " rows but " + odometry_path + " has " +
+                std::to_string(odometry.size());
         return false;
     }
     for (std::size_t i = 0; i < odometry.size(); ++i) {
-        if (!same_time(groundtruth[i].t, odometry[i].t)) {
-            error = gt_path + ":" + std::to_string(i + 2) + ": t " + number_text(groundtruth[i].t) +
-                    " differs from the odometry's t " + number_text(odometry[i].t) +
-                    " for frame " + std::to_string(i);
+        if (!same_time(rows[i].t, odometry[i].t)) {
+            error = file + ":" + std::to_string(i + 2) + ": t " + number_text(rows[i].t) +
+                    " differs from the odometry's t " + number_text(odometry[i].t) + " for frame " + std::to_string(i);
             return false;
         }
     }
     return true;
+}
+
+bool DatasetReader::Impl::load_groundtruth(const std::string& gt_path, std::string& error) {
+    return read_groundtruth_csv(gt_path, groundtruth, error) && rows_match_odometry(gt_path, groundtruth, error);
+}
+
+bool DatasetReader::Impl::load_compass(const std::string& compass_path, std::string& error) {
+    return read_compass_csv(compass_path, compass, error) && rows_match_odometry(compass_path, compass, error);
 }
 
 bool DatasetReader::Impl::read_image(std::size_t i, cv::Mat& out, std::string& error) {
@@ -287,6 +300,8 @@ bool DatasetReader::Impl::open_directory(std::string& error) {
 
     const std::string gt = (dir / "groundtruth.csv").string();
     if (fs::exists(gt, ec) && !load_groundtruth(gt, error)) return false;
+    const std::string compass_path = (dir / "compass.csv").string();
+    if (fs::exists(compass_path, ec) && !load_compass(compass_path, error)) return false;
     const std::string gaps_path = (dir / "odometry_gaps.csv").string();
     if (fs::exists(gaps_path, ec) && !read_odometry_gaps_csv(gaps_path, n, gaps, error)) return false;
 
@@ -357,6 +372,8 @@ bool DatasetReader::Impl::open_video(std::string& error) {
     }
     const fs::path gt = dir / "groundtruth.csv";
     if (use_dir_files && fs::exists(gt, ec) && !load_groundtruth(gt.string(), error)) return false;
+    const fs::path compass_path = dir / "compass.csv";
+    if (use_dir_files && fs::exists(compass_path, ec) && !load_compass(compass_path.string(), error)) return false;
 
     if (!start_video(error)) return false;
     // The container's frame count is only an estimate for some formats: when
@@ -442,6 +459,7 @@ bool DatasetReader::next(Frame& out, std::string& error) {
     out.t = row.t;
     out.vtrans = row.vtrans;
     out.vrot = row.vrot;
+    out.compass = d.compass.empty() ? std::numeric_limits<double>::quiet_NaN() : d.compass[d.pos].heading;
     out.odometry_gap = std::binary_search(d.gaps.begin(), d.gaps.end(), d.pos);
     out.width = d.width;
     out.height = d.height;

@@ -150,6 +150,7 @@ void put_fields(Writer& w, const Delta& d) {
             w.f32(t.pc_x);
             w.f32(t.pc_y);
             w.f32(t.pc_th);
+            w.f32(t.compass);
             w.u32(t.cells);
             break;
         }
@@ -201,6 +202,9 @@ void put_fields(Writer& w, const Delta& d) {
 }
 
 bool finite(double v) { return std::isfinite(v); }
+// A template's compass: none (NaN) or a heading in [-pi, pi] (with the
+// rounding of a float).
+bool compass_valid(float v) { return std::isnan(v) || (std::isfinite(v) && std::fabs(v) <= 3.1416f); }
 
 }  // namespace
 
@@ -235,10 +239,13 @@ Error decode_delta(MsgType t, std::span<const std::uint8_t> body, TemplateCodec&
             tp.pc_x = r.f32();
             tp.pc_y = r.f32();
             tp.pc_th = r.f32();
+            tp.compass = r.f32();
             tp.cells = r.u32();
             const std::uint32_t len = r.u32();
             if (!r.ok()) return Error::Truncated;
-            if (!finite(tp.mean) || !finite(tp.pc_x) || !finite(tp.pc_y) || !finite(tp.pc_th)) return Error::Malformed;
+            if (!finite(tp.mean) || !finite(tp.pc_x) || !finite(tp.pc_y) || !finite(tp.pc_th) ||
+                !compass_valid(tp.compass))
+                return Error::Malformed;
             if (tp.cells != codec.cells()) return Error::Malformed;
             if (len != r.remaining()) return Error::BadLength;
             const std::span<const std::uint8_t> frame = r.take(len);

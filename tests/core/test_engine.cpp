@@ -690,6 +690,24 @@ void reseal(std::vector<std::uint8_t>& file) {
     for (int i = 0; i < 4; ++i) file.push_back(static_cast<std::uint8_t>(crc >> (8 * i)));
 }
 
+// A version-6 file made from a version-7 one: without each template's
+// compass heading (4 bytes after its pose-cell link; the templates follow the
+// 24-byte envelope and the 58-byte header, each 6 + 4 + 12 + 4 + 4 bytes and
+// its pixels), the version byte set to `version`.
+std::vector<std::uint8_t> without_template_compass(const std::vector<std::uint8_t>& v7, const Robot& robot,
+                                                   std::uint8_t version = 6) {
+    constexpr std::size_t kTemplatesAt = 24 + 58, kCompassAt = 6 + 4 + 12;
+    const std::size_t record = 6 + 4 + 12 + 4 + 4 + static_cast<std::size_t>(robot.map().templates().cells());
+    std::vector<std::uint8_t> v6 = v7;
+    for (std::size_t i = robot.map().templates().size(); i-- > 0;) {
+        const auto at = v6.begin() + static_cast<std::ptrdiff_t>(kTemplatesAt + i * record + kCompassAt);
+        v6.erase(at, at + 4);
+    }
+    v6[8] = version;
+    reseal(v6);
+    return v6;
+}
+
 // An older file made from a version-6 one without a fleet state (whose bytes
 // are then a version-5 file's): version 4 without the header's
 // pc_cell_x_size (8 bytes after the 50 of the version-4 header, which follows
@@ -733,7 +751,8 @@ TEST(MapFile, Version2To4FilesStillLoadWithNoSwitchWaitingNoFleetStateAndNoCellS
     const std::unique_ptr<Engine> driven = driven_engine(world, 60);
     const Engine& source = *driven;
     ASSERT_EQ(source.robot().state().pending.target, kNone);
-    const std::vector<std::uint8_t> v6 = encode_map(source.robot(), world.width, world.height);
+    const std::vector<std::uint8_t> v7 = encode_map(source.robot(), world.width, world.height);
+    const std::vector<std::uint8_t> v6 = without_template_compass(v7, source.robot());
     Params other_cells = p;
     other_cells.pc.pc_cell_x_size *= 2.0;
     for (std::uint8_t version : {std::uint8_t{2}, std::uint8_t{3}, std::uint8_t{4}}) {
@@ -751,21 +770,58 @@ TEST(MapFile, Version2To4FilesStillLoadWithNoSwitchWaitingNoFleetStateAndNoCellS
             << "version " << int{version} << ": " << error;
         EXPECT_EQ(fleet.next_merge_seq, 0u) << "no fleet state in an old file";
         // Everything an older file holds came back: re-encoded, it is the
-        // version-6 file.
-        EXPECT_EQ(encode_map(target.robot(), world.width, world.height), v6) << "version " << int{version};
+        // version-7 file (these templates were learned without a compass).
+        EXPECT_EQ(encode_map(target.robot(), world.width, world.height), v7) << "version " << int{version};
         // With no cell size recorded there is nothing to check it against.
         Engine other(other_cells, 1, world.width, world.height);
         EXPECT_TRUE(decode_map(old.data(), old.size(), other.robot(), world.width, world.height, error)) << error;
     }
-    // Versions outside 2..6 are refused by name.
+    // Versions outside 2..7 are refused by name.
     Engine target(p, 1, world.width, world.height);
     std::string error;
-    for (std::uint8_t version : {std::uint8_t{1}, std::uint8_t{7}}) {
-        std::vector<std::uint8_t> other = v6;
+    for (std::uint8_t version : {std::uint8_t{1}, std::uint8_t{8}}) {
+        std::vector<std::uint8_t> other = v7;
         other[8] = version;
         EXPECT_FALSE(decode_map(other.data(), other.size(), target.robot(), world.width, world.height, error));
         EXPECT_NE(error.find("unsupported map file version " + std::to_string(version)), std::string::npos) << error;
     }
+}
+
+TEST(MapFile, ATemplateKeepsTheCompassHeadingItWasLearnedAtAndAMapFileKeepsIt) {
+    Params p = LoopWorld::params();
+    Engine engine(p, 3, 32, 8);
+    const Image a = random_image(32, 8, 1), b = random_image(32, 8, 2), c = random_image(32, 8, 3);
+    const Odometry facing{0, 0, 1.25};
+    FrameResult r = engine.process(a.view(), 0.0, &facing);
+    EXPECT_EQ(r.odometry.compass, 1.25);
+    // Seen again facing elsewhere: the template keeps where it was learned.
+    const Odometry turned{0, 0, -2.0};
+    engine.process(b.view(), 0.1, &turned);
+    r = engine.process(a.view(), 0.2, &turned);
+    ASSERT_FALSE(r.new_template);
+    const Odometry blind{0, 0};  // no compass
+    engine.process(c.view(), 0.3, &blind);
+    const TemplateStore& v = engine.map().templates();
+    ASSERT_EQ(v.size(), 3u);
+    EXPECT_EQ(v.info(0).compass, 1.25f);
+    EXPECT_EQ(v.info(1).compass, -2.0f);
+    EXPECT_TRUE(std::isnan(v.info(2).compass));
+    const std::vector<std::uint8_t> file = encode_map(engine.robot(), 32, 8);
+    Engine back(p, 3, 32, 8);
+    std::string error;
+    ASSERT_TRUE(decode_map(file.data(), file.size(), back.robot(), 32, 8, error)) << error;
+    EXPECT_EQ(back.map().templates().info(1).compass, -2.0f);
+    EXPECT_TRUE(std::isnan(back.map().templates().info(2).compass));
+    // A compass that is not a heading is refused by template.
+    std::vector<std::uint8_t> bad = file;
+    const float wild = 9.0f;
+    const std::size_t second_compass = 24 + 58 + (6 + 4 + 12 + 4 + 4 + static_cast<std::size_t>(v.cells())) + 22;
+    std::memcpy(bad.data() + second_compass, &wild, 4);
+    reseal(bad);
+    Engine untouched(p, 3, 32, 8);
+    EXPECT_FALSE(decode_map(bad.data(), bad.size(), untouched.robot(), 32, 8, error));
+    EXPECT_NE(error.find("template 1's compass heading is 9"), std::string::npos) << error;
+    EXPECT_EQ(untouched.map().templates().size(), 0u);
 }
 
 // A map file records the shared structure's geometry (structure_keys; the
@@ -889,9 +945,10 @@ TEST(MapFile, TheFleetStateComesBackWhole) {
     EXPECT_EQ(encode_map(untouched.robot(), world.width, world.height), before);
 
     // A version-5 file's merge records end before the closing joins (each
-    // merge record is the last 4 bytes shorter): it loads, with none.
-    std::vector<std::uint8_t> v5 = bytes;
-    const std::size_t merges_at = bytes.size() - 4 - (4 + 96) - 2 * 148;
+    // merge record is the last 4 bytes shorter) and its templates have no
+    // compass: it loads, with no closing joins.
+    std::vector<std::uint8_t> v5 = without_template_compass(bytes, source.robot(), 5);
+    const std::size_t merges_at = v5.size() - 4 - (4 + 96) - 2 * 148;
     for (std::size_t k = 2; k-- > 0;) {
         const auto end = v5.begin() + static_cast<std::ptrdiff_t>(merges_at + 148 * (k + 1));
         v5.erase(end - 4, end);

@@ -61,6 +61,24 @@ TEST(MergeEvidence, ATemplateSeenAtPlacesFarApartIsAmbiguous) {
     EXPECT_FALSE(template_is_ambiguous(far, 9, 2.0));  // no such template
 }
 
+TEST(MergeEvidence, CompassesAgreeWithinTheToleranceTheViewsRelativeHeadingTakenOff) {
+    const double tol = 0.785;  // 45 degrees
+    const float none = kNoTemplateCompass;
+    EXPECT_TRUE(compass_agrees(1.0f, 1.5, 0.0f, tol));
+    EXPECT_FALSE(compass_agrees(1.0f, 2.0, 0.0f, tol));
+    EXPECT_FALSE(compass_agrees(1.0f, 1.0 - 0.8, 0.0f, tol));
+    // Across the wrap: 3.0 and -3.0 rad are 0.28 rad apart.
+    EXPECT_TRUE(compass_agrees(3.0f, -3.0, 0.0f, tol));
+    // A panoramic view seen 1.5 rad further round than the template: the
+    // robot faced 1.5 rad further round than the template's learner.
+    EXPECT_TRUE(compass_agrees(1.0f, 2.5, 1.5f, tol));
+    EXPECT_FALSE(compass_agrees(1.0f, 2.5, -1.5f, tol));
+    // Without a heading on either side, or with the check off, it agrees.
+    EXPECT_TRUE(compass_agrees(none, 2.0, 0.0f, tol));
+    EXPECT_TRUE(compass_agrees(1.0f, kNoCompass, 0.0f, tol));
+    EXPECT_TRUE(compass_agrees(1.0f, 3.0, 0.0f, 0.0));
+}
+
 TEST(MergeEvidence, OneMatchNeverMerges) {
     MergeEvidence e(MergeEvidenceParams{});
     EXPECT_FALSE(e.add(candidate(10, 3, 5.0)));

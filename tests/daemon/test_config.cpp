@@ -293,7 +293,7 @@ TEST(DaemonConfig, TheFleetTableIsReadAndItsRulesChecked) {
     Loaded l = load(dir, head + "[fleet]\nenabled = true\nport = 5000\nmulticast = false\n"
                                 "peers = [\"127.0.0.1:5001\", \"10.0.0.2:5000\"]\nkey_file = \"/etc/k\"\n"
                                 "merge_matches = 3\nconfirm_m = 2.5\nconfirm_gap_m = 0.5\nrate_bytes_per_s = 50000\n"
-                                "max_peers = 4\n"
+                                "max_peers = 4\nconfirm_compass_m = 1.5\nmerge_compass_deg = 30\n"
                                 "multicast_interface = \"wlan0\"\n");
     ASSERT_TRUE(l.ok) << l.error;
     const FleetConfig& f = l.config.fleet;
@@ -306,6 +306,8 @@ TEST(DaemonConfig, TheFleetTableIsReadAndItsRulesChecked) {
     EXPECT_EQ(f.merge_matches, 3);
     EXPECT_EQ(f.confirm_m, 2.5);
     EXPECT_EQ(f.confirm_gap_m, 0.5);
+    EXPECT_EQ(f.confirm_compass_m, 1.5);
+    EXPECT_EQ(f.merge_compass_deg, 30.0);
     EXPECT_EQ(f.rate_bytes_per_s, 50000.0);
     EXPECT_EQ(f.max_peers, 4);
     // Off by default; the engine's tables are unaffected by [fleet].
@@ -315,6 +317,8 @@ TEST(DaemonConfig, TheFleetTableIsReadAndItsRulesChecked) {
     EXPECT_EQ(l.config.fleet.multicast_interface, "0.0.0.0");
     EXPECT_EQ(l.config.fleet.confirm_m, 5.0);
     EXPECT_EQ(l.config.fleet.confirm_gap_m, 1.0);
+    EXPECT_EQ(l.config.fleet.confirm_compass_m, 2.0);
+    EXPECT_EQ(l.config.fleet.merge_compass_deg, 45.0);
 
     const struct {
         const char* table;
@@ -329,6 +333,9 @@ TEST(DaemonConfig, TheFleetTableIsReadAndItsRulesChecked) {
         {"confirm_m = -1\n", "confirm_m", ""},
         {"confirm_gap_m = -0.5\n", "confirm_gap_m", ""},
         {"merge_matches = 0\n", "merge_matches", ""},
+        {"confirm_compass_m = -1\n", "confirm_compass_m", ""},
+        {"merge_compass_deg = 181\n", "merge_compass_deg", "degrees in 0..180"},
+        {"merge_compass_deg = -1\n", "merge_compass_deg", ""},
         {"key = \"00\"\n", "key", "unknown key in table [fleet]"},
     };
     for (const auto& c : cases) {

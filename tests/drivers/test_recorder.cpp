@@ -57,6 +57,26 @@ TEST_F(Recorder, WritesPgmFramesAndOdometryInTheReplayFormat) {
     EXPECT_EQ(entries(), 1u);  // no hidden temporary left
 }
 
+TEST_F(Recorder, WritesTheCompassWhenEveryFrameHasAHeading) {
+    std::string error;
+    const std::string with = (root / "with").string(), partly = (root / "partly").string();
+    DatasetRecorder a, b;
+    ASSERT_TRUE(a.open(with, 3, 2, 10, error)) << error;
+    ASSERT_TRUE(b.open(partly, 3, 2, 10, error)) << error;
+    for (int i = 0; i < 2; ++i) {
+        frame.t = 10.0 + 0.1 * i;
+        ASSERT_EQ(a.add(frame, {0.5, 0.0, -1.5 + i}), RecordResult::kOk) << a.last_error();
+        Motion m{0.5, 0.0};
+        if (i == 1) m.compass = 0.5;  // the compass answered late
+        ASSERT_EQ(b.add(frame, m), RecordResult::kOk) << b.last_error();
+    }
+    ASSERT_TRUE(a.finish(error)) << error;
+    ASSERT_TRUE(b.finish(error)) << error;
+    EXPECT_EQ(slurp(fs::path(with) / "compass.csv"), "t,heading\n10,-1.5\n10.1,-0.5\n");
+    EXPECT_FALSE(fs::exists(fs::path(partly) / "compass.csv")) << "a compass.csv has a row for every frame";
+    EXPECT_TRUE(fs::exists(fs::path(partly) / "odometry.csv"));
+}
+
 TEST_F(Recorder, StopsAtItsBound) {
     DatasetRecorder rec;
     std::string error;

@@ -344,6 +344,40 @@ TEST(DatasetErrors, GroundtruthProblems) {
     EXPECT_THAT(open_error(dir.path()), HasSubstr(dir / "groundtruth.csv" + ":1: expected the header"));
 }
 
+TEST(Dataset, ACompassGivesEachFrameItsHeadingWrappedAndNoneWithoutIt) {
+    TempDir dir;
+    make_dataset(dir, 3, 8, 6, ".pgm", true);
+    DatasetReader reader;
+    std::string error;
+    Frame f;
+    ASSERT_TRUE(reader.open(dir.path(), error)) << error;
+    ASSERT_TRUE(reader.next(f, error)) << error;
+    EXPECT_TRUE(std::isnan(f.compass)) << "no compass.csv, no heading";
+    // t as the odometry's (0.05 + 0.1 i); 4 rad wraps to 4 - 2 pi.
+    write_text(dir / "compass.csv", "t,heading\n0.05,0.5\n0.15,-3\n0.25,4\n");
+    ASSERT_TRUE(reader.open(dir.path(), error)) << error;
+    const double expected[] = {0.5, -3.0, 4.0 - 2.0 * 3.141592653589793};
+    for (double h : expected) {
+        ASSERT_TRUE(reader.next(f, error)) << error;
+        EXPECT_NEAR(f.compass, h, 1e-12);
+    }
+}
+
+TEST(DatasetErrors, CompassProblems) {
+    TempDir dir;
+    make_dataset(dir, 3, 8, 6, ".pgm", true);
+    write_text(dir / "compass.csv", "t,heading\n0.05,0\n0.15,0\n");
+    std::string error = open_error(dir.path());
+    EXPECT_THAT(error, HasSubstr(dir / "compass.csv" + ": 2 rows but"));
+    EXPECT_THAT(error, HasSubstr("has 3"));
+    write_text(dir / "compass.csv", "t,heading\n0.05,0\n0.15,0\n0.26,0\n");
+    EXPECT_THAT(open_error(dir.path()), HasSubstr(dir / "compass.csv" + ":4: t 0.26000000000000001 differs"));
+    write_text(dir / "compass.csv", "t,heading\n0.05,0\n0.15,nan\n0.25,0\n");
+    EXPECT_THAT(open_error(dir.path()), HasSubstr(dir / "compass.csv" + ":3:"));
+    write_text(dir / "compass.csv", "t,th\n");
+    EXPECT_THAT(open_error(dir.path()), HasSubstr(dir / "compass.csv" + ":1: expected the header"));
+}
+
 TEST(Dataset, OdometryGapsMarkTheirFrames) {
     TempDir dir;
     make_dataset(dir, 6, 8, 6);

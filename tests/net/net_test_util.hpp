@@ -28,6 +28,7 @@ inline ratslam::Delta make_template(std::uint16_t robot, std::uint32_t seq, cons
     d.templ.pc_x = 1.5f;
     d.templ.pc_y = 2.5f;
     d.templ.pc_th = 3.25f;
+    d.templ.compass = -1.25f;
     d.templ.pixels = px.data();
     d.templ.cells = static_cast<std::uint32_t>(px.size());
     return d;

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
 #include <vector>
 
@@ -114,6 +115,30 @@ TEST(NetWire, EveryDeltaKindRoundTrips) {
     }
 }
 
+TEST(NetWire, ATemplatesCompassIsAHeadingOrNone) {
+    const auto px = nettest::make_pixels(600, 7);
+    TemplateCodec codec(600, 4096);
+    std::vector<std::uint8_t> pixels(600);
+    const struct {
+        float compass;
+        Error expected;
+    } cases[] = {{-1.25f, Error::Ok},        {std::nanf(""), Error::Ok},        {3.1416f, Error::Ok},
+                 {3.2f, Error::Malformed}, {-7.0f, Error::Malformed}, {INFINITY, Error::Malformed}};
+    for (const auto& c : cases) {
+        Delta d = nettest::make_template(3, 9, px);
+        d.templ.compass = c.compass;
+        std::vector<std::uint8_t> body(2048);
+        const std::size_t n = encode_delta(d, codec, body);
+        ASSERT_GT(n, 0u);
+        Delta out;
+        EXPECT_EQ(decode_delta(MsgType::Template, std::span(body).first(n), codec, pixels.data(), out), c.expected)
+            << c.compass;
+        if (c.expected != Error::Ok) continue;
+        if (std::isnan(c.compass)) EXPECT_TRUE(std::isnan(out.templ.compass));
+        else EXPECT_EQ(out.templ.compass, c.compass);
+    }
+}
+
 TEST(NetWire, TemplatesCompress) {
     const auto px = nettest::make_pixels(600, 1);
     TemplateCodec codec(600, 4096);
@@ -131,11 +156,12 @@ TEST(NetWire, TemplateSizeCapCheckedBeforeDecompressing) {
     std::vector<std::uint8_t> body(20000);
     const std::size_t n = encode_delta(nettest::make_template(1, 0, big), wide, body);
     ASSERT_GT(n, 0u);
-    // Rewrite the cells field (offset 22) to 600 so only the frame lies.
-    body[22] = 600 & 0xFF;
-    body[23] = 600 >> 8;
-    body[24] = 0;
-    body[25] = 0;
+    // Rewrite the cells field (offset 26, after the compass) to 600 so only
+    // the frame lies.
+    body[26] = 600 & 0xFF;
+    body[27] = 600 >> 8;
+    body[28] = 0;
+    body[29] = 0;
     TemplateCodec small(600, 4096);
     std::vector<std::uint8_t> pixels(600);
     Delta out;

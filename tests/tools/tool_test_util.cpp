@@ -171,6 +171,7 @@ void copy_dataset_range(const fs::path& src, const fs::path& dst, std::size_t fi
     copy_csv_rows(src / "odometry.csv", dst / "odometry.csv", first, count);
     if (fs::exists(src / "groundtruth.csv"))
         copy_csv_rows(src / "groundtruth.csv", dst / "groundtruth.csv", first, count);
+    if (fs::exists(src / "compass.csv")) copy_csv_rows(src / "compass.csv", dst / "compass.csv", first, count);
     if (fs::exists(src / "config.ini")) fs::copy_file(src / "config.ini", dst / "config.ini");
 }
 

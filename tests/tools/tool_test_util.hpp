@@ -79,7 +79,8 @@ std::size_t dataset_frames(const fs::path& dataset);
 
 // Copies frames [first, first + count) of a dataset directory into `dst`,
 // renumbered from 0 with their original timestamps, with the matching rows of
-// odometry.csv and groundtruth.csv (if present) and a copy of config.ini (if present).
+// odometry.csv, groundtruth.csv and compass.csv (if present) and a copy of
+// config.ini (if present).
 void copy_dataset_range(const fs::path& src, const fs::path& dst, std::size_t first, std::size_t count);
 
 // Writes a small synthetic dataset (64x48 PGM frames with a texture that changes

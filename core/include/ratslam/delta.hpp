@@ -24,6 +24,7 @@ struct TemplateDelta {
     GlobalId id;
     float mean = 0.0f;
     float pc_x = 0.0f, pc_y = 0.0f, pc_th = 0.0f;
+    float compass = kNoTemplateCompass;  // TemplateStore::Info::compass
     const std::uint8_t* pixels = nullptr;
     std::uint32_t cells = 0;
 };

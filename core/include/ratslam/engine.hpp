@@ -104,7 +104,8 @@ public:
     Robot(const Params& params, std::uint16_t robot_id, SharedMap& map, int image_width, int image_height);
 
     // One camera frame at time t (s). `wheel` is the odometry since the
-    // previous frame (speeds); nullptr uses visual odometry from the frame.
+    // previous frame (speeds, and the compass heading if there is one);
+    // nullptr uses visual odometry from the frame (and no compass).
     // Does not allocate.
     FrameResult process(const ImageView& image, double t, const Odometry* wheel, StageObserver* observer = nullptr);
 
@@ -202,6 +203,7 @@ private:
     std::uint32_t next_template_seq_ = 0, next_experience_seq_ = 0, next_link_seq_ = 0;
     PendingSwitch pending_;
     bool gap_next_ = false;  // set by mark_odometry_gap(), for the next frame only
+    double compass_ = kNoCompass;  // this frame's Odometry::compass, for the templates it learns
 };
 
 // A single robot with a map of its own.

@@ -43,6 +43,12 @@ struct FleetParams {
     // cancel it. While maps are young
     // a repeated place looks unique; this gives the repetition time to show.
     double confirm_m = 5.0;
+    // The same where every match of the run and of its confirmation was
+    // checked by both robots' compasses (MergeCandidate::compass_checked): an
+    // alias at another heading is refused match by match, so the run need not
+    // wait as long for the repetition to show. `aliased` seeds 1 to 48: no
+    // false merge at 2 m (5 true ones); `roads` merges A..E at 2 m, never at 5.
+    double confirm_compass_m = 2.0;
     // Meanwhile, matches that disagree with the run's transform cancel it
     // once they are more than this share of those that agree (0: the first
     // disagreeing match cancels).
@@ -105,6 +111,9 @@ struct FleetCounters {
     std::uint64_t applied = 0, duplicates = 0, pending = 0, full = 0, invalid = 0;
     std::uint64_t pending_dropped = 0;  // the pending queue was full
     std::uint64_t peers_refused = 0;    // deltas from a peer beyond max_peers
+    // Matches that were no evidence because the robots' compasses said they
+    // faced different ways (MergeEvidenceParams::compass_tolerance).
+    std::uint64_t compass_disagreeing = 0;
     // Runs of evidence that did not stand (confirm_m), by why:
     std::uint64_t cancelled_disagreeing = 0;  // more disagreeing matches than confirm_max_disagreeing allows
     std::uint64_t cancelled_rival = 0;        // confirm_rival_views agreed on another place

@@ -9,6 +9,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -19,6 +20,9 @@
 #include "ratslam/sad.hpp"
 
 namespace ratslam {
+
+// A template learned without a compass (TemplateStore::Info::compass).
+inline constexpr float kNoTemplateCompass = std::numeric_limits<float>::quiet_NaN();
 
 // The shared set V of templates plus their links B to the pose cells.
 // Pixels are stored row-major, one template after another.
@@ -31,6 +35,9 @@ public:
         float pc_x = 0.0f, pc_y = 0.0f, pc_th = 0.0f;
         // Head of the list of experiences made with this template.
         std::uint32_t first_experience = kNone;
+        // The learning robot's compass heading (Odometry::compass), NaN
+        // without one. A world heading: no merge transforms it.
+        float compass = kNoTemplateCompass;
     };
 
     TemplateStore(std::uint32_t capacity, int width, int height);

@@ -24,9 +24,10 @@ namespace ratslam {
 // fleet robot merged, and how), version 5 the pose cells' size in metres
 // (pc_cell_x_size) in the header, the last key of the shared structure's
 // geometry (structure_keys) it lacked, version 6 each fleet merge's closing
-// joins (FleetMerge::closing_joins); version 2 to 5 files still load, so a
-// robot's saved map survives the upgrade (without what they lack).
-inline constexpr std::uint32_t kMapFormatVersion = 6;
+// joins (FleetMerge::closing_joins), version 7 each template's compass
+// heading (TemplateStore::Info::compass); version 2 to 6 files still load, so
+// a robot's saved map survives the upgrade (without what they lack).
+inline constexpr std::uint32_t kMapFormatVersion = 7;
 inline constexpr std::uint32_t kOldestMapFormatVersion = 2;
 
 // What a map file says about itself, readable without a Robot.

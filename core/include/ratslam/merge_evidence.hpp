@@ -20,7 +20,22 @@ struct MergeEvidenceParams {
     // map) was seen at more than one place: a match on it says nothing about
     // where the robots are, so it is no evidence (0 = every template counts).
     double ambiguous_spread = 2.0;
+    // Beyond the thesis: where both robots have a compass, a match of views
+    // seen facing headings further apart than this (rad; the view's relative
+    // heading taken off for a panoramic camera) is no evidence: the two
+    // robots faced different ways, so the scenes only look alike (`aliased`:
+    // every false merge with --confirm-m 2 or 3 was of views 90 to 180
+    // degrees apart). 0 = no check. A compass indoors is off by tens of
+    // degrees near steel: the default leaves that room.
+    double compass_tolerance = 0.785;  // 45 degrees
 };
+
+// Do the compass headings of two robots' views agree? `peer_compass` is the
+// heading of the robot that learned the matched template when it learned it,
+// `own_compass` the matching robot's when it saw its view, and
+// `relative_heading` the view's heading minus the template's (panoramic). True
+// if either heading is unknown (NaN) or `tolerance` is 0.
+bool compass_agrees(float peer_compass, double own_compass, float relative_heading, double tolerance);
 
 // Was template `index` of `map` seen at places further apart than `spread`
 // metres? (Walks the template's experience list: off the per-frame path.)
@@ -45,6 +60,9 @@ struct MergeCandidate {
     // one stretch, which broke every run). For an experience seen as a view
     // (experience_candidate) it equals `transform`.
     MergeTransform seen;
+    // Both robots' compasses read a heading for this match, and they agreed
+    // (compass_agrees with a tolerance; false when either had no compass).
+    bool compass_checked = false;
 };
 
 // Where this robot's match places the view it matched: the robot's map pose
@@ -87,10 +105,11 @@ private:
 // Offline evidence, for a merge of two whole maps (and for the joins after a
 // merge): B's experience `b_experience` seen as a view. True, with `c` filled
 // (its frame = b_experience), when it matches one of A's templates within
-// vt_match_threshold and neither template is ambiguous (`spread`). `matcher`
-// must have the maps' template geometry. Off the per-frame path.
+// vt_match_threshold, neither template is ambiguous (evidence.ambiguous_spread)
+// and the two templates' compass headings agree (evidence.compass_tolerance).
+// `matcher` must have the maps' template geometry. Off the per-frame path.
 bool experience_candidate(const LocalView& matcher, const SharedMap& a, const SharedMap& b, std::uint32_t b_experience,
-                          const Params& params, double spread, MergeCandidate& c);
+                          const Params& params, const MergeEvidenceParams& evidence, MergeCandidate& c);
 
 // The thesis joins two maps at the one matched view (eq. 3.23). Every other
 // place both robots saw, matched with a transform that agrees with the

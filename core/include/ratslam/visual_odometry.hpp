@@ -2,6 +2,7 @@
 // driven by the frames' own timestamps.
 #pragma once
 
+#include <limits>
 #include <vector>
 
 #include "ratslam/image.hpp"
@@ -9,9 +10,17 @@
 
 namespace ratslam {
 
+// No compass reading (Odometry::compass, TemplateStore::Info::compass).
+inline constexpr double kNoCompass = std::numeric_limits<double>::quiet_NaN();
+
 struct Odometry {
     double vtrans = 0.0;  // m/s
     double vrot = 0.0;    // rad/s, counter-clockwise positive
+    // The robot's heading from a compass at this frame (rad, counter-clockwise,
+    // in the world's frame: the same for every robot), NaN without one. It
+    // moves nothing (the wheels' vrot is already fused with it): a template
+    // keeps it, so that a merge can check two robots faced the same way.
+    double compass = kNoCompass;
 };
 
 class VisualOdometry {

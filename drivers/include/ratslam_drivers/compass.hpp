@@ -106,6 +106,7 @@ public:
     // The wheels alone over dt (when the compass could not be read).
     double coast(double wheel_vrot, double dt);
     double heading() const { return heading_; }
+    bool started() const { return started_; }  // a compass reading has set the heading
 
 private:
     double gain_;

@@ -1,6 +1,7 @@
 // Records what the robot sees and its odometry as a dataset directory in the
-// replay format (docs/formats.md: frames/NNNNNN.pgm and odometry.csv), for
-// replaying later or on another robot.
+// replay format (docs/formats.md: frames/NNNNNN.pgm and odometry.csv, and
+// compass.csv when every frame's motion has a compass heading), for replaying
+// later or on another robot.
 //
 // Bounded: at most max_frames frames, their odometry rows held in memory
 // reserved at open. Atomic as far as a directory can be: everything is
@@ -10,6 +11,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -43,9 +45,11 @@ public:
 
 private:
     struct Row {
-        double t, vtrans, vrot;
+        double t, vtrans, vrot, compass;
     };
     bool write_frame(const GreyFrame& frame);
+    // Writes tmp_/NAME: `header`, then one line per row from `line`.
+    bool write_csv(const char* name, const char* header, int (*line)(FILE*, const Row&), std::string& error) const;
 
     std::string dir_, tmp_;
     int width_ = 0, height_ = 0;

@@ -6,6 +6,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -53,6 +54,9 @@ public:
 struct Motion {
     double vtrans = 0.0;  // m/s, mean over the interval
     double vrot = 0.0;    // rad/s counter-clockwise, mean over the interval
+    // The heading at the interval's end from a compass (rad, counter-clockwise,
+    // in the world's frame, as compass.csv), NaN without one.
+    double compass = std::numeric_limits<double>::quiet_NaN();
 };
 
 class OdometrySource {

@@ -43,4 +43,14 @@ bool read_odometry_csv(const std::string& path, std::vector<OdometryRow>& rows,
 // groundtruth.csv ("t,x,y,th"); t must be strictly increasing.
 bool read_groundtruth_csv(const std::string& path, std::vector<Pose>& rows, std::string& error);
 
+// One row of compass.csv: time (s) and the compass heading (rad,
+// counter-clockwise, in the world's frame).
+struct CompassRow {
+    double t = 0.0;
+    double heading = 0.0;
+};
+// compass.csv ("t,heading"); t must be strictly increasing, headings are
+// wrapped into [-pi, pi].
+bool read_compass_csv(const std::string& path, std::vector<CompassRow>& rows, std::string& error);
+
 }  // namespace ratslam::io

@@ -1,10 +1,11 @@
 // Reading datasets (docs/formats.md): a dataset directory (frames/NNNNNN.pgm
-// or .png, odometry.csv, optional groundtruth.csv) or a video file with its
+// or .png, odometry.csv, optional groundtruth.csv and compass.csv) or a video file with its
 // odometry in a CSV file beside it.
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -22,6 +23,9 @@ struct Frame {
     // The motion since the previous frame is not known (odometry_gaps.csv: a
     // joint between recordings, a robot carried); vtrans and vrot say nothing.
     bool odometry_gap = false;
+    // The compass heading at this frame (compass.csv: rad, counter-clockwise,
+    // in the world's frame), NaN without one.
+    double compass = std::numeric_limits<double>::quiet_NaN();
     int width = 0;
     int height = 0;
     // 8-bit grey, row-major, width * height bytes. Reused between calls: once
@@ -41,10 +45,11 @@ public:
     // Opens and validates a dataset, up front:
     //  - a directory: frames/ holds frames 0..N-1 (six-digit names, .pgm or
     //    .png) without gaps, odometry.csv has N rows with strictly increasing
-    //    t, groundtruth.csv (if present) has N rows with the same t;
+    //    t, groundtruth.csv and compass.csv (if present) have N rows with the
+    //    same t;
     //  - a video file (e.g. route.avi): odometry from route.csv beside it,
     //    else odometry.csv in the same directory (then also groundtruth.csv
-    //    there, if present); the video's frame count must match the rows.
+    //    and compass.csv there, if present); the video's frame count must match the rows.
     // A directory's optional odometry_gaps.csv lists frames (column `frame`,
     // strictly increasing, 1..N-1) whose motion since the previous frame is
     // not known.

@@ -37,7 +37,7 @@ enum class Error : std::uint8_t {
 const char* to_string(Error e);
 
 inline constexpr std::uint32_t kMagic = 0x4E4C5352u;  // bytes 'R' 'S' 'L' 'N'
-inline constexpr std::uint8_t kVersion = 2;  // 2: the structure tag
+inline constexpr std::uint8_t kVersion = 3;  // 2: the structure tag; 3: templates' compass
 inline constexpr std::size_t kHeaderSize = 40;
 inline constexpr std::size_t kTagSize = 16;  // Poly1305
 inline constexpr std::size_t kMaxDatagram = 1200;
