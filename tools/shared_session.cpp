@@ -69,8 +69,10 @@ bool SharedSession::after_frame(const Robot& own, const FrameResult& r, double t
                         !template_is_ambiguous(peer_->map(), m.index, evidence_->params().ambiguous_spread) &&
                         !template_is_ambiguous(own.map(), own_template, evidence_->params().ambiguous_spread) &&
                         // Seen facing another way: a scene that only looks alike.
-                        compass_agrees(peer_->map().templates().info(m.index).compass, r.odometry.compass,
-                                       m.relative_heading, evidence_->params().compass_tolerance);
+                        check_view_compass(r.odometry.compass, peer_->map().templates().info(m.index).compass,
+                                           m.relative_heading, own.map().templates().info(own_template).compass,
+                                           r.view.relative_heading, evidence_->params().compass_tolerance)
+                            .agrees;
     if (!usable) {
         evidence_->miss(frame);
         return false;

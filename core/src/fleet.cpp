@@ -232,19 +232,15 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
     const ViewMatch m = own.local_view().match(theirs.templates());
     const std::uint32_t own_template = r.view.index;
     const float threshold = static_cast<float>(params_.lv.vt_match_threshold);
-    const bool matched = m.index != kNone && m.error <= threshold;
+    const bool matched = m.index != kNone && m.error <= threshold && own_template != kNone;
     // Seen facing another way: a scene that only looks alike.
-    // Seen facing another way than the peer's template, or than our own
-    // template (our view is an alias of our own): a scene that only looks
-    // alike.
-    const double tolerance = p.evidence.params().compass_tolerance;
-    const float peer_compass = matched ? theirs.templates().info(m.index).compass : kNoTemplateCompass;
-    const float own_compass = own_template != kNone ? mine.templates().info(own_template).compass : kNoTemplateCompass;
-    const bool faced_alike =
-        !matched || (compass_agrees(peer_compass, r.odometry.compass, m.relative_heading, tolerance) &&
-                     compass_agrees(own_compass, r.odometry.compass, r.view.relative_heading, tolerance));
-    if (!faced_alike) ++counters_.compass_disagreeing;
-    const bool usable = matched && faced_alike && r.experience != kNone &&
+    const CompassCheck facing =
+        matched ? check_view_compass(r.odometry.compass, theirs.templates().info(m.index).compass, m.relative_heading,
+                                     mine.templates().info(own_template).compass, r.view.relative_heading,
+                                     p.evidence.params().compass_tolerance)
+                : CompassCheck{};
+    if (!facing.agrees) ++counters_.compass_disagreeing;
+    const bool usable = matched && facing.agrees && r.experience != kNone &&
                         own_template != kNone &&
                         mine.experiences().experience(r.experience).template_index == own_template &&
                         theirs.templates().info(m.index).first_experience != kNone &&
@@ -263,8 +259,7 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
         c.own_template = own_template;
         c.own_experience = theirs.templates().info(m.index).first_experience;  // the peer's experience of it
         c.error = m.error;
-        c.compass_checked = tolerance > 0.0 && !std::isnan(peer_compass) && !std::isnan(own_compass) &&
-                            !std::isnan(r.odometry.compass);
+        c.compass_checked = facing.checked;
         // The peer's view minus our template's heading: both are measured
         // against our current view.
         c.relative_heading = r.view.relative_heading - m.relative_heading;

@@ -71,6 +71,15 @@ bool compass_agrees(float peer_compass, double own_compass, float relative_headi
     return std::fabs(wrap_angle(learner_facing - static_cast<double>(peer_compass))) <= tolerance;
 }
 
+CompassCheck check_view_compass(double compass, float peer_compass, float peer_relative, float own_compass,
+                                float own_relative, double tolerance) {
+    CompassCheck c;
+    c.agrees = compass_agrees(peer_compass, compass, peer_relative, tolerance) &&
+               compass_agrees(own_compass, compass, own_relative, tolerance);
+    c.checked = tolerance > 0.0 && !std::isnan(compass) && !std::isnan(peer_compass) && !std::isnan(own_compass);
+    return c;
+}
+
 bool experience_candidate(const LocalView& matcher, const SharedMap& a, const SharedMap& b, std::uint32_t b_experience,
                           const Params& params, const MergeEvidenceParams& evidence, MergeCandidate& c) {
     const double spread = evidence.ambiguous_spread;

@@ -146,7 +146,8 @@ bool DatasetRecorder::finish(std::string& error) {
                    error))
         return false;
     // A heading on every frame or no compass.csv (a file of N rows or none).
-    const bool compass = std::none_of(rows_.begin(), rows_.end(), [](const Row& r) { return std::isnan(r.compass); });
+    const bool compass = !rows_.empty() &&
+                         std::none_of(rows_.begin(), rows_.end(), [](const Row& r) { return std::isnan(r.compass); });
     if (compass && !write_csv("compass.csv", "t,heading\n",
                               [](FILE* f, const Row& r) { return std::fprintf(f, "%.17g,%.17g\n", r.t, r.compass); },
                               error))

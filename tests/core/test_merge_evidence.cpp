@@ -77,6 +77,22 @@ TEST(MergeEvidence, CompassesAgreeWithinTheToleranceTheViewsRelativeHeadingTaken
     EXPECT_TRUE(compass_agrees(none, 2.0, 0.0f, tol));
     EXPECT_TRUE(compass_agrees(1.0f, kNoCompass, 0.0f, tol));
     EXPECT_TRUE(compass_agrees(1.0f, 3.0, 0.0f, 0.0));
+
+    // A view must face the way both the peer's template and our own were
+    // learned: our own template learned facing elsewhere is an alias of ours.
+    CompassCheck c = check_view_compass(1.0, 1.2f, 0.0f, 0.9f, 0.0f, tol);
+    EXPECT_TRUE(c.agrees);
+    EXPECT_TRUE(c.checked);
+    c = check_view_compass(1.0, 1.2f, 0.0f, -2.0f, 0.0f, tol);
+    EXPECT_FALSE(c.agrees) << "own template learned facing the other way";
+    c = check_view_compass(1.0, -2.0f, 0.0f, 0.9f, 0.0f, tol);
+    EXPECT_FALSE(c.agrees) << "peer's template learned facing the other way";
+    c = check_view_compass(1.0, none, 0.0f, 0.9f, 0.0f, tol);
+    EXPECT_TRUE(c.agrees);
+    EXPECT_FALSE(c.checked) << "the peer had no compass";
+    c = check_view_compass(1.0, 1.2f, 0.0f, 0.9f, 0.0f, 0.0);
+    EXPECT_TRUE(c.agrees);
+    EXPECT_FALSE(c.checked) << "the check is off";
 }
 
 TEST(MergeEvidence, OneMatchNeverMerges) {

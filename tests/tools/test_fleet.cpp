@@ -241,6 +241,9 @@ TEST(ToolsFleet, LabSeed2MergesThoughTheRobotsTemplatesLagTheirViewsOnTheBends) 
 // the paths really share a place. Before a confirming run had to keep being
 // seen (FleetParams::confirm_gap_m) and could be cancelled by a rival
 // (confirm_rival_views), seeds 7, 16, 20, 22 and 24 merged 4.7 to 6.1 m off.
+// Each seed runs twice: with the robots' compasses (the default: a run they
+// checked stands 2 m; seeds 2 and 15 of 1 to 24 merge, truly) and without
+// (--compass-deg 0: 5 m; no merge on 1 to 24).
 class ToolsFleetAliased : public ::testing::TestWithParam<int> {};
 
 TEST_P(ToolsFleetAliased, SixSeedsFromThisOneDoNotMergeFalsely) {
@@ -249,16 +252,19 @@ TEST_P(ToolsFleetAliased, SixSeedsFromThisOneDoNotMergeFalsely) {
 #endif
     const std::vector<std::string> robots = {"A", "B"};
     int merges = 0;
-    for (int seed = GetParam(); seed < GetParam() + 6; ++seed) {
-        TempDir t;
-        const FleetRun f = run_fleet(t, "aliased", robots, seed);
-        ASSERT_EQ(f.run.code, 0) << f.run.err;
-        for (const auto& r : f.fleet.at("robots"))
-            for (const auto& m : r.at("merges")) {
-                EXPECT_LT(merge_place_error(f, m, robots), 1.0) << "a false merge, seed " << seed;
-                ++merges;
-            }
-    }
+    for (int seed = GetParam(); seed < GetParam() + 6; ++seed)
+        for (bool compass : {true, false}) {
+            TempDir t;
+            const FleetRun f = run_fleet(t, "aliased", robots, seed,
+                                         compass ? std::vector<std::string>{} : std::vector<std::string>{"--compass-deg", "0"});
+            ASSERT_EQ(f.run.code, 0) << f.run.err;
+            for (const auto& r : f.fleet.at("robots"))
+                for (const auto& m : r.at("merges")) {
+                    EXPECT_LT(merge_place_error(f, m, robots), 1.0)
+                        << "a false merge, seed " << seed << (compass ? "" : " without the compass");
+                    ++merges;
+                }
+        }
     RecordProperty("merges", merges);
 }
 

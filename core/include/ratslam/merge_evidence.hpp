@@ -37,6 +37,20 @@ struct MergeEvidenceParams {
 // if either heading is unknown (NaN) or `tolerance` is 0.
 bool compass_agrees(float peer_compass, double own_compass, float relative_heading, double tolerance);
 
+// A robot's view, seen facing `compass` (NaN: no compass), matched the peer's
+// template learned facing `peer_compass` (at `peer_relative` heading) and its
+// own template learned facing `own_compass` (at `own_relative`). The match is
+// evidence only if both agree: a view that matches our own template learned
+// facing elsewhere is an alias of our own (`aliased` seed 8 merged falsely at
+// --confirm-m 1 with the peer's template checked alone). `checked`: every
+// heading was known and the check on.
+struct CompassCheck {
+    bool agrees = true;
+    bool checked = false;
+};
+CompassCheck check_view_compass(double compass, float peer_compass, float peer_relative, float own_compass,
+                                float own_relative, double tolerance);
+
 // Was template `index` of `map` seen at places further apart than `spread`
 // metres? (Walks the template's experience list: off the per-frame path.)
 bool template_is_ambiguous(const SharedMap& map, std::uint32_t index, double spread);
