@@ -258,7 +258,7 @@ bool Daemon::open_engine(std::string& error) {
     fleet.evidence.min_matches = c_.fleet.merge_matches;
     fleet.confirm_m = c_.fleet.confirm_m;
     fleet.confirm_compass_m = c_.fleet.confirm_compass_m;
-    fleet.evidence.compass_tolerance = c_.fleet.merge_compass_deg * 3.141592653589793 / 180.0;
+    fleet.evidence.compass_tolerance = compass_tolerance_from_deg(c_.fleet.merge_compass_deg);
     fleet.confirm_gap_m = c_.fleet.confirm_gap_m;
     fleet.max_peers = static_cast<std::uint32_t>(c_.fleet.max_peers);
     member_ = std::make_unique<FleetMember>(c_.engine.params, c_.robot_id, w, h, fleet);

@@ -45,7 +45,7 @@ inline bool parse_compass_deg(const char* command, const char* v, MergeEvidenceP
         std::fprintf(stderr, "ratslam %s: --compass-deg expects degrees in 0..180, got '%s'\n", command, v);
         return false;
     }
-    evidence.compass_tolerance = deg * 3.141592653589793 / 180.0;
+    evidence.compass_tolerance = compass_tolerance_from_deg(deg);
     return true;
 }
 

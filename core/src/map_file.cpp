@@ -627,7 +627,7 @@ bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int im
         t.first_experience = r.u32();
         const std::uint8_t* px = r.bytes(cells);
         if (px == nullptr) break;
-        if (!std::isnan(t.compass) && !(std::fabs(t.compass) <= 3.1416f)) {
+        if (!is_template_compass(t.compass)) {
             error = "corrupted map file: template " + std::to_string(i) + "'s compass heading is " +
                     std::to_string(t.compass) + " rad, not in [-pi, pi]";
             return false;

@@ -202,9 +202,6 @@ void put_fields(Writer& w, const Delta& d) {
 }
 
 bool finite(double v) { return std::isfinite(v); }
-// A template's compass: none (NaN) or a heading in [-pi, pi] (with the
-// rounding of a float).
-bool compass_valid(float v) { return std::isnan(v) || (std::isfinite(v) && std::fabs(v) <= 3.1416f); }
 
 }  // namespace
 
@@ -244,7 +241,7 @@ Error decode_delta(MsgType t, std::span<const std::uint8_t> body, TemplateCodec&
             const std::uint32_t len = r.u32();
             if (!r.ok()) return Error::Truncated;
             if (!finite(tp.mean) || !finite(tp.pc_x) || !finite(tp.pc_y) || !finite(tp.pc_th) ||
-                !compass_valid(tp.compass))
+                !is_template_compass(tp.compass))
                 return Error::Malformed;
             if (tp.cells != codec.cells()) return Error::Malformed;
             if (len != r.remaining()) return Error::BadLength;

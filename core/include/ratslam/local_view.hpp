@@ -8,6 +8,7 @@
 #pragma once
 
 #include <atomic>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -23,6 +24,9 @@ namespace ratslam {
 
 // A template learned without a compass (TemplateStore::Info::compass).
 inline constexpr float kNoTemplateCompass = std::numeric_limits<float>::quiet_NaN();
+// What a template's compass may hold: none (NaN) or a heading in [-pi, pi]
+// (with the rounding of a float). Map files and peers' deltas are checked by it.
+inline bool is_template_compass(float v) { return std::isnan(v) || (v >= -3.1416f && v <= 3.1416f); }
 
 // The shared set V of templates plus their links B to the pose cells.
 // Pixels are stored row-major, one template after another.

@@ -30,6 +30,9 @@ struct MergeEvidenceParams {
     double compass_tolerance = 0.785;  // 45 degrees
 };
 
+// compass_tolerance from degrees (--compass-deg, [fleet] merge_compass_deg).
+inline double compass_tolerance_from_deg(double deg) { return deg * 3.14159265358979323846 / 180.0; }
+
 // Do the compass headings of two robots' views agree? `peer_compass` is the
 // heading of the robot that learned the matched template when it learned it,
 // `own_compass` the matching robot's when it saw its view, and
