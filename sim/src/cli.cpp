@@ -1,6 +1,7 @@
 #include "ratslam_sim/cli.hpp"
 
 #include <cerrno>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -14,11 +15,13 @@ namespace ratslam::sim {
 namespace {
 
 void usage(std::ostream& os) {
-    os << "usage: ratslam sim SCENARIO --out DIR [--seed N]\n"
+    os << "usage: ratslam sim SCENARIO --out DIR [--seed N] [--compass-bias-deg ROBOT=DEG]...\n"
           "       ratslam sim --list\n"
           "Generates simulated datasets (frames, odometry, ground truth) into DIR/<robot>/.\n"
           "  --out DIR   output directory (replaced atomically)\n"
           "  --seed N    random seed, a non-negative integer (default 1)\n"
+          "  --compass-bias-deg ROBOT=DEG  robot ROBOT's compass reads DEG degrees (-180 to 180)\n"
+          "              off its true heading at every frame (repeatable; default none)\n"
           "  --list      list the scenarios\n";
 }
 
@@ -40,6 +43,20 @@ bool parse_u64(const std::string& s, std::uint64_t& out) {
     return true;
 }
 
+// "NAME=DEG" with DEG a finite number of degrees in [-180, 180].
+bool parse_compass_bias(const std::string& s, std::string& robot, double& rad) {
+    const std::size_t eq = s.find('=');
+    if (eq == 0 || eq == std::string::npos || eq + 1 == s.size()) return false;
+    robot = s.substr(0, eq);
+    const std::string deg = s.substr(eq + 1);
+    errno = 0;
+    char* end = nullptr;
+    const double v = std::strtod(deg.c_str(), &end);
+    if (errno != 0 || end == deg.c_str() || *end != '\0' || !std::isfinite(v) || std::fabs(v) > 180.0) return false;
+    rad = v * 3.14159265358979323846 / 180.0;
+    return true;
+}
+
 }  // namespace
 
 int cli_main(int argc, char** argv) {
@@ -48,6 +65,7 @@ int cli_main(int argc, char** argv) {
     bool have_out = false;
     std::uint64_t seed = 1;
     bool list = false;
+    RunOverrides overrides;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i] != nullptr ? argv[i] : "";
         auto value = [&](const std::string& opt, std::string& v) {
@@ -72,6 +90,13 @@ int cli_main(int argc, char** argv) {
             std::string v;
             if (!value("--seed", v)) return bad("--seed needs a value");
             if (!parse_u64(v, seed)) return bad("--seed: '" + v + "' is not a non-negative integer");
+        } else if (a == "--compass-bias-deg" || a.rfind("--compass-bias-deg=", 0) == 0) {
+            std::string v, robot;
+            double bias = 0.0;
+            if (!value("--compass-bias-deg", v)) return bad("--compass-bias-deg needs ROBOT=DEG");
+            if (!parse_compass_bias(v, robot, bias))
+                return bad("--compass-bias-deg: '" + v + "' is not ROBOT=DEG with DEG from -180 to 180");
+            overrides.compass_bias.emplace_back(robot, bias);
         } else if (!a.empty() && a[0] == '-') {
             return bad("unknown option '" + a + "'");
         } else if (scenario.empty()) {
@@ -93,8 +118,9 @@ int cli_main(int argc, char** argv) {
         return bad("unknown scenario '" + scenario + "' (known:" + known + ")");
     }
     std::string error;
+    if (!apply_overrides(probe, overrides, &error)) return bad(error);
     bool unknown = false;
-    if (!generate(scenario, out, seed, &error, &unknown)) {
+    if (!generate(scenario, out, seed, &error, &unknown, overrides)) {
         std::cerr << "ratslam sim: error: " << error << "\n";
         return unknown ? 2 : 1;
     }

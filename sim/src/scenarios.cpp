@@ -426,7 +426,10 @@ std::string source_md(const Scenario& sc, const RobotRun& run, const Dataset& ds
     o += "- Odometry noise: vtrans scale error " + fmt("%+.3f", run.odometry.vtrans_scale) + ", vtrans std " +
          fmt("%.3f", run.odometry.vtrans_sigma) + " m/s, vrot bias " + fmt("%+.3f", run.odometry.vrot_bias) +
          " rad/s, vrot std " + fmt("%.3f", run.odometry.vrot_sigma) + " rad/s\n";
-    o += "- Compass (compass.csv, t,heading): noise std " + fmt("%.3f", run.compass.sigma) + " rad\n";
+    o += "- Compass (compass.csv, t,heading): noise std " + fmt("%.3f", run.compass.sigma) + " rad";
+    // Only a biased compass says so: the built-in datasets' bytes stay as they were.
+    if (run.compass.bias != 0.0) o += ", bias " + fmt("%+.4f", run.compass.bias) + " rad";
+    o += "\n";
     o += "- Lighting: gain " + fmt("%.3f", run.lighting.gain) + ", offset " + fmt("%+.3f", run.lighting.offset) +
          ", spatial variation " + fmt("%.3f", run.lighting.spatial_amp) + "\n";
     o += "- Files: frames/NNNNNN.pgm, odometry.csv (t,vtrans,vrot), groundtruth.csv (t,x,y,th; world frame, "
@@ -496,6 +499,25 @@ bool build_scenario(const std::string& name, std::uint64_t seed, Scenario& out) 
     return false;
 }
 
+bool apply_overrides(Scenario& sc, const RunOverrides& overrides, std::string* error) {
+    auto find = [&](const std::string& name) -> RobotRun* {
+        for (RobotRun& r : sc.runs)
+            if (r.name == name) return &r;
+        return nullptr;
+    };
+    for (const auto& bias : overrides.compass_bias) {
+        if (find(bias.first) != nullptr) continue;
+        if (error) {
+            *error = "--compass-bias-deg: scenario '" + sc.name + "' has no robot '" + bias.first + "' (robots:";
+            for (const RobotRun& r : sc.runs) *error += " " + r.name;
+            *error += ")";
+        }
+        return false;
+    }
+    for (const auto& [name, bias] : overrides.compass_bias) find(name)->compass.bias = bias;
+    return true;
+}
+
 Dataset simulate_run(const Scenario& sc, const RobotRun& run) {
     Dataset ds;
     ds.samples = drive(run.route, run.robot, run.odometry, run.compass, run.seed);
@@ -512,7 +534,7 @@ Dataset simulate_run(const Scenario& sc, const RobotRun& run) {
 }
 
 bool generate(const std::string& scenario, const std::string& out_dir, std::uint64_t seed,
-              std::string* error, bool* unknown_scenario) {
+              std::string* error, bool* unknown_scenario, const RunOverrides& overrides) {
     if (unknown_scenario) *unknown_scenario = false;
     Scenario sc;
     if (!build_scenario(scenario, seed, sc)) {
@@ -524,6 +546,7 @@ bool generate(const std::string& scenario, const std::string& out_dir, std::uint
         }
         return false;
     }
+    if (!apply_overrides(sc, overrides, error)) return false;
     if (out_dir.empty()) {
         if (error) *error = "empty output directory";
         return false;
@@ -582,6 +605,7 @@ bool generate(const std::string& scenario, const std::string& out_dir, std::uint
         per_run += run.name + ".start=" + fmt("%.4f", a.x) + "," + fmt("%.4f", a.y) + "," + fmt("%.4f", wrap_angle(a.th)) + "\n";
         per_run += run.name + ".end=" + fmt("%.4f", b.x) + "," + fmt("%.4f", b.y) + "," + fmt("%.4f", wrap_angle(b.th)) + "\n";
         per_run += run.name + ".description=" + run.description + "\n";
+        if (run.compass.bias != 0.0) per_run += run.name + ".compass_bias_deg=" + fmt("%.9g", run.compass.bias / kDeg) + "\n";
     }
     listing += "robots=" + robots + "\n";
     listing += std::string("single=") + (has_single ? "single" : "") + "\n";

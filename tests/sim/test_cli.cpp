@@ -1,8 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "ratslam_sim/cli.hpp"
@@ -46,6 +48,15 @@ TEST(Cli, BadArgumentsExitTwoWithAMessage) {
         {{"loop", "--out", "/tmp/x", "--seed"}, "--seed needs"},
         {{"loop", "--out", "/tmp/x", "--frobnicate"}, "unknown option '--frobnicate'"},
         {{"loop", "lab", "--out", "/tmp/x"}, "unexpected argument 'lab'"},
+        {{"loop", "--out", "/tmp/x", "--compass-bias-deg"}, "--compass-bias-deg needs ROBOT=DEG"},
+        {{"loop", "--out", "/tmp/x", "--compass-bias-deg", "A"}, "'A' is not ROBOT=DEG"},
+        {{"loop", "--out", "/tmp/x", "--compass-bias-deg", "=10"}, "'=10' is not ROBOT=DEG"},
+        {{"loop", "--out", "/tmp/x", "--compass-bias-deg", "A="}, "'A=' is not ROBOT=DEG"},
+        {{"loop", "--out", "/tmp/x", "--compass-bias-deg", "A=ten"}, "'A=ten' is not ROBOT=DEG"},
+        {{"loop", "--out", "/tmp/x", "--compass-bias-deg", "A=10x"}, "'A=10x' is not ROBOT=DEG"},
+        {{"loop", "--out", "/tmp/x", "--compass-bias-deg", "A=180.5"}, "DEG from -180 to 180"},
+        {{"loop", "--out", "/tmp/x", "--compass-bias-deg", "A=nan"}, "'A=nan' is not ROBOT=DEG"},
+        {{"loop", "--out", "/tmp/x", "--compass-bias-deg", "B=10"}, "scenario 'loop' has no robot 'B' (robots: A)"},
     };
     for (const Case& c : cases) {
         const Result r = run(c.args);
@@ -70,6 +81,37 @@ TEST(Cli, IoErrorExitsOneNamingThePath) {
     const Result r = run({"loop", "--out", tmp / "file/out"});
     EXPECT_EQ(r.code, 1);
     EXPECT_NE(r.err.find(tmp / "file"), std::string::npos) << r.err;
+}
+
+TEST(Cli, ACompassBiasTurnsOnlyThatRobotsCompassReadings) {
+    // The bias is added to the very readings the robot's compass gives
+    // without it: the noise draws, the odometry and the frames are the same.
+    simtest::TempDir tmp;
+    const Result r = run({"lab", "--out", tmp / "out", "--compass-bias-deg", "B=-30", "--compass-bias-deg=A=12.5"});
+    ASSERT_EQ(r.code, 0) << r.err;
+    ratslam::sim::Scenario sc;
+    ASSERT_TRUE(ratslam::sim::build_scenario("lab", 1, sc));
+    const double kDeg = 3.14159265358979323846 / 180.0;
+    for (const auto& [robot, bias] : {std::pair<std::string, double>{"A", 12.5}, {"B", -30.0}, {"single", 0.0}}) {
+        const ratslam::sim::RobotRun* run = nullptr;
+        for (const auto& x : sc.runs)
+            if (x.name == robot) run = &x;
+        ASSERT_NE(run, nullptr) << robot;
+        const auto plain = ratslam::sim::drive(run->route, run->robot, run->odometry, run->compass, run->seed);
+        const simtest::Csv compass = simtest::read_csv(tmp / ("out/" + robot + "/compass.csv"));
+        ASSERT_EQ(compass.rows.size(), plain.size()) << robot;
+        for (std::size_t i = 0; i < plain.size(); ++i) {
+            const double off = std::remainder(compass.rows[i][1] - plain[i].compass, 2.0 * 3.14159265358979323846);
+            ASSERT_NEAR(off, bias * kDeg, 1e-6) << robot << ", row " << i;
+        }
+        EXPECT_EQ(simtest::read_file(tmp / ("out/" + robot + "/odometry.csv")), ratslam::sim::odometry_csv(plain)) << robot;
+        EXPECT_EQ(simtest::read_file(tmp / ("out/" + robot + "/SOURCE.md")).find("bias -0.5236 rad") != std::string::npos,
+                  robot == "B");
+    }
+    const std::string listing = simtest::read_file(tmp / "out/scenario.txt");
+    EXPECT_NE(listing.find("A.compass_bias_deg=12.5\n"), std::string::npos) << listing;
+    EXPECT_NE(listing.find("B.compass_bias_deg=-30\n"), std::string::npos) << listing;
+    EXPECT_EQ(listing.find("single.compass_bias_deg"), std::string::npos) << listing;
 }
 
 TEST(Cli, GeneratesTheLoopScenario) {

@@ -25,11 +25,13 @@ struct FleetRun {
 };
 
 FleetRun run_fleet(const TempDir& t, const std::string& scenario, const std::vector<std::string>& robots, int seed = 1,
-                   const std::vector<std::string>& options = {}) {
+                   const std::vector<std::string>& options = {}, const std::vector<std::string>& sim_options = {}) {
     FleetRun f;
     f.sim = t / "sim";
     f.out = t / "fleet";
-    RunResult r = run_ratslam({"sim", scenario, "--out", f.sim.string(), "--seed", std::to_string(seed)}, t / "logs");
+    std::vector<std::string> sim = {"sim", scenario, "--out", f.sim.string(), "--seed", std::to_string(seed)};
+    sim.insert(sim.end(), sim_options.begin(), sim_options.end());
+    RunResult r = run_ratslam(sim, t / "logs");
     EXPECT_EQ(r.code, 0) << r.err;
     std::vector<std::string> args = {"fleet"};
     for (const std::string& robot : robots) args.push_back((f.sim / robot).string());
@@ -285,12 +287,16 @@ TEST(ToolsFleetCompass, AnAliasSeenFacingAnotherWayIsRefusedByTheCompasses) {
     for (const auto& r : off.fleet.at("robots"))
         for (const auto& m : r.at("merges")) false_merges += merge_place_error(off, m, robots) > 1.0 ? 1 : 0;
     EXPECT_GT(false_merges, 0) << "without the compass check the alias should merge (the case this test is for)";
-    TempDir checked;
-    const FleetRun on = run_fleet(checked, "aliased", robots, 5, {"--confirm-compass-m", "2"});
-    ASSERT_EQ(on.run.code, 0) << on.run.err;
-    for (const auto& r : on.fleet.at("robots")) {
-        EXPECT_EQ(r.at("merges").size(), 0u) << r.at("name");
-        EXPECT_GT(r.at("deltas").at("compass_disagreeing").get<std::uint64_t>(), 0u) << r.at("name");
+    // Also when B's compass reads 40 degrees off its heading, within the
+    // tolerance.
+    for (const std::vector<std::string>& sim : {std::vector<std::string>{}, {"--compass-bias-deg", "B=40"}}) {
+        TempDir checked;
+        const FleetRun on = run_fleet(checked, "aliased", robots, 5, {"--confirm-compass-m", "2"}, sim);
+        ASSERT_EQ(on.run.code, 0) << on.run.err;
+        for (const auto& r : on.fleet.at("robots")) {
+            EXPECT_EQ(r.at("merges").size(), 0u) << r.at("name") << (sim.empty() ? "" : ", B's compass 40 degrees off");
+            EXPECT_GT(r.at("deltas").at("compass_disagreeing").get<std::uint64_t>(), 0u) << r.at("name");
+        }
     }
 }
 
@@ -321,6 +327,33 @@ TEST(ToolsFleetCompass, RoadsRobotsWithCompassesMergeWithTheDefaults) {
     const FleetRun off = run_fleet(blind, "roads", robots, 1, {"--compass-deg", "0"});
     ASSERT_EQ(off.run.code, 0) << off.run.err;
     for (const auto& r : off.fleet.at("robots")) EXPECT_EQ(r.at("merges").size(), 0u) << r.at("name");
+}
+
+TEST(ToolsFleetCompass, ABiasWithinTheToleranceStillMergesAndOneBeyondItRefusesEveryMatch) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build";
+#endif
+    // roads seed 1 with B's compass reading off its heading (ratslam sim
+    // --compass-bias-deg): at 40 degrees either way, inside the 45-degree
+    // tolerance, A and B merge as without a bias (at B's frame 282); at 60
+    // the check refuses every match, and with it every run.
+    const std::vector<std::string> robots = {"A", "B"};
+    for (const char* bias : {"B=40", "B=-40"}) {
+        TempDir t;
+        const FleetRun f = run_fleet(t, "roads", robots, 1, {}, {"--compass-bias-deg", bias});
+        ASSERT_EQ(f.run.code, 0) << f.run.err;
+        for (const auto& r : f.fleet.at("robots")) {
+            ASSERT_EQ(r.at("merges").size(), 1u) << bias << ", " << r.at("name");
+            EXPECT_LT(merge_place_error(f, r.at("merges")[0], robots), 0.5) << bias << ", " << r.at("name");
+        }
+    }
+    TempDir t;
+    const FleetRun f = run_fleet(t, "roads", robots, 1, {}, {"--compass-bias-deg", "B=60"});
+    ASSERT_EQ(f.run.code, 0) << f.run.err;
+    for (const auto& r : f.fleet.at("robots")) {
+        EXPECT_EQ(r.at("merges").size(), 0u) << r.at("name");
+        EXPECT_GT(r.at("deltas").at("compass_disagreeing").get<std::uint64_t>(), 0u) << r.at("name");
+    }
 }
 
 TEST(ToolsFleet, AMergeEventOnAViewUnitedWithItsTwinStillMergesTheThirdRobot) {

@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "ratslam_sim/camera.hpp"
@@ -70,6 +71,18 @@ struct Scenario {
 // Builds a scenario (false if the name is unknown).
 bool build_scenario(const std::string& name, std::uint64_t seed, Scenario& out);
 
+// What `ratslam sim` may change in a scenario's robots.
+struct RunOverrides {
+    // By robot name: a fixed offset (rad) of the robot's compass from its
+    // true heading at every frame, as a badly calibrated compass or one near
+    // steel reads. The built-in robots' compasses have none.
+    std::vector<std::pair<std::string, double>> compass_bias;
+};
+// Applies `overrides` to the scenario's runs. False, with *error naming the
+// robot and the scenario's robots, when a name is none of them; nothing is
+// changed then.
+bool apply_overrides(Scenario& scenario, const RunOverrides& overrides, std::string* error);
+
 // Simulates one run: drives, renders every frame, fills config and SOURCE.md.
 Dataset simulate_run(const Scenario& scenario, const RobotRun& run);
 
@@ -79,7 +92,9 @@ Dataset simulate_run(const Scenario& scenario, const RobotRun& run);
 // out_dir is replaced only if it is empty or holds a previous scenario.txt.
 // On failure returns false and sets *error (naming the file on I/O errors);
 // *unknown_scenario (if given) tells a bad name from an I/O error.
+// `overrides` are applied first (apply_overrides; a name none of the robots
+// has is an error, and *unknown_scenario stays false).
 bool generate(const std::string& scenario, const std::string& out_dir, std::uint64_t seed,
-              std::string* error, bool* unknown_scenario = nullptr);
+              std::string* error, bool* unknown_scenario = nullptr, const RunOverrides& overrides = {});
 
 }  // namespace ratslam::sim
