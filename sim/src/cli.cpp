@@ -53,7 +53,8 @@ bool parse_compass_bias(const std::string& s, std::string& robot, double& rad) {
     char* end = nullptr;
     const double v = std::strtod(deg.c_str(), &end);
     if (errno != 0 || end == deg.c_str() || *end != '\0' || !std::isfinite(v) || std::fabs(v) > 180.0) return false;
-    rad = v * 3.14159265358979323846 / 180.0;
+    constexpr double kRadPerDeg = 3.141592653589793 / 180.0;
+    rad = v * kRadPerDeg;
     return true;
 }
 

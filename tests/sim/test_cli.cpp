@@ -85,7 +85,8 @@ TEST(Cli, IoErrorExitsOneNamingThePath) {
 
 TEST(Cli, ACompassBiasTurnsOnlyThatRobotsCompassReadings) {
     // The bias is added to the very readings the robot's compass gives
-    // without it: the noise draws, the odometry and the frames are the same.
+    // without it: the noise draws and the odometry are the same (the frames
+    // do not depend on the compass).
     simtest::TempDir tmp;
     const Result r = run({"lab", "--out", tmp / "out", "--compass-bias-deg", "B=-30", "--compass-bias-deg=A=12.5"});
     ASSERT_EQ(r.code, 0) << r.err;

@@ -329,14 +329,14 @@ TEST(ToolsFleetCompass, RoadsRobotsWithCompassesMergeWithTheDefaults) {
     for (const auto& r : off.fleet.at("robots")) EXPECT_EQ(r.at("merges").size(), 0u) << r.at("name");
 }
 
-TEST(ToolsFleetCompass, ABiasWithinTheToleranceStillMergesAndOneBeyondItRefusesEveryMatch) {
+TEST(ToolsFleetCompass, ABiasWithinTheToleranceStillMergesAndOneBeyondItIsRefused) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build";
 #endif
     // roads seed 1 with B's compass reading off its heading (ratslam sim
     // --compass-bias-deg): at 40 degrees either way, inside the 45-degree
     // tolerance, A and B merge as without a bias (at B's frame 282); at 60
-    // the check refuses every match, and with it every run.
+    // the check refuses matches (55 of A's, 63 of B's) and no run stands.
     const std::vector<std::string> robots = {"A", "B"};
     for (const char* bias : {"B=40", "B=-40"}) {
         TempDir t;
