@@ -69,6 +69,32 @@ BENCHMARK(BM_Match_Store)
     ->ArgNames({"templates", "close_means", "kernel"})
     ->Unit(benchmark::kMicrosecond);
 
+// After a merge a fleet robot matches its view once more each frame, against
+// the peers' templates only (LocalView::match_others, for MapMeetings). Every
+// stored template is robot 0's: skipping robot 1 (skip:1) searches them all,
+// as a robot whose store is mostly its peers' would; skipping robot 0
+// (skip:0) searches none, a robot before any merge. Set beside
+// BM_Match_Store of the same arguments for the cost of the robot check.
+void BM_Match_Others(benchmark::State& state) {
+    const auto count = static_cast<std::uint32_t>(state.range(0));
+    const bool close_means = state.range(1) != 0;
+    const TemplateStore& store = store_for(count, close_means);
+    const LocalView& lv = query();
+    const auto skipped = static_cast<std::uint16_t>(state.range(2) != 0 ? 1 : 0);
+    ViewMatch m;
+    for (auto _ : state) {
+        m = lv.match_others(store, skipped);
+        benchmark::DoNotOptimize(m);
+    }
+    state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * count);
+    state.counters["templates"] = count;
+    state.counters["best_error"] = m.error;
+}
+BENCHMARK(BM_Match_Others)
+    ->ArgsProduct({{10000, 100000}, {1, 0}, {1, 0}})
+    ->ArgNames({"templates", "close_means", "skip"})
+    ->Unit(benchmark::kMicrosecond);
+
 // The same matching spread over T threads (vt_match_threads; vector kernel).
 // The main thread's CPU time would hide the workers' share, so this one is
 // timed by the wall clock ("Time") and its "CPU" column is the whole

@@ -6,6 +6,7 @@ add_library(ratslam_core STATIC
   src/experience_map.cpp
   src/id_index.cpp
   src/local_view.cpp
+  src/map_meetings.cpp
   src/map_file.cpp
   src/merge.cpp
   src/merge_evidence.cpp

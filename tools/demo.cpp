@@ -258,7 +258,10 @@ int run_sequential(const std::string& b, const std::string& map_a, DemoMaps& m) 
                     static_cast<unsigned long long>(m.session.merge.frame), m.session.merge.t, m.session.merge.own_x,
                     m.session.merge.own_y, m.session.merge.evidence, m.session.merge.joins, m.session.merge.closing_joins,
                     m.session.merge_rejected);
-    else
+    if (m.session.merged && m.session.meetings.joins > 0)
+        std::printf("B met A's places again after merging: %u joins (%u closing, in %u closures)\n",
+                    m.session.meetings.joins, m.session.meetings.closing_joins, m.session.meetings.closures);
+    if (!m.session.merged)
         std::printf("B found no consistent run of matches on A's map: no merge\n");
     return 0;
 }
@@ -297,6 +300,10 @@ int run_fleet_of_two(const std::string& a, const std::string& b, const std::file
                         r.name.c_str(), fm.peer, static_cast<unsigned long long>(fm.frame), fm.t,
                         fm.via == r.id ? "its own evidence" : "its peer's merge event", fm.overlap_agreeing,
                         fm.overlap_disagreeing, fm.joins, fm.closing_joins);
+    for (const FleetRobotSummary& r : m.fleet_run.robots)
+        if (r.meetings.joins > 0)
+            std::printf("robot %s met its peers' places again after merging: %u joins (%u closing, in %u closures)\n",
+                        r.name.c_str(), r.meetings.joins, r.meetings.closing_joins, r.meetings.closures);
     // Robot A's map is the one the figures show: merged once A holds B.
     m.fleet.merged = !m.fleet_run.robots.empty() && !m.fleet_run.robots[0].merges.empty();
     if (!m.fleet.merged) std::printf("no merge: each robot keeps its own map\n");

@@ -163,6 +163,10 @@ nlohmann::ordered_json robot_json(const FleetRobotSummary& r) {
         char digest[20];
         std::snprintf(digest, sizeof digest, "%016llx", static_cast<unsigned long long>(r.digest));
         jr["digest"] = digest;
+        jr["meetings"] = {{"joins", r.meetings.joins},
+                          {"closing_joins", r.meetings.closing_joins},
+                          {"closures", r.meetings.closures},
+                          {"refused", r.meetings.refused}};
         jr["deltas"] = {{"applied", r.counters.applied},       {"duplicates", r.counters.duplicates},
                         {"pending", r.counters.pending},       {"pending_dropped", r.counters.pending_dropped},
                         {"full", r.counters.full},             {"invalid", r.counters.invalid},
@@ -489,6 +493,7 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
         r.merges = p.member->merges();
         r.counters = p.member->counters();
         r.rejected_matches = p.member->rejected_matches();
+        r.meetings = p.member->meetings();
         r.digest = structure_digest(p.member->map());
         s.robots.push_back(r);
     }

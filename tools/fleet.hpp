@@ -31,6 +31,7 @@ struct FleetRobotSummary {
     std::vector<FleetMerge> merges;
     FleetCounters counters;
     std::uint32_t rejected_matches = 0;
+    MeetingCounters meetings;           // joins found after its merges
     std::uint64_t digest = 0;           // structure_digest of its final map
 };
 

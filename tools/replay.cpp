@@ -110,7 +110,10 @@ std::string summary_text(const ReplaySummary& s) {
         out += fmt("merge              frame %llu (t %.2f s) onto robot %u's template %u:%u, %u matches, %u rejected\n",
                    static_cast<unsigned long long>(s.merge.frame), s.merge.t, s.merge.peer_template.robot,
                    s.merge.peer_template.robot, s.merge.peer_template.seq, s.merge.evidence, s.merge_rejected);
-    else if (s.shared)
+    if (s.shared && s.merged && s.meetings.joins > 0)
+        out += fmt("met again          %u joins to the peer's places after the merge (%u closing, in %u closures)\n",
+                   s.meetings.joins, s.meetings.closing_joins, s.meetings.closures);
+    else if (s.shared && !s.merged)
         out += fmt("merge              none: no consistent run of matches (%u rejected); the map is this robot's alone\n",
                    s.merge_rejected);
     out += fmt("time per frame     %-16s %10s %10s\n", "stage", "median ms", "p95 ms");
@@ -155,6 +158,10 @@ std::string summary_json(const ReplaySummary& s) {
             m["y"] = s.merge.own_y;
             m["g"] = {{"tx", s.merge.transform.tx}, {"ty", s.merge.transform.ty}, {"rot", s.merge.transform.rot}};
             m["f"] = {s.merge.transform.dx, s.merge.transform.dy, s.merge.transform.dth};
+            m["meetings"] = {{"joins", s.meetings.joins},
+                             {"closing_joins", s.meetings.closing_joins},
+                             {"closures", s.meetings.closures},
+                             {"refused", s.meetings.refused}};
         }
         j["merge"] = m;
     }
@@ -380,6 +387,7 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
         poses.push_back(robot->relative_pose());
         if (r.loop_closure) closures.push_back(ClosureRecord{frame.t, frame.index, r.closure_from, r.closure_to});
         if (r.lost_track) ++tracks_lost;
+        if (session.merged()) session.after_merged_frame(r);
         if (!o.shared_map.empty() && !session.merged()) {
             if (session.after_frame(*robot, r, frame.t, error)) {
                 // Everything recorded so far refers to the own map: move it
@@ -436,6 +444,7 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     s.merged = session.merged();
     if (s.merged) s.merge = session.event();
     s.merge_rejected = session.rejected();
+    s.meetings = session.meetings();
 
     if (!o.out_dir.empty()) {
         if (!io::make_directories(o.out_dir, error)) {

@@ -72,6 +72,7 @@ struct ReplaySummary {
     bool shared = false, merged = false;
     MergeEvent merge;
     std::uint32_t merge_rejected = 0;
+    MeetingCounters meetings;  // joins found after the merge
 };
 
 // Runs a replay; returns the process exit code (0 ok, 1 bad input, 2 bad use)

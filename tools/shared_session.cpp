@@ -120,6 +120,14 @@ bool SharedSession::after_frame(const Robot& own, const FrameResult& r, double t
         return false;
     }
     widen_closure_gate(*merged_, evidence_->params().max_translation);
+    // The places both saw that the merge did not join may be where the maps
+    // meet again, a meeting the next frames complete (MapMeetings).
+    meetings_ = std::make_unique<MapMeetings>(evidence_->params());
+    std::vector<MapMeetings::MergeMatch> matched;  // ours, the peer's
+    for (const MergeCandidate& j : joins)
+        matched.emplace_back(remap_.experience_map[j.own_experience],
+                             peer_->map().templates().info(j.peer_template).first_experience);
+    meetings_->add_merge_matches(*merged_, matched);
     event_.frame = frame;
     event_.t = t;
     event_.peer_template = peer_->map().templates().info(e.peer_template).id;
@@ -133,6 +141,10 @@ bool SharedSession::after_frame(const Robot& own, const FrameResult& r, double t
     event_.own_experience = where.id;
     event_.peer_experience = peer_->map().experiences().experience(peer_experience).id;
     return true;
+}
+
+void SharedSession::after_merged_frame(const FrameResult& r) {
+    if (merged_ != nullptr && meetings_ != nullptr) meetings_->observe(*merged_, r);
 }
 
 }  // namespace ratslam::tools

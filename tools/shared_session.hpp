@@ -10,6 +10,7 @@
 #include <string>
 
 #include "ratslam/engine.hpp"
+#include "ratslam/map_meetings.hpp"
 #include "ratslam/merge.hpp"
 #include "ratslam/merge_evidence.hpp"
 
@@ -39,6 +40,11 @@ public:
     // true when this frame merged: from then on use merged_robot().
     bool after_frame(const Robot& own, const FrameResult& r, double t, std::string& error);
 
+    // After each frame of the merged robot (merged_robot().process): joins
+    // where it meets the peer's places again after the merge (MapMeetings).
+    void after_merged_frame(const FrameResult& r);
+    MeetingCounters meetings() const { return meetings_ ? meetings_->counters() : MeetingCounters{}; }
+
     bool merged() const { return merged_ != nullptr; }
     Robot& merged_robot() { return *merged_; }
     const MergeResult& remap() const { return remap_; }
@@ -53,6 +59,7 @@ private:
     std::unique_ptr<Engine> peer_;
     std::unique_ptr<MergeEvidence> evidence_;
     std::unique_ptr<Robot> merged_;
+    std::unique_ptr<MapMeetings> meetings_;
     MergeResult remap_;
     MergeEvent event_;
 };

@@ -180,6 +180,16 @@ bool Robot::link_from_current(std::uint32_t target) {
     return true;
 }
 
+bool Robot::add_join(std::uint32_t from, std::uint32_t to, const LinkGeometry& g) {
+    if (map_.experiences().add_link(GlobalId{id_, next_link_seq_}, from, to, g, 0.0) == kNone) {
+        ++counters_.links_refused;
+        return false;
+    }
+    ++next_link_seq_;
+    ++counters_.links_created;
+    return true;
+}
+
 void Robot::link_to(std::uint32_t target, FrameResult& result) {
     const std::uint32_t from = pose_.experience;
     // A new link between two existing experiences closes a loop; relaxation

@@ -51,7 +51,8 @@ FleetMember::FleetMember(const Params& params, std::uint16_t robot_id, int image
     : params_(params),
       fleet_(fleet),
       engine_(params, robot_id, image_width, image_height),
-      matcher_(params.lv, image_width, image_height) {
+      matcher_(params.lv, image_width, image_height),
+      meetings_(fleet.evidence) {
     pending_.reserve(fleet.max_pending);
     similar_.resize(kMaxSimilarViews);
     peers_.reserve(fleet.max_peers);
@@ -96,6 +97,7 @@ void FleetMember::observe(const FrameResult& r) {
     t_ = engine_.robot().state().t_prev;
     for (auto& p : peers_)
         if (!p->merged) gather_evidence(*p, r);
+    meetings_.observe(engine_.robot(), r);
     retry_pending(kRetriesPerFrame);
 }
 
@@ -387,6 +389,12 @@ bool FleetMember::merge_peer(Peer& p, std::uint32_t own_template, std::uint32_t 
                                      add_consistent_joins(mine, joins, p.evidence, used, remap);
     const std::uint32_t closing = add_closing_joins(mine, joins, p.evidence.params(), used, remap, closures);
     rename_joins(first_new_link);
+    // The places both saw that the merge did not join may be where the maps
+    // meet again, a meeting the next frames complete (MapMeetings).
+    std::vector<MapMeetings::MergeMatch> matched;  // ours, the peer's
+    for (const MergeCandidate& j : joins)
+        matched.emplace_back(mine.templates().info(j.peer_template).first_experience, remap.experience_map[j.own_experience]);
+    meetings_.add_merge_matches(engine_.robot(), matched);
     for (std::uint32_t j = 0; j < theirs.templates().size(); ++j) {
         const std::uint32_t to = remap.template_map[j];
         if (to != kNone && !(mine.templates().info(to).id == theirs.templates().info(j).id))

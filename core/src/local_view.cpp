@@ -215,11 +215,12 @@ bool LocalView::passes_mean_filter(float view_mean, float stored_mean) const {
 template <typename Sad>
 LocalView::RangeBest LocalView::match_range(const std::uint8_t* view, float view_mean, const TemplateStore& store,
                                             std::uint32_t begin, std::uint32_t end,
-                                            std::atomic<std::uint32_t>* shared, Sad sad) const {
+                                            std::atomic<std::uint32_t>* shared, Sad sad, int skip_robot) const {
     RangeBest best;
     const int offsets = offset_count();
     for (std::uint32_t t = begin; t < end; ++t) {
         if (!passes_mean_filter(view_mean, store.info(t).mean)) continue;
+        if (static_cast<int>(store.info(t).id.robot) == skip_robot) continue;
         const std::uint8_t* stored = store.pixels(t);
         for (int k = 0; k < offsets; ++k) {
             const int offset = offset_value(k);
@@ -284,14 +285,16 @@ namespace {
 // range's best. Lives on the caller's stack for the duration of run().
 template <typename Sad, typename RangeBest>
 struct ParallelMatch {
-    ParallelMatch(const LocalView* l, const std::uint8_t* v, float mean, const TemplateStore* s, Sad k, unsigned n)
-        : lv(l), view(v), view_mean(mean), store(s), sad(k), parts(n) {}
+    ParallelMatch(const LocalView* l, const std::uint8_t* v, float mean, const TemplateStore* s, Sad k, unsigned n,
+                  int skip)
+        : lv(l), view(v), view_mean(mean), store(s), sad(k), parts(n), skip_robot(skip) {}
     const LocalView* lv;
     const std::uint8_t* view;
     float view_mean;
     const TemplateStore* store;
     Sad sad;
     unsigned parts;
+    int skip_robot;
     std::atomic<std::uint32_t> shared{0xFFFFFFFFu};
     RangeBest results[kMaxMatchThreads];
 };
@@ -309,14 +312,16 @@ void LocalView::match_part(void* context, unsigned part) noexcept {
     auto& job = *static_cast<ParallelMatch<Sad, RangeBest>*>(context);
     const std::uint32_t n = job.store->size();
     job.results[part] = job.lv->match_range(job.view, job.view_mean, *job.store, range_start(n, part, job.parts),
-                                            range_start(n, part + 1, job.parts), &job.shared, job.sad);
+                                            range_start(n, part + 1, job.parts), &job.shared, job.sad,
+                                            job.skip_robot);
 }
 
 template <typename Sad>
-ViewMatch LocalView::match_with(const std::uint8_t* view, float view_mean, const TemplateStore& store, Sad sad) const {
+ViewMatch LocalView::match_with(const std::uint8_t* view, float view_mean, const TemplateStore& store, Sad sad,
+                                int skip_robot) const {
     WorkerPool* pool = pool_.get();
     if (pool != nullptr && store.size() > 0) {
-        ParallelMatch<Sad, RangeBest> job(this, view, view_mean, &store, sad, pool->parts());
+        ParallelMatch<Sad, RangeBest> job(this, view, view_mean, &store, sad, pool->parts(), skip_robot);
         if (pool->run(&LocalView::match_part<Sad>, &job)) {
             // Reduce in range order, strictly better only: the earliest range
             // wins a tie, as the earliest template does in one thread.
@@ -327,12 +332,17 @@ ViewMatch LocalView::match_with(const std::uint8_t* view, float view_mean, const
         }
         // Another thread is matching with this pool right now: one thread.
     }
-    return finish(match_range(view, view_mean, store, 0, store.size(), nullptr, sad));
+    return finish(match_range(view, view_mean, store, 0, store.size(), nullptr, sad, skip_robot));
 }
 
 ViewMatch LocalView::match(const std::uint8_t* view, float view_mean, const TemplateStore& store) const {
-    if (kernel_ == SadKernel::scalar) return match_with(view, view_mean, store, ScalarSad{});
-    return match_with(view, view_mean, store, VectorSad{});
+    if (kernel_ == SadKernel::scalar) return match_with(view, view_mean, store, ScalarSad{}, -1);
+    return match_with(view, view_mean, store, VectorSad{}, -1);
+}
+
+ViewMatch LocalView::match_others(const TemplateStore& store, std::uint16_t robot) const {
+    if (kernel_ == SadKernel::scalar) return match_with(current_.data(), current_mean_, store, ScalarSad{}, robot);
+    return match_with(current_.data(), current_mean_, store, VectorSad{}, robot);
 }
 
 std::uint32_t LocalView::matches_within(const std::uint8_t* view, float view_mean, const TemplateStore& store,

@@ -6,6 +6,7 @@ ratslam_add_test(core_tests
   test_engine.cpp
   test_merge.cpp
   test_merge_evidence.cpp
+  test_map_meetings.cpp
   test_visual_odometry.cpp
   test_sad.cpp
   test_pose_cells_convolution.cpp

@@ -473,7 +473,10 @@ TEST(Fleet, WhereThePeersMapMeetsOursAgainAfterDriftingTheMergeClosesTheLoop) {
         EXPECT_LT(std::hypot(from.x - to.x, from.y - to.y), 0.05) << "link " << i;
     }
     EXPECT_GE(closing, 5);
-    EXPECT_EQ(m.closing_joins, static_cast<std::uint32_t>(closing));
+    // The merge's closing joins, and those either robot found after it where
+    // it stood at its experience (MapMeetings; zero length too).
+    EXPECT_GE(static_cast<std::uint32_t>(closing), m.closing_joins);
+    EXPECT_LE(static_cast<std::uint32_t>(closing), m.closing_joins + f.a->meetings().joins + f.b->meetings().joins);
     EXPECT_EQ(structure_digest(f.a->map()), structure_digest(f.b->map()));
 }
 

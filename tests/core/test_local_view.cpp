@@ -184,6 +184,46 @@ TEST(LocalView, EarlyExitFindsTheSameBestAsAnExhaustiveSearch) {
     }
 }
 
+TEST(LocalView, MatchOthersSkipsTheGivenRobotsTemplatesInOneThreadOrSeveral) {
+    for (int threads : {1, 2}) {
+        LocalViewParams p = forward_params(24, 5);
+        p.vt_match_threshold = 1.0;
+        LocalView lv(p, 24, 5);
+        lv.set_match_threads(threads);
+        TemplateStore store(64, 24, 5);
+        const Image scene = random_image(24, 5, 77, 60, 200);
+        // Robot 0 learned the scene exactly, robot 1 under noise, robot 2 a
+        // little more noise; other scenes besides.
+        for (std::uint32_t i = 0; i < 40; ++i) {
+            lv.make_template(random_image(24, 5, 2000 + i, 60, 200).view());
+            TemplateStore::Info info;
+            info.mean = lv.current_mean();
+            store.add(GlobalId{static_cast<std::uint16_t>(i % 3), 100 + i}, lv.current(), info);
+        }
+        const int noise[3] = {0, 6, 12};
+        std::uint32_t learned[3];
+        for (std::uint16_t robot = 0; robot < 3; ++robot) {
+            lv.make_template(testing::add_noise(scene, 9 + robot, noise[robot]).view());
+            TemplateStore::Info info;
+            info.mean = lv.current_mean();
+            learned[robot] = store.add(GlobalId{robot, robot}, lv.current(), info);
+        }
+        lv.make_template(scene.view());
+        EXPECT_EQ(lv.match(store).index, learned[0]) << threads;
+        const ViewMatch others = lv.match_others(store, 0);
+        EXPECT_EQ(others.index, learned[1]) << threads;
+        EXPECT_FLOAT_EQ(others.error, lv.error_against(store, learned[1])) << threads;
+        EXPECT_EQ(lv.match_others(store, 1).index, learned[0]) << threads;
+        // A store of one robot's templates alone has none of another's.
+        TemplateStore own(4, 24, 5);
+        TemplateStore::Info info;
+        info.mean = lv.current_mean();
+        own.add(GlobalId{0, 0}, lv.current(), info);
+        EXPECT_EQ(lv.match_others(own, 0).index, kNone) << threads;
+        EXPECT_EQ(lv.match_others(own, 1).index, 0u) << threads;
+    }
+}
+
 TEST(TemplateStore, RefusesTemplatesWhenFull) {
     TemplateStore store(2, 3, 1);
     const std::uint8_t px[3] = {1, 2, 3};

@@ -329,6 +329,34 @@ TEST(ToolsFleetCompass, RoadsRobotsWithCompassesMergeWithTheDefaults) {
     for (const auto& r : off.fleet.at("robots")) EXPECT_EQ(r.at("merges").size(), 0u) << r.at("name");
 }
 
+TEST(ToolsFleet, WhereTheRobotsMeetAgainAfterTheMergeThatLoopIsClosedToo) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build";
+#endif
+    // roads seed 18: A and B merge at frames 288 and 289 on their first
+    // meeting, with 8 joins and no closing one. B then drives A's first road,
+    // where its map has drifted 2 m and more off A's: B's views match A's
+    // templates there in a run that agrees among themselves, off the merge's
+    // transform (MapMeetings), and B joins them. Measured: the map 0.107 m
+    // with the joins found after the merge, 0.869 m without.
+    const std::vector<std::string> robots = {"A", "B"};
+    TempDir t;
+    const FleetRun f = run_fleet(t, "roads", robots, 18);
+    ASSERT_EQ(f.run.code, 0) << f.run.err;
+    std::uint32_t closures = 0, closing = 0;
+    for (const auto& r : f.fleet.at("robots")) {
+        ASSERT_EQ(r.at("merges").size(), 1u) << r.at("name");
+        closures += r.at("meetings").at("closures").get<std::uint32_t>();
+        closing += r.at("meetings").at("closing_joins").get<std::uint32_t>();
+    }
+    EXPECT_GE(closures, 1u);
+    EXPECT_GE(closing, 5u);  // min_matches distinct views
+    const nlohmann::json merged = experience_eval(
+        t.path(), {(f.out / "A").string(), "--truth", (f.sim / "A").string(), "--truth-of", "1=" + (f.sim / "B").string()},
+        "merged");
+    EXPECT_LT(map_rmse(merged), 0.3);
+}
+
 TEST(ToolsFleetCompass, ABiasWithinTheToleranceStillMergesAndOneBeyondItIsRefused) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build";

@@ -184,7 +184,33 @@ TEST(ToolsSharedSession, WhereBsMapMetAsAgainOffTheMergesTransformTheMergeCloses
         EXPECT_LT(std::hypot(pf.first - pt.first, pf.second - pt.second), 0.5)
             << "the join of experiences " << l.cells[0] << " and " << l.cells[1];
     }
-    EXPECT_EQ(joins, m.at("joins").get<int>());
+    // The merge's joins, and those found after it that were made where B
+    // stood at its experience (zero length too).
+    EXPECT_GE(joins, m.at("joins").get<int>());
+    EXPECT_LE(joins, m.at("joins").get<int>() + m.at("meetings").at("joins").get<int>());
+}
+
+TEST(ToolsSharedSession, WhereBMeetsAsPlacesAgainAfterTheMergeThatLoopIsClosedToo) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
+#endif
+    // roads seed 11: B merges on its first meeting with A's map, then drives
+    // on to where A's first road lies 3 m and more off B's drifted map: a run
+    // of B's views that match A's templates there, agreeing among themselves
+    // off the merge's transform, joins the maps again (MapMeetings).
+    // Measured: the map 0.065 m with those joins, 0.815 m without.
+    TempDir t;
+    const Session s = run_sequential(t, "roads", 11);
+    ASSERT_EQ(s.code, 0) << s.err;
+    const nlohmann::json& m = s.summary.at("merge");
+    ASSERT_TRUE(m.at("merged").get<bool>());
+    EXPECT_GE(m.at("meetings").at("closures").get<int>(), 1);
+    EXPECT_GE(m.at("meetings").at("closing_joins").get<int>(), 5);
+    const fs::path sim = t / "sim";
+    const nlohmann::json merged = experience_eval(
+        t.path(), {(t / "mapAB").string(), "--truth", (sim / "B").string(), "--truth-of", "0=" + (sim / "A").string()},
+        "merged");
+    EXPECT_LT(map_rmse(merged), 0.3);
 }
 
 TEST(ToolsSharedSession, LabMergedMapBeatsTheSingleRobotWithoutBendingAsPart) {

@@ -134,6 +134,11 @@ public:
     // left it, joined to the map by its first loop closure (which the
     // loop-closure gate then allows, however far).
     void mark_odometry_gap() { gap_next_ = true; }
+    // A link from experience `from` to `to` with geometry `g`, numbered as
+    // this robot's own (so it travels to its peers): a join between merged
+    // maps found after the merge (MapMeetings). False if the link arena is
+    // full (counted in links_refused).
+    bool add_join(std::uint32_t from, std::uint32_t to, const LinkGeometry& g);
     CellPose best_cell() const { return best_; }
     std::uint32_t previous_template() const { return prev_template_; }
 

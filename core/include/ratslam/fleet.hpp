@@ -27,6 +27,7 @@
 #include "ratslam/delta.hpp"
 #include "ratslam/engine.hpp"
 #include "ratslam/local_view.hpp"
+#include "ratslam/map_meetings.hpp"
 #include "ratslam/merge.hpp"
 #include "ratslam/merge_evidence.hpp"
 
@@ -188,6 +189,8 @@ public:
     // nullptr: none (the default). Not owned; must outlive its use here.
     void set_merge_observer(MergeObserver* observer) { observer_ = observer; }
     std::uint32_t rejected_matches() const;  // matches that broke a run of evidence
+    // Joins found after a merge, where this robot met a peer's places again.
+    const MeetingCounters& meetings() const { return meetings_.counters(); }
 
 private:
     struct Peer;
@@ -220,6 +223,7 @@ private:
     FleetParams fleet_;
     Engine engine_;
     LocalView matcher_;  // matches a replica's experiences against our templates when merging
+    MapMeetings meetings_;
     std::vector<std::unique_ptr<Peer>> peers_;
     std::vector<std::uint32_t> similar_;     // matches_within's output (sized at start)
     std::vector<Delta> pending_;             // link and experience deltas waiting (reserved)

@@ -123,6 +123,10 @@ public:
     // Best match of any template of this geometry (for example one stored in
     // another robot's map, when maps are merged offline) among the stored ones.
     ViewMatch match(const std::uint8_t* view, float view_mean, const TemplateStore& store) const;
+    // Best match of the current template among those other robots than
+    // `robot` learned (a merged map's peers' templates): the same search,
+    // skipping `robot`'s own.
+    ViewMatch match_others(const TemplateStore& store, std::uint16_t robot) const;
     // Every stored template that `view` matches within `threshold` (its best
     // shift, after the same mean pre-filter as match): up to `max` indices
     // written to `out`, in store order. Returns how many match (which may be
@@ -169,7 +173,7 @@ private:
     template <typename Sad>
     RangeBest match_range(const std::uint8_t* view, float view_mean, const TemplateStore& store,
                           std::uint32_t begin, std::uint32_t end, std::atomic<std::uint32_t>* shared,
-                          Sad sad) const;
+                          Sad sad, int skip_robot) const;
     template <typename Sad>
     static void match_part(void* context, unsigned part) noexcept;
     ViewMatch finish(const RangeBest& best) const;
@@ -178,7 +182,9 @@ private:
     std::uint32_t sad_at(const std::uint8_t* cur, const std::uint8_t* stored, int offset,
                          std::uint32_t give_up_above, Sad sad) const;
     template <typename Sad>
-    ViewMatch match_with(const std::uint8_t* view, float view_mean, const TemplateStore& store, Sad sad) const;
+    // skip_robot: a robot whose templates are skipped (-1: none).
+    ViewMatch match_with(const std::uint8_t* view, float view_mean, const TemplateStore& store, Sad sad,
+                         int skip_robot) const;
     std::uint32_t sad_with_kernel(const std::uint8_t* cur, const std::uint8_t* stored, int offset,
                                   std::uint32_t give_up_above) const;
     int offset_count() const;

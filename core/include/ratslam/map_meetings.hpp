@@ -1,0 +1,99 @@
+// After a merge the robot goes on meeting places its peers learned. Where its
+// pose cells agree with the peer's experience there, RatSLAM closes the loop
+// itself (Robot::choose_action); where they have drifted apart it makes a new
+// experience beside the peer's, and the two parts of the map stay apart. The
+// merge joins only the places both robots had seen when it was made
+// (add_consistent_joins, add_closing_joins), so a meeting that comes later
+// (roads: B's first road, which A drives at the end of its recording) was
+// never joined.
+//
+// MapMeetings finds those meetings frame by frame, by the merge's own rules:
+//   * The robot is at its own experience of the frame's view, and a peer made
+//     an experience of that view too, not linked to ours: a meeting.
+//   * Where the map already has the peer's experience where the robot sees
+//     it (within the evidence's max_translation and max_rotation), the maps
+//     agree: the two experiences are joined at once, as a merge joins the
+//     matches that agree with its transform.
+//   * Otherwise the peer's place is off where the map has the robot. One
+//     such match is no evidence (it may be an alias); a run of min_matches
+//     distinct views whose transforms agree, as for a merge, is a loop closure
+//     between the maps: every recent meeting that agrees with it is joined,
+//     and so are later ones that agree with it.
+// No view that either robot saw at more than one place (ambiguous_spread)
+// and none the compasses disagree on counts. Fixed memory, no allocation.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <utility>
+#include <vector>
+
+#include "ratslam/engine.hpp"
+#include "ratslam/merge_evidence.hpp"
+
+namespace ratslam {
+
+struct MeetingCounters {
+    std::uint32_t joins = 0;          // links joining a peer's experience to ours
+    std::uint32_t closing_joins = 0;  // of joins, those of closures (off where the map had the robot)
+    std::uint32_t closures = 0;       // runs of meetings that were enough and added a join
+    std::uint32_t refused = 0;        // joins the link arena had no room for
+};
+
+class MapMeetings {
+public:
+    explicit MapMeetings(const MergeEvidenceParams& params);
+
+    // After the robot's frame `r` (Robot::process on its merged map). Adds the
+    // joins as the robot's own links (so they travel to its peers); returns
+    // how many. Bounded work: the frame template's experience list.
+    std::uint32_t observe(Robot& robot, const FrameResult& r);
+    // At a merge: a place both robots had seen, as the merge matched it (our
+    // experience and the peer's, both in the merged map). Those the merge did
+    // not join may be the start of a meeting that the robot's next frames
+    // complete. Give them oldest of ours first. Returns the joins added.
+    std::uint32_t add_merge_match(Robot& robot, std::uint32_t own_experience, std::uint32_t peer_experience);
+    // The same for all of a merge's matches (pairs of ours and the peer's, in
+    // any order; kNone skipped): sorts them. Off the per-frame path.
+    using MergeMatch = std::pair<std::uint32_t, std::uint32_t>;
+    std::uint32_t add_merge_matches(Robot& robot, std::vector<MergeMatch>& matches);
+    const MeetingCounters& counters() const { return counters_; }
+
+private:
+    // A run's rule counts distinct views and gaps; here a view is our
+    // experience's template and a gap is counted in our experiences (the
+    // robot's views mostly match its own fresh templates between meetings).
+    struct Meeting {
+        // own_experience = ours, frame = its sequence number; peer_template =
+        // the peer's experience's template (the view that counts).
+        MergeCandidate match;
+        std::uint32_t peer_experience = kNone;
+        LinkGeometry link;     // ours -> the peer's, as the view places it
+        bool agrees_with_map = false;
+    };
+    // Known: the robot's experience is joined to the peer's already, or the
+    // meeting agrees with the map and is no run's news.
+    enum class Found { None, Known, Meeting };
+    Found find(const Robot& robot, const FrameResult& r, Meeting& m) const;
+    std::uint32_t peer_experience_of(const SharedMap& map, std::uint32_t templ, std::uint16_t robot,
+                                     const MapPose& seen, double& distance) const;
+    std::uint32_t consider(Robot& robot, const Meeting& m);
+    bool join(Robot& robot, const Meeting& m, bool closing);
+    bool explained(const MergeTransform& g) const;
+    void remember(const Meeting& m);
+
+    // Meetings kept for a run that becomes enough (it may have gaps of
+    // max_gap_frames between its min_matches views), and closures kept to
+    // recognise their later meetings.
+    static constexpr std::size_t kRecent = 64;
+    static constexpr std::size_t kClosures = 8;
+
+    MergeEvidence run_;
+    std::array<Meeting, kRecent> recent_{};
+    std::size_t recent_count_ = 0, recent_next_ = 0;
+    std::array<MergeTransform, kClosures> closures_{};
+    std::size_t closure_count_ = 0, closure_next_ = 0;
+    MeetingCounters counters_;
+};
+
+}  // namespace ratslam

@@ -1,0 +1,193 @@
+#include "ratslam/map_meetings.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace ratslam {
+
+namespace {
+
+bool within(const MergeEvidenceParams& p, const Experience& e, const MapPose& seen) {
+    return std::hypot(e.x - seen.x, e.y - seen.y) <= p.max_translation &&
+           std::fabs(wrap_angle(e.th - seen.th)) <= p.max_rotation;
+}
+
+}  // namespace
+
+MapMeetings::MapMeetings(const MergeEvidenceParams& params) : run_(params) {}
+
+// The experience of template `templ` that robots other than `robot` made
+// nearest `seen` (kNone: none, or the view is ambiguous: a view that either
+// side, this robot or its peers together, saw at two places is no evidence of
+// where). Walks the template's experience list.
+std::uint32_t MapMeetings::peer_experience_of(const SharedMap& map, std::uint32_t templ, std::uint16_t robot,
+                                              const MapPose& seen, double& distance) const {
+    const ExperienceMap& em = map.experiences();
+    const double spread = run_.params().ambiguous_spread;
+    const Experience* own_first = nullptr;
+    const Experience* peer_first = nullptr;
+    std::uint32_t nearest = kNone;
+    for (std::uint32_t e = map.templates().info(templ).first_experience; e != kNone;
+         e = em.experience(e).next_same_template) {
+        const Experience& x = em.experience(e);
+        const bool own = x.id.robot == robot;
+        const Experience*& first = own ? own_first : peer_first;
+        if (first == nullptr) first = &x;
+        else if (spread > 0.0 && std::hypot(x.x - first->x, x.y - first->y) > spread) return kNone;
+        if (own) continue;
+        const double d = std::hypot(x.x - seen.x, x.y - seen.y);
+        if (nearest == kNone || d < distance) {
+            nearest = e;
+            distance = d;
+        }
+    }
+    return nearest;
+}
+
+MapMeetings::Found MapMeetings::find(const Robot& robot, const FrameResult& r, Meeting& m) const {
+    const SharedMap& map = robot.map();
+    const ExperienceMap& em = map.experiences();
+    if (r.view.index == kNone || r.experience == kNone || robot.relative_pose().experience != r.experience)
+        return Found::None;
+    const Experience& ours = em.experience(r.experience);
+    if (ours.template_index != r.view.index || ours.id.robot != robot.id()) return Found::None;
+    const MergeEvidenceParams& p = run_.params();
+    // The frame's view, when a peer saw it too; else the peer's view this
+    // one matches best: under another robot's lighting the robot's own fresh
+    // template matches its view better than a peer's of the same place does.
+    ViewMatch view = r.view;
+    MapPose seen = matched_view_pose(robot.map_pose(), view.relative_heading);
+    double nearest_d = 0.0;
+    std::uint32_t nearest = peer_experience_of(map, view.index, robot.id(), seen, nearest_d);
+    bool peers_view = false;
+    if (nearest == kNone) {
+        peers_view = true;
+        view = robot.local_view().match_others(map.templates(), robot.id());
+        if (view.index == kNone || view.error > static_cast<float>(robot.params().lv.vt_match_threshold))
+            return Found::None;
+        seen = matched_view_pose(robot.map_pose(), view.relative_heading);
+        nearest = peer_experience_of(map, view.index, robot.id(), seen, nearest_d);
+    }
+    if (nearest == kNone) return Found::None;
+    if (em.linked(r.experience, nearest)) return Found::Known;
+    // Seen facing another way than the view's learner: a scene that only looks alike.
+    const float learner_compass = map.templates().info(view.index).compass;
+    if (!compass_agrees(learner_compass, r.odometry.compass, view.relative_heading, p.compass_tolerance))
+        return Found::None;
+
+    const Experience& theirs = em.experience(nearest);
+    m.peer_experience = nearest;
+    MergeCandidate& c = m.match;
+    c = MergeCandidate{};
+    c.frame = ours.id.seq;
+    c.peer_template = view.index;
+    c.own_template = ours.template_index;
+    c.own_experience = r.experience;
+    c.error = view.error;
+    c.relative_heading = view.relative_heading;
+    // g takes the peer's experience onto where the robot sees its view.
+    c.transform = identity_transform(robot.params().pc.pc_dim_xy, robot.params().pc.pc_dim_th);
+    map_transform(pose_of(theirs), seen, c.transform);
+    c.seen = c.transform;
+    // The join says the same: from our experience, the robot's motion since
+    // it, turned back by the view's heading, is the peer's experience.
+    const RelativePose here = robot.relative_pose();
+    m.link = LinkGeometry{std::hypot(here.dx, here.dy), std::atan2(here.dy, here.dx),
+                          wrap_angle(here.dth - static_cast<double>(view.relative_heading))};
+    m.agrees_with_map = within(p, theirs, seen);
+    // A peer's view that matches less well than our own template is evidence
+    // enough for a run, but too loose a match to join on by itself where the
+    // map agrees (lab over 24 seeds: A's part corrected on 3 seeds, not 16).
+    if (peers_view && m.agrees_with_map) return Found::Known;
+    return Found::Meeting;
+}
+
+bool MapMeetings::join(Robot& robot, const Meeting& m, bool closing) {
+    if (robot.map().experiences().linked(m.match.own_experience, m.peer_experience)) return false;
+    if (!robot.add_join(m.match.own_experience, m.peer_experience, m.link)) {
+        ++counters_.refused;
+        return false;
+    }
+    ++counters_.joins;
+    if (closing) ++counters_.closing_joins;
+    return true;
+}
+
+bool MapMeetings::explained(const MergeTransform& g) const {
+    for (std::size_t i = 0; i < closure_count_; ++i)
+        if (run_.agree(closures_[i], g)) return true;
+    return false;
+}
+
+void MapMeetings::remember(const Meeting& m) {
+    recent_[recent_next_] = m;
+    recent_next_ = (recent_next_ + 1) % kRecent;
+    if (recent_count_ < kRecent) ++recent_count_;
+}
+
+std::uint32_t MapMeetings::consider(Robot& robot, const Meeting& m) {
+    // The maps agree here, or a closure found before explains the meeting.
+    if (m.agrees_with_map) return join(robot, m, false) ? 1 : 0;
+    if (explained(m.match.seen)) return join(robot, m, true) ? 1 : 0;
+    remember(m);
+    if (!run_.add(m.match)) return 0;
+    // A run of meetings that agree among themselves: a loop closure between
+    // the maps. Join it, and what else agrees with it.
+    const MergeTransform g = run_.latest().seen;
+    run_.reset();
+    closures_[closure_next_] = g;
+    closure_next_ = (closure_next_ + 1) % kClosures;
+    if (closure_count_ < kClosures) ++closure_count_;
+    std::uint32_t added = 0;
+    for (std::size_t i = 0; i < recent_count_; ++i)
+        if (run_.agree(g, recent_[i].match.seen) && join(robot, recent_[i], true)) ++added;
+    // A run of meetings the merge had joined already is the merge's own
+    // closure, found again: kept to explain later meetings, not counted.
+    if (added > 0) ++counters_.closures;
+    return added;
+}
+
+std::uint32_t MapMeetings::observe(Robot& robot, const FrameResult& r) {
+    Meeting m;
+    switch (find(robot, r, m)) {
+        case Found::None:
+            if (r.experience != kNone) run_.miss(robot.map().experiences().experience(r.experience).id.seq);
+            return 0;
+        case Found::Known: return 0;  // no news, and no break in a run
+        case Found::Meeting: break;
+    }
+    return consider(robot, m);
+}
+
+std::uint32_t MapMeetings::add_merge_match(Robot& robot, std::uint32_t own_experience, std::uint32_t peer_experience) {
+    const ExperienceMap& em = robot.map().experiences();
+    if (own_experience >= em.size() || peer_experience >= em.size() || own_experience == peer_experience) return 0;
+    const Experience& ours = em.experience(own_experience);
+    if (ours.id.robot != robot.id()) return 0;
+    Meeting m;
+    m.peer_experience = peer_experience;
+    MergeCandidate& c = m.match;
+    c.frame = ours.id.seq;
+    c.peer_template = em.experience(peer_experience).template_index;
+    c.own_template = ours.template_index;
+    c.own_experience = own_experience;
+    // The merge's joins are zero-length (eq. 3.23): its match says the two
+    // experiences are one place.
+    c.transform = identity_transform(robot.params().pc.pc_dim_xy, robot.params().pc.pc_dim_th);
+    map_transform(em.experience(peer_experience), ours, c.transform);
+    c.seen = c.transform;
+    m.link = LinkGeometry{0.0, 0.0, 0.0};
+    m.agrees_with_map = within(run_.params(), em.experience(peer_experience), pose_of(ours));
+    run_.miss(c.frame);
+    return consider(robot, m);
+}
+
+std::uint32_t MapMeetings::add_merge_matches(Robot& robot, std::vector<MergeMatch>& matches) {
+    std::sort(matches.begin(), matches.end());
+    std::uint32_t added = 0;
+    for (const MergeMatch& m : matches)
+        if (m.first != kNone && m.second != kNone) added += add_merge_match(robot, m.first, m.second);
+    return added;
+}
+
+}  // namespace ratslam
