@@ -170,18 +170,15 @@ bool Robot::link_from_current(std::uint32_t target) {
     // The link records the motion dead-reckoned since the current experience
     // (in its own frame) and the time it took.
     const LinkGeometry g{std::hypot(pose_.dx, pose_.dy), std::atan2(pose_.dy, pose_.dx), pose_.dth};
-    if (map_.experiences().add_link(GlobalId{id_, next_link_seq_}, pose_.experience, target, g,
-                                    time_since_experience_) == kNone) {
-        ++counters_.links_refused;
-        return false;
-    }
-    ++next_link_seq_;
-    ++counters_.links_created;
-    return true;
+    return add_own_link(pose_.experience, target, g, time_since_experience_);
 }
 
 bool Robot::add_join(std::uint32_t from, std::uint32_t to, const LinkGeometry& g) {
-    if (map_.experiences().add_link(GlobalId{id_, next_link_seq_}, from, to, g, 0.0) == kNone) {
+    return add_own_link(from, to, g, 0.0);
+}
+
+bool Robot::add_own_link(std::uint32_t from, std::uint32_t to, const LinkGeometry& g, double dt) {
+    if (map_.experiences().add_link(GlobalId{id_, next_link_seq_}, from, to, g, dt) == kNone) {
         ++counters_.links_refused;
         return false;
     }

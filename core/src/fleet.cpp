@@ -97,7 +97,8 @@ void FleetMember::observe(const FrameResult& r) {
     t_ = engine_.robot().state().t_prev;
     for (auto& p : peers_)
         if (!p->merged) gather_evidence(*p, r);
-    meetings_.observe(engine_.robot(), r);
+    // Before any merge the map holds no peer's experience to meet.
+    if (!merges_.empty()) meetings_.observe(engine_.robot(), r);
     retry_pending(kRetriesPerFrame);
 }
 

@@ -114,33 +114,25 @@ bool MapMeetings::join(Robot& robot, const Meeting& m, bool closing) {
 }
 
 bool MapMeetings::explained(const MergeTransform& g) const {
-    for (std::size_t i = 0; i < closure_count_; ++i)
-        if (run_.agree(closures_[i], g)) return true;
+    for (std::size_t i = 0; i < closures_.count; ++i)
+        if (run_.agree(closures_.items[i], g)) return true;
     return false;
-}
-
-void MapMeetings::remember(const Meeting& m) {
-    recent_[recent_next_] = m;
-    recent_next_ = (recent_next_ + 1) % kRecent;
-    if (recent_count_ < kRecent) ++recent_count_;
 }
 
 std::uint32_t MapMeetings::consider(Robot& robot, const Meeting& m) {
     // The maps agree here, or a closure found before explains the meeting.
     if (m.agrees_with_map) return join(robot, m, false) ? 1 : 0;
     if (explained(m.match.seen)) return join(robot, m, true) ? 1 : 0;
-    remember(m);
+    recent_.push(m);
     if (!run_.add(m.match)) return 0;
     // A run of meetings that agree among themselves: a loop closure between
     // the maps. Join it, and what else agrees with it.
     const MergeTransform g = run_.latest().seen;
     run_.reset();
-    closures_[closure_next_] = g;
-    closure_next_ = (closure_next_ + 1) % kClosures;
-    if (closure_count_ < kClosures) ++closure_count_;
+    closures_.push(g);
     std::uint32_t added = 0;
-    for (std::size_t i = 0; i < recent_count_; ++i)
-        if (run_.agree(g, recent_[i].match.seen) && join(robot, recent_[i], true)) ++added;
+    for (std::size_t i = 0; i < recent_.count; ++i)
+        if (run_.agree(g, recent_.items[i].match.seen) && join(robot, recent_.items[i], true)) ++added;
     // A run of meetings the merge had joined already is the merge's own
     // closure, found again: kept to explain later meetings, not counted.
     if (added > 0) ++counters_.closures;

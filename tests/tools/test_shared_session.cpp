@@ -64,6 +64,15 @@ Session run_sequential(const TempDir& t, const std::string& scenario, int seed =
     return s;
 }
 
+// `ratslam eval` of the session's merged map (t/mapAB), each robot's
+// experiences against its own ground truth.
+nlohmann::json merged_map_eval(const TempDir& t) {
+    const fs::path sim = t / "sim";
+    return experience_eval(
+        t.path(), {(t / "mapAB").string(), "--truth", (sim / "B").string(), "--truth-of", "0=" + (sim / "A").string()},
+        "merged");
+}
+
 // A sequential session of `scenario` (seed 1) that must merge, and its
 // figures: the merged map against the single robot of the whole route, and
 // A's part of it (aligned on its own) against A's map alone; recorded as the
@@ -90,7 +99,7 @@ SessionFigures merged_session_figures(const TempDir& t, const std::string& scena
     if (r.code != 0) return f;
     const nlohmann::json single = experience_eval(t.path(), {(t / "single").string(), "--truth", (sim / "single").string()}, "single");
     const nlohmann::json alone = experience_eval(t.path(), {(t / "mapA").string(), "--truth", (sim / "A").string()}, "alone");
-    const nlohmann::json merged = experience_eval(t.path(), {(t / "mapAB").string(), "--truth", (sim / "B").string(), "--truth-of", "0=" + (sim / "A").string()}, "merged");
+    const nlohmann::json merged = merged_map_eval(t);
     f.single_rmse = map_rmse(single);
     f.merged_rmse = map_rmse(merged);
     f.a_before = map_rmse(alone);
@@ -206,11 +215,7 @@ TEST(ToolsSharedSession, WhereBMeetsAsPlacesAgainAfterTheMergeThatLoopIsClosedTo
     ASSERT_TRUE(m.at("merged").get<bool>());
     EXPECT_GE(m.at("meetings").at("closures").get<int>(), 1);
     EXPECT_GE(m.at("meetings").at("closing_joins").get<int>(), 5);
-    const fs::path sim = t / "sim";
-    const nlohmann::json merged = experience_eval(
-        t.path(), {(t / "mapAB").string(), "--truth", (sim / "B").string(), "--truth-of", "0=" + (sim / "A").string()},
-        "merged");
-    EXPECT_LT(map_rmse(merged), 0.3);
+    EXPECT_LT(map_rmse(merged_map_eval(t)), 0.3);
 }
 
 TEST(ToolsSharedSession, LabMergedMapBeatsTheSingleRobotWithoutBendingAsPart) {

@@ -184,6 +184,8 @@ private:
     void link_to(std::uint32_t target, FrameResult& result);
     bool closure_passes_gate(std::uint32_t target) const;
     bool link_from_current(std::uint32_t target);
+    // Adds a link numbered as this robot's next, counting it (or its refusal).
+    bool add_own_link(std::uint32_t from, std::uint32_t to, const LinkGeometry& g, double dt);
     bool is_own_newest(std::uint32_t templ) const;
 
     Params p_;

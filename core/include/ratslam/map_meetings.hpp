@@ -80,19 +80,25 @@ private:
     std::uint32_t consider(Robot& robot, const Meeting& m);
     bool join(Robot& robot, const Meeting& m, bool closing);
     bool explained(const MergeTransform& g) const;
-    void remember(const Meeting& m);
 
+    // The newest N items, the oldest overwritten.
+    template <typename T, std::size_t N>
+    struct Newest {
+        std::array<T, N> items{};
+        std::size_t count = 0, next = 0;
+        void push(const T& item) {
+            items[next] = item;
+            next = (next + 1) % N;
+            if (count < N) ++count;
+        }
+    };
+
+    MergeEvidence run_;
     // Meetings kept for a run that becomes enough (it may have gaps of
     // max_gap_frames between its min_matches views), and closures kept to
     // recognise their later meetings.
-    static constexpr std::size_t kRecent = 64;
-    static constexpr std::size_t kClosures = 8;
-
-    MergeEvidence run_;
-    std::array<Meeting, kRecent> recent_{};
-    std::size_t recent_count_ = 0, recent_next_ = 0;
-    std::array<MergeTransform, kClosures> closures_{};
-    std::size_t closure_count_ = 0, closure_next_ = 0;
+    Newest<Meeting, 64> recent_;
+    Newest<MergeTransform, 8> closures_;
     MeetingCounters counters_;
 };
 
