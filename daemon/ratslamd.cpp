@@ -164,6 +164,7 @@ private:
     bool open_fleet(std::string& error);
     void on_fleet_timer();
     void log_merges();
+    void log_meetings();
     void log_other_geometry();
     bool restore(std::string& error);
     bool resume_recording(std::uint64_t frames, std::string& error);
@@ -195,6 +196,7 @@ private:
     int signal_fd_ = -1, timer_fd_ = -1, fleet_timer_fd_ = -1;
     bool recording_over_ = false;
     std::size_t merges_logged_ = 0;  // with peers, the daemon stays up to share after a recording ends
+    MeetingCounters meetings_logged_;  // as of the last loop closure between the maps logged
     double tick_s_ = 1.0;
     double last_snapshot_s_ = 0.0;
     std::uint64_t frames_at_snapshot_ = 0, frames_at_ping_ = 0;
@@ -319,6 +321,21 @@ void Daemon::log_merges() {
     }
 }
 
+// A closure (a run of meetings with a peer's places off where the map had
+// the robot: a loop closed between the maps) is logged as it is found; the
+// joins where the map agreed are routine and only counted in the status line.
+void Daemon::log_meetings() {
+    const MeetingCounters& now = member_->meetings();
+    if (now.closures == meetings_logged_.closures) return;
+    log_line(kInfo,
+             "met peers' places again off the map at frame %" PRIu64
+             ": a loop closed between the maps, %u joins (since the merges %u joins, %u of them in %u closures; "
+             "%u refused for a full link arena)",
+             frames(), now.closing_joins - meetings_logged_.closing_joins, now.joins, now.closing_joins, now.closures,
+             now.refused);
+    meetings_logged_ = now;
+}
+
 void Daemon::on_fleet_timer() {
     std::uint64_t expirations = 0;
     if (read(fleet_timer_fd_, &expirations, sizeof expirations) < 0) return;
@@ -438,6 +455,7 @@ bool Daemon::on_frame_ready() {
             member_->observe(loop_->last());
             fleet_->after_frame(monotonic_ms());
             log_merges();
+            log_meetings();
         }
         if (loop_->odometry_failed() && !odometry_failing_)
             log_line(kWarning, "wheel odometry: %s", wheel_->last_error().c_str());
@@ -515,7 +533,7 @@ void Daemon::on_tick() {
 }
 
 void Daemon::send_status() {
-    char status[320];
+    char status[512];  // the longest fields' widths fit
     const RobotCounters& n = engine().robot().counters();
     int len = std::snprintf(status, sizeof status,
                             "STATUS=frames %" PRIu64 ", templates %u, experiences %u, dropped %" PRIu64
@@ -524,9 +542,11 @@ void Daemon::send_status() {
                             dropped(), n.templates_refused, n.experiences_refused, n.links_refused);
     if (fleet_ && len > 0 && static_cast<std::size_t>(len) < sizeof status)
         std::snprintf(status + len, sizeof status - static_cast<std::size_t>(len),
-                      ", peers %zu, merged %zu, packets dropped %" PRIu64 ", structure %016" PRIx64 ", map %s",
-                      fleet_->peers(), member_->merges().size(), fleet_->dropped(),
-                      structure_digest(member_->map()), member_->settled() ? "settled" : "relaxing");
+                      ", peers %zu, merged %zu, met again %u joins / %u closures, packets dropped %" PRIu64
+                      ", structure %016" PRIx64 ", map %s",
+                      fleet_->peers(), member_->merges().size(), member_->meetings().joins,
+                      member_->meetings().closures, fleet_->dropped(), structure_digest(member_->map()),
+                      member_->settled() ? "settled" : "relaxing");
     notifier_.send(status);
 }
 

@@ -228,6 +228,11 @@ TEST(FleetDaemons, ThreeDaemonsDiscoverEachOtherMergeOnTheFlyAndEndWithTheOfflin
     }
     ASSERT_TRUE(converged) << "last statuses:\n" << last[0] << "\n" << last[1] << "\n" << last[2];
     for (int r = 0; r < kRobots; ++r) EXPECT_EQ(field(last[r], "packets dropped"), "0") << last[r];
+    // After its merges robot A meets its peers' places again where its map
+    // agrees (6 joins offline at either latency below, no closure): counted.
+    const std::string met_again = field(last[0], "met again");
+    EXPECT_GE(std::atoi(met_again.c_str()), 1) << last[0];
+    EXPECT_NE(met_again.find(" joins / "), std::string::npos) << last[0];
 
     // The same recordings offline: `ratslam fleet` plays them interleaved in
     // one process, sharing the same deltas without a network, with the
