@@ -326,6 +326,11 @@ bool assign_fleet(std::string_view key, const toml::node& n, const std::string& 
         return false;
     }
     if (key == "confirm_gap_m") return get_real(n, file, key, 0.0, false, f.confirm_gap_m, error);
+    if (key == "look_back_per_tick") {
+        if (!get_int(n, file, key, 0, 100000, i, error)) return false;
+        f.look_back_per_tick = static_cast<int>(i);
+        return true;
+    }
     if (key == "rate_bytes_per_s") return get_real(n, file, key, 0.0, true, f.rate_bytes_per_s, error);
     if (key == "max_peers") {
         if (!get_int(n, file, key, 1, 64, i, error)) return false;

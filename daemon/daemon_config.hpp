@@ -55,6 +55,7 @@ struct FleetConfig {
     double confirm_compass_m = 2.0;                 // FleetParams::confirm_compass_m
     double merge_compass_deg = 45.0;                // MergeEvidenceParams::compass_tolerance, degrees
     double confirm_gap_m = 1.0;                     // FleetParams::confirm_gap_m
+    int look_back_per_tick = 4;                     // FleetParams::look_back_per_tick
     double rate_bytes_per_s = 100000.0;             // send cap (token bucket)
     int max_peers = 8;
 };

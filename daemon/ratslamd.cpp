@@ -262,6 +262,7 @@ bool Daemon::open_engine(std::string& error) {
     fleet.confirm_compass_m = c_.fleet.confirm_compass_m;
     fleet.evidence.compass_tolerance = compass_tolerance_from_deg(c_.fleet.merge_compass_deg);
     fleet.confirm_gap_m = c_.fleet.confirm_gap_m;
+    fleet.look_back_per_tick = static_cast<std::uint32_t>(c_.fleet.look_back_per_tick);
     fleet.max_peers = static_cast<std::uint32_t>(c_.fleet.max_peers);
     member_ = std::make_unique<FleetMember>(c_.engine.params, c_.robot_id, w, h, fleet);
     frame_.allocate(w, h);
@@ -310,7 +311,8 @@ void Daemon::log_merges() {
         const FleetMerge& m = merges[merges_logged_];
         char how[64];
         if (m.via == c_.robot_id)
-            std::snprintf(how, sizeof how, "%u consistent matches", m.evidence);
+            std::snprintf(how, sizeof how, m.at_rest ? "%u consistent matches of its map, at rest" : "%u consistent matches",
+                          m.evidence);
         else
             std::snprintf(how, sizeof how, "robot %u's merge event", m.via);
         log_line(kInfo,

@@ -225,7 +225,9 @@ int plot_fleet_sheet(const std::filesystem::path& png, const std::string& scenar
         if (r.merges.empty()) continue;
         const FleetMerge& merge = r.merges.front();
         const auto frame = static_cast<unsigned long long>(merge.frame);
-        const std::string how = merge.via == r.id ? "on its own evidence" : "on its peer's merge event";
+        const std::string how = merge.via != r.id ? "on its peer's merge event"
+                                : merge.at_rest   ? "on its own evidence, at rest"
+                                                  : "on its own evidence";
         sheet.add(dirs[i] + "/" + fleet_merge_map_name(merge.peer, false),
                   fmt("robot %s's own map at its frame %llu", r.name.c_str(), frame));
         sheet.add(dirs[i] + "/" + fleet_merge_map_name(merge.peer, true),
@@ -298,7 +300,10 @@ int run_fleet_of_two(const std::string& a, const std::string& b, const std::file
             std::printf("robot %s merged robot %u at its frame %llu (t %.2f s) on %s; %u of the peer's places agree, "
                         "%u disagree; %u joins (%u closing)\n",
                         r.name.c_str(), fm.peer, static_cast<unsigned long long>(fm.frame), fm.t,
-                        fm.via == r.id ? "its own evidence" : "its peer's merge event", fm.overlap_agreeing,
+                        fm.via != r.id ? "its peer's merge event"
+                        : fm.at_rest   ? "its own evidence, at rest (its map against the peer's)"
+                                       : "its own evidence",
+                        fm.overlap_agreeing,
                         fm.overlap_disagreeing, fm.joins, fm.closing_joins);
     for (const FleetRobotSummary& r : m.fleet_run.robots)
         if (r.meetings.joins > 0)

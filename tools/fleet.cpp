@@ -126,6 +126,19 @@ void send(Player& p, std::size_t from, double deliver_at, std::deque<Message>& i
     }
 }
 
+// Everything in flight arrives, and what that makes the robots publish
+// (joins of a merge, a merge on a delivered event) in turn.
+void deliver_all(std::deque<Message>& in_flight, std::vector<Player>& players, std::vector<Delta>& published,
+                 FleetSummary& s) {
+    while (!in_flight.empty()) {
+        Message m = std::move(in_flight.front());
+        in_flight.pop_front();
+        deliver(m, players);
+        for (std::size_t from = 0; from < players.size(); ++from)
+            send(players[from], from, m.deliver_at, in_flight, published, s);
+    }
+}
+
 bool all_settled(const std::vector<Player>& players) {
     for (const Player& p : players)
         if (!p.member->settled()) return false;
@@ -141,8 +154,10 @@ void report_merges(Player& p, bool quiet) {
                      "ratslam fleet: robot %u (%s) merged robot %u at its frame %llu (t %.2f s, at %.2f,%.2f): %s; "
                      "%u joins (%u closing); overlap %u places agree, %u disagree; g = (%.3f m, %.3f m, %.1f deg)\n",
                      p.member->id(), p.name.c_str(), m.peer, static_cast<unsigned long long>(m.frame), m.t, m.x, m.y,
-                     m.via == p.member->id() ? ("own evidence, " + std::to_string(m.evidence) + " matches").c_str()
-                                             : ("robot " + std::to_string(m.via) + "'s merge event").c_str(),
+                     m.via == p.member->id()
+                         ? ("own evidence, " + std::to_string(m.evidence) + (m.at_rest ? " matches at rest" : " matches"))
+                               .c_str()
+                         : ("robot " + std::to_string(m.via) + "'s merge event").c_str(),
                      m.joins, m.closing_joins, m.overlap_agreeing, m.overlap_disagreeing, m.transform.tx, m.transform.ty,
                      m.transform.rot * kRadToDeg);
     }
@@ -188,6 +203,7 @@ nlohmann::ordered_json robot_json(const FleetRobotSummary& r) {
                               {"own_experience", {m.own_experience.robot, m.own_experience.seq, m.own_experience_t}},
                               {"peer_experience", {m.peer_experience.robot, m.peer_experience.seq, m.peer_experience_t}},
                               {"evidence", m.evidence},
+                              {"at_rest", m.at_rest},
                               {"joins", m.joins},
                               {"closing_joins", m.closing_joins},
                               {"overlap", {{"agreeing", m.overlap_agreeing}, {"disagreeing", m.overlap_disagreeing}}},
@@ -339,6 +355,8 @@ void usage(std::FILE* f) {
         "  --confirm-gap-m M  metres (and 10 frames) without a match that agrees with the run\n"
         "                     that end it (default 1)\n"
         "  --latency S        seconds a delta takes to reach the peers (default 0)\n"
+        "  --look-back N      at rest, N of an unmerged peer's experiences matched against\n"
+        "                     the robot's templates per tick, to merge on (default 4; 0: off)\n"
         "  --settle-frames N  at most N ticks of relaxation at rest once all recordings are\n"
         "                     over, until every map is settled (default 2000); a robot\n"
         "                     whose recording ended earlier relaxes every 50 ms meanwhile\n",
@@ -462,19 +480,16 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
             for (Player& p : players)
                 if (!p.has_frame && &p != next) p.member->idle();
     }
-    // The recordings are over; what is still in flight arrives, and what
-    // that makes the robots publish (joins of a merge) in turn.
-    while (!in_flight.empty()) {
-        Message m = std::move(in_flight.front());
-        in_flight.pop_front();
-        deliver(m, players);
-        for (std::size_t from = 0; from < players.size(); ++from)
-            send(players[from], from, m.deliver_at, in_flight, published, s);
-    }
-    // Then every robot stands still until its map is settled, as at the end
-    // of a run (at most --settle-frames ticks).
-    for (; s.settle_ticks < o.settle_frames && !all_settled(players); ++s.settle_ticks)
+    // The recordings are over; what is still in flight arrives.
+    deliver_all(in_flight, players, published, s);
+    // Then every robot stands still until its map is settled and it has
+    // looked through its unmerged peers' maps, as at the end of a run (at
+    // most --settle-frames ticks); a merge found at rest goes to the peers.
+    for (; s.settle_ticks < o.settle_frames && !all_settled(players); ++s.settle_ticks) {
         for (Player& p : players) p.member->idle();
+        for (std::size_t from = 0; from < players.size(); ++from) send(players[from], from, 0.0, in_flight, published, s);
+        deliver_all(in_flight, players, published, s);
+    }
     s.settled = all_settled(players);
     s.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
@@ -554,6 +569,15 @@ int fleet_main(int argc, char** argv) {
                 std::fprintf(stderr, "ratslam fleet: %s expects metres in 0..1000, got '%s'\n", a.c_str(), v);
                 return 2;
             }
+        } else if (a == "--look-back") {
+            const char* v = value("--look-back");
+            if (v == nullptr) return 2;
+            int n = 0;
+            if (!parse_int(v, 0, 100000, n)) {
+                std::fprintf(stderr, "ratslam fleet: --look-back expects 0..100000, got '%s'\n", v);
+                return 2;
+            }
+            o.fleet.look_back_per_tick = static_cast<std::uint32_t>(n);
         } else if (a == "--settle-frames") {
             const char* v = value("--settle-frames");
             if (v == nullptr) return 2;

@@ -9,7 +9,10 @@ namespace ratslam {
 struct FleetMember::Peer {
     // A peer merged already (restored from a fleet state) needs no replica.
     Peer(std::uint16_t id, const Params& params, const MergeEvidenceParams& evidence_params, bool with_replica = true)
-        : robot(id), replica(with_replica ? std::make_unique<SharedMap>(params) : nullptr), evidence(evidence_params) {
+        : robot(id),
+          replica(with_replica ? std::make_unique<SharedMap>(params) : nullptr),
+          evidence(evidence_params),
+          look_back(evidence_params) {
         run.reserve(static_cast<std::size_t>(std::max(1, evidence_params.min_matches)));
     }
 
@@ -34,6 +37,13 @@ struct FleetMember::Peer {
     MergeCandidate best;
     MergeCandidate candidate;
     std::vector<MergeCandidate> run;  // reserved for min_matches
+    // At rest: the run of the peer's experiences matching our templates,
+    // the next one to match, and our template count when the look began
+    // (kNone: not begun). New experiences of the peer's continue the run;
+    // a template of ours it has not been matched against starts it again.
+    MergeEvidence look_back;
+    std::uint32_t look_back_next = 0;
+    std::uint32_t look_back_templates = kNone;
 };
 
 namespace {
@@ -102,7 +112,54 @@ void FleetMember::observe(const FrameResult& r) {
     retry_pending(kRetriesPerFrame);
 }
 
+void FleetMember::look_back() {
+    std::uint32_t budget = fleet_.look_back_per_tick;
+    for (const auto& p : peers_)
+        if (budget == 0 || look_back_at(*p, budget)) return;  // a merge: the peers' list may have changed
+}
+
+// The offline merge's evidence (merge_offline), streamed: the peer's
+// experiences in the order they were made stand for its frames.
+bool FleetMember::look_back_at(Peer& p, std::uint32_t& budget) {
+    if (p.merged || !p.replica) return false;
+    const SharedMap& mine = engine_.map();
+    const SharedMap& theirs = *p.replica;
+    if (p.look_back_templates != mine.templates().size()) {
+        p.look_back_templates = mine.templates().size();
+        p.look_back_next = 0;
+        p.look_back.reset();
+    }
+    for (; budget > 0 && p.look_back_next < theirs.experiences().size(); --budget) {
+        const std::uint32_t e = p.look_back_next++;
+        MergeCandidate c;
+        if (!experience_candidate(matcher_, mine, theirs, e, params_, p.look_back.params(), c)) {
+            p.look_back.miss(e);
+            continue;
+        }
+        if (!p.look_back.add(c)) continue;
+        const MergeCandidate m = p.look_back.latest();  // merge_peer frees the replica
+        --budget;
+        if (merge_peer(p, m.peer_template, mine.templates().info(m.peer_template).first_experience, m.own_template,
+                       m.own_experience, m.transform, id(), static_cast<std::uint32_t>(p.look_back.count()), true))
+            return true;
+        p.look_back.reset();  // the map is full (counted): a run must be found again before the next try
+        return false;
+    }
+    return false;
+}
+
+bool FleetMember::looking_back() const {
+    if (fleet_.look_back_per_tick == 0) return false;
+    for (const auto& p : peers_)
+        if (!p->merged && p->replica &&
+            (p->look_back_templates != map().templates().size() ||
+             p->look_back_next < p->replica->experiences().size()))
+            return true;
+    return false;
+}
+
 std::uint64_t FleetMember::idle() {
+    look_back();
     retry_pending(kRetriesPerFrame);
     ExperienceMap& em = engine_.robot().map().experiences();
     if (em.settled()) return 0;
@@ -299,7 +356,7 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
                frame_turn);
     p.confirming = false;
     merge_peer(p, e.own_template, ours.first_experience, e.peer_template, e.own_experience, t, id(),
-               static_cast<std::uint32_t>(p.run.size()));
+               static_cast<std::uint32_t>(p.run.size()), false);
 }
 
 void FleetMember::start_confirming(Peer& p) {
@@ -356,7 +413,7 @@ void FleetMember::cancel_candidate(Peer& p, std::uint64_t& why) {
 
 bool FleetMember::merge_peer(Peer& p, std::uint32_t own_template, std::uint32_t own_experience,
                              std::uint32_t peer_template, std::uint32_t peer_experience, const MergeTransform& t,
-                             std::uint16_t via, std::uint32_t evidence) {
+                             std::uint16_t via, std::uint32_t evidence, bool at_rest) {
     SharedMap& mine = engine_.map();
     const SharedMap& theirs = *p.replica;
     // Every place both saw joins the maps too, as in the offline merge: those
@@ -408,6 +465,7 @@ bool FleetMember::merge_peer(Peer& p, std::uint32_t own_template, std::uint32_t 
     record.frame = frame_;
     record.t = t_;
     record.evidence = evidence;
+    record.at_rest = at_rest;
     record.joins = consistent + closing;
     record.closing_joins = closing;
     record.overlap_agreeing = agreeing;
@@ -555,7 +613,7 @@ bool FleetMember::try_merge_event(const MergeDelta& m) {
     const std::uint32_t a_template = template_of(mine, own_side_template, a_experience);
     const std::uint32_t b_template = template_of(theirs, other_template, b_experience);
     if (a_template == kNone || a_experience == kNone || b_template == kNone || b_experience == kNone) return false;
-    merge_peer(*target, a_template, a_experience, b_template, b_experience, to_own, merger, 0);
+    merge_peer(*target, a_template, a_experience, b_template, b_experience, to_own, merger, 0, false);
     return true;
 }
 

@@ -231,6 +231,7 @@ void write_merge(Writer& w, const FleetMerge& m) {
     w.f64(m.own_experience_t);
     w.f64(m.peer_experience_t);
     w.u32(m.closing_joins);
+    w.u8(m.at_rest ? 1 : 0);
 }
 FleetMerge read_merge(Reader& r, std::uint32_t version) {
     FleetMerge m;
@@ -250,10 +251,12 @@ FleetMerge read_merge(Reader& r, std::uint32_t version) {
     m.own_experience_t = r.f64();
     m.peer_experience_t = r.f64();
     m.closing_joins = version >= 6 ? r.u32() : 0;  // not recorded before
+    m.at_rest = version >= 8 && r.u8() != 0;        // none made at rest before
     return m;
 }
 std::size_t merge_bytes(std::uint32_t version) {
-    return 2 + 2 + 8 + 8 + 4 * 4 + kTransformBytes + 8 + 8 + 2 * kIdBytes + 8 + 8 + (version >= 6 ? 4 : 0);
+    return 2 + 2 + 8 + 8 + 4 * 4 + kTransformBytes + 8 + 8 + 2 * kIdBytes + 8 + 8 + (version >= 6 ? 4 : 0) +
+           (version >= 8 ? 1 : 0);
 }
 
 void write_event(Writer& w, const MergeDelta& e) {

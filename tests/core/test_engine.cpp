@@ -751,8 +751,8 @@ TEST(MapFile, Version2To4FilesStillLoadWithNoSwitchWaitingNoFleetStateAndNoCellS
     const std::unique_ptr<Engine> driven = driven_engine(world, 60);
     const Engine& source = *driven;
     ASSERT_EQ(source.robot().state().pending.target, kNone);
-    const std::vector<std::uint8_t> v7 = encode_map(source.robot(), world.width, world.height);
-    const std::vector<std::uint8_t> v6 = without_template_compass(v7, source.robot());
+    const std::vector<std::uint8_t> current = encode_map(source.robot(), world.width, world.height);
+    const std::vector<std::uint8_t> v6 = without_template_compass(current, source.robot());
     Params other_cells = p;
     other_cells.pc.pc_cell_x_size *= 2.0;
     for (std::uint8_t version : {std::uint8_t{2}, std::uint8_t{3}, std::uint8_t{4}}) {
@@ -770,17 +770,17 @@ TEST(MapFile, Version2To4FilesStillLoadWithNoSwitchWaitingNoFleetStateAndNoCellS
             << "version " << int{version} << ": " << error;
         EXPECT_EQ(fleet.next_merge_seq, 0u) << "no fleet state in an old file";
         // Everything an older file holds came back: re-encoded, it is the
-        // version-7 file (these templates were learned without a compass).
-        EXPECT_EQ(encode_map(target.robot(), world.width, world.height), v7) << "version " << int{version};
+        // current file (these templates were learned without a compass).
+        EXPECT_EQ(encode_map(target.robot(), world.width, world.height), current) << "version " << int{version};
         // With no cell size recorded there is nothing to check it against.
         Engine other(other_cells, 1, world.width, world.height);
         EXPECT_TRUE(decode_map(old.data(), old.size(), other.robot(), world.width, world.height, error)) << error;
     }
-    // Versions outside 2..7 are refused by name.
+    // Versions outside 2..kMapFormatVersion are refused by name.
     Engine target(p, 1, world.width, world.height);
     std::string error;
-    for (std::uint8_t version : {std::uint8_t{1}, std::uint8_t{8}}) {
-        std::vector<std::uint8_t> other = v7;
+    for (std::uint8_t version : {std::uint8_t{1}, static_cast<std::uint8_t>(kMapFormatVersion + 1)}) {
+        std::vector<std::uint8_t> other = current;
         other[8] = version;
         EXPECT_FALSE(decode_map(other.data(), other.size(), target.robot(), world.width, world.height, error));
         EXPECT_NE(error.find("unsupported map file version " + std::to_string(version)), std::string::npos) << error;
@@ -902,8 +902,10 @@ TEST(MapFile, TheFleetStateComesBackWhole) {
     m.own_experience_t = 0.9;
     m.peer_experience_t = 1.1;
     m.closing_joins = 3;
+    m.at_rest = true;
     fleet.merges = {m, m};
     fleet.merges[1].peer = 0;
+    fleet.merges[1].at_rest = false;
     MergeDelta e;
     e.id = GlobalId{1, 2};
     e.merged = 0;
@@ -915,7 +917,7 @@ TEST(MapFile, TheFleetStateComesBackWhole) {
     fleet.own_events = {e};
     const std::vector<std::uint8_t> bytes = encode_map(source.robot(), world.width, world.height, &fleet);
     ASSERT_EQ(bytes.size(), encode_map(source.robot(), world.width, world.height).size() + 4 + 4 + 2 * 66 + 4 + 12 +
-                                4 + 2 * 148 + 4 + 96);
+                                4 + 2 * 149 + 4 + 96);
 
     Engine target(p, 1, world.width, world.height);
     std::string error;
@@ -928,6 +930,8 @@ TEST(MapFile, TheFleetStateComesBackWhole) {
     EXPECT_EQ(back.merged[1].to_own.fine_th, 0.75f);
     EXPECT_EQ(back.merges[1].peer, 0u);
     EXPECT_EQ(back.merges[1].closing_joins, 3u);
+    EXPECT_TRUE(back.merges[0].at_rest);
+    EXPECT_FALSE(back.merges[1].at_rest);
     EXPECT_EQ(back.own_events[0].merged_experience, (GlobalId{0, 6}));
     // A reader that does not ask for it loads the map all the same.
     Engine plain(p, 1, world.width, world.height);
@@ -935,7 +939,7 @@ TEST(MapFile, TheFleetStateComesBackWhole) {
 
     // A count past the end of the file is refused by name, changing nothing.
     std::vector<std::uint8_t> bad = encode_map(source.robot(), world.width, world.height, &back);
-    const std::size_t merged_count = bytes.size() - 4 - (4 + 2 * 66 + 4 + 12 + 4 + 2 * 148 + 4 + 96);
+    const std::size_t merged_count = bytes.size() - 4 - (4 + 2 * 66 + 4 + 12 + 4 + 2 * 149 + 4 + 96);
     bad[merged_count] = 0xFF;
     reseal(bad);
     Engine untouched(p, 2, world.width, world.height);
@@ -944,14 +948,30 @@ TEST(MapFile, TheFleetStateComesBackWhole) {
     EXPECT_NE(error.find("fleet state"), std::string::npos) << error;
     EXPECT_EQ(encode_map(untouched.robot(), world.width, world.height), before);
 
+    // A version-7 file's merge records end before the at-rest flag (each
+    // merge record is the last byte shorter): it loads, no merge made at rest.
+    std::vector<std::uint8_t> v7 = bytes;
+    const std::size_t records_at = v7.size() - 4 - (4 + 96) - 2 * 149;
+    for (std::size_t k = 2; k-- > 0;)
+        v7.erase(v7.begin() + static_cast<std::ptrdiff_t>(records_at + 149 * (k + 1) - 1));
+    v7[8] = 7;
+    reseal(v7);
+    FleetState seven;
+    ASSERT_TRUE(decode_map(v7.data(), v7.size(), target.robot(), world.width, world.height, error, &seven)) << error;
+    ASSERT_EQ(seven.merges.size(), 2u);
+    EXPECT_FALSE(seven.merges[0].at_rest);
+    EXPECT_EQ(seven.merges[0].closing_joins, 3u);
+    EXPECT_EQ(seven.own_events.size(), 1u);
+
     // A version-5 file's merge records end before the closing joins (each
-    // merge record is the last 4 bytes shorter) and its templates have no
-    // compass: it loads, with no closing joins.
+    // merge record is the last 4 + 1 bytes shorter: no closing joins, no
+    // at-rest flag) and its templates have no compass: it loads, with no
+    // closing joins and no merge made at rest.
     std::vector<std::uint8_t> v5 = without_template_compass(bytes, source.robot(), 5);
-    const std::size_t merges_at = v5.size() - 4 - (4 + 96) - 2 * 148;
+    const std::size_t merges_at = v5.size() - 4 - (4 + 96) - 2 * 149;
     for (std::size_t k = 2; k-- > 0;) {
-        const auto end = v5.begin() + static_cast<std::ptrdiff_t>(merges_at + 148 * (k + 1));
-        v5.erase(end - 4, end);
+        const auto end = v5.begin() + static_cast<std::ptrdiff_t>(merges_at + 149 * (k + 1));
+        v5.erase(end - 5, end);
     }
     v5[8] = 5;
     reseal(v5);
@@ -960,7 +980,11 @@ TEST(MapFile, TheFleetStateComesBackWhole) {
     ASSERT_EQ(old.merges.size(), 2u);
     EXPECT_EQ(old.merges[1].closing_joins, 0u);
     FleetState expected = back;
-    for (FleetMerge& x : expected.merges) x.closing_joins = 0;
+    EXPECT_FALSE(old.merges[0].at_rest);
+    for (FleetMerge& x : expected.merges) {
+        x.closing_joins = 0;
+        x.at_rest = false;
+    }
     EXPECT_EQ(encode_map(target.robot(), world.width, world.height, &old),
               encode_map(target.robot(), world.width, world.height, &expected));
 }

@@ -675,6 +675,94 @@ TEST(Fleet, ASingleMatchNeverMerges) {
     }
     EXPECT_FALSE(b.merged_with(0));
     EXPECT_TRUE(b.merges().empty());
+    // At rest B looks through A's whole map: still one match, no run.
+    int ticks = 0;
+    for (; !b.settled() && ticks < 1000; ++ticks) b.idle();
+    EXPECT_TRUE(b.settled()) << "after " << ticks << " ticks";
+    EXPECT_GE(ticks, 40 / 4) << "A's experiences, 4 a tick";
+    EXPECT_TRUE(b.merges().empty());
+}
+
+// B drives places 20 to 44 and stops; only then does A drive places 0 to 44.
+// A's live views meet B's places, but no run of evidence stands long enough
+// (confirm_m: never), so neither merges on the move, as on `roads` where the
+// shared stretch is B's first and A's last. At rest each looks through the
+// other's map (FleetParams::look_back_per_tick).
+struct DriveThenRest {
+    LoopWorld world;
+    Params params = LoopWorld::params();
+    FleetParams fleet;
+    std::unique_ptr<FleetMember> a, b;
+    static constexpr int kBFirst = 20, kBFrames = 25, kAFrames = 45;
+
+    explicit DriveThenRest(std::uint32_t look_back_per_tick) {
+        fleet.confirm_m = fleet.confirm_compass_m = 1e6;
+        fleet.look_back_per_tick = look_back_per_tick;
+        a = std::make_unique<FleetMember>(params, 0, world.width, world.height, fleet);
+        b = std::make_unique<FleetMember>(params, 1, world.width, world.height, fleet);
+        const Odometry odo = world.odometry();
+        for (int i = 0; i < kBFrames; ++i) {
+            b->process(world.frame(kBFirst + i).view(), i * world.dt, &odo);
+            Fleet::exchange(*b, *a);
+        }
+        for (int i = 0; i < kAFrames; ++i) {
+            a->process(world.frame(i).view(), (kBFrames + i) * world.dt, &odo);
+            Fleet::exchange(*a, *b);
+        }
+    }
+    // Both at rest, exchanging, until both have merged: the ticks it took (-1: not within max_ticks).
+    int rest(int max_ticks) {
+        for (int t = 0; t < max_ticks; ++t) {
+            a->idle();
+            b->idle();
+            Fleet::exchange(*a, *b);
+            Fleet::exchange(*b, *a);
+            if (a->merged_with(1) && b->merged_with(0)) return t + 1;
+        }
+        return -1;
+    }
+    // The world's place of an experience, from when it was made.
+    int place(GlobalId e, double t_created) const {
+        const int frame = static_cast<int>(std::lround(t_created / world.dt));
+        return e.robot == 1 ? kBFirst + frame : frame - kBFrames;
+    }
+};
+
+TEST(Fleet, AtRestARobotFindsInThePeersMapThePlacesItsLiveViewsNeverMergedOn) {
+    DriveThenRest f(4);
+    ASSERT_TRUE(f.a->merges().empty());
+    ASSERT_TRUE(f.b->merges().empty());
+    EXPECT_FALSE(f.a->settled()) << "B's map is still to be looked through";
+    ASSERT_GT(f.rest(1000), 0);
+    // A looked first (idle() before B's): its own evidence, at rest; B followed A's merge event.
+    ASSERT_EQ(f.a->merges().size(), 1u);
+    ASSERT_EQ(f.b->merges().size(), 1u);
+    const FleetMerge& m = f.a->merges()[0];
+    EXPECT_EQ(m.via, 0u);
+    EXPECT_TRUE(m.at_rest);
+    EXPECT_GE(m.evidence, 5u);
+    EXPECT_EQ(f.b->merges()[0].via, 0u);
+    EXPECT_FALSE(f.b->merges()[0].at_rest);
+    // On one place of the world, and every other place both saw joined too.
+    EXPECT_EQ(f.place(m.own_experience, m.own_experience_t), f.place(m.peer_experience, m.peer_experience_t));
+    EXPECT_GE(m.joins, 10u);
+    EXPECT_EQ(m.overlap_disagreeing, 0u);
+    for (int t = 0; t < 2000 && !(f.a->settled() && f.b->settled()); ++t) {
+        f.a->idle();
+        f.b->idle();
+    }
+    EXPECT_EQ(structure_digest(f.a->map()), structure_digest(f.b->map()));
+}
+
+TEST(Fleet, LookingBackAtRestIsBoundedPerTickAndCanBeTurnedOff) {
+    // One experience of B's a tick: the run of 5 takes at least 5 ticks; all of them at once, one tick.
+    DriveThenRest slow(1), fast(1000), off(0);
+    const int slow_ticks = slow.rest(1000), fast_ticks = fast.rest(1000);
+    EXPECT_GE(slow_ticks, 5);
+    EXPECT_EQ(fast_ticks, 1);
+    EXPECT_EQ(off.rest(1000), -1);
+    EXPECT_TRUE(off.a->merges().empty());
+    EXPECT_TRUE(off.a->settled()) << "nothing to look through when it is off";
 }
 
 // Robot A maps the loop; robot B, at the same time, sees at its frame i the

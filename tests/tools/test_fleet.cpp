@@ -244,8 +244,9 @@ TEST(ToolsFleet, LabSeed2MergesThoughTheRobotsTemplatesLagTheirViewsOnTheBends) 
 // seen (FleetParams::confirm_gap_m) and could be cancelled by a rival
 // (confirm_rival_views), seeds 7, 16, 20, 22 and 24 merged 4.7 to 6.1 m off.
 // Each seed runs twice: with the robots' compasses (the default: a run they
-// checked stands 2 m; seeds 2 and 15 of 1 to 24 merge, truly) and without
-// (--compass-deg 0: 5 m; no merge on 1 to 24).
+// checked stands 2 m; seeds 2 and 15 of 1 to 24 merge on the move, seed 7 at
+// rest, all truly) and without (--compass-deg 0: 5 m; none merges on the
+// move, seed 7 at rest, truly: 0.04 m).
 class ToolsFleetAliased : public ::testing::TestWithParam<int> {};
 
 TEST_P(ToolsFleetAliased, SixSeedsFromThisOneDoNotMergeFalsely) {
@@ -305,8 +306,8 @@ TEST(ToolsFleetCompass, RoadsRobotsWithCompassesMergeWithTheDefaults) {
     GTEST_SKIP() << "accuracy runs in the optimised build";
 #endif
     // roads' overlaps are about 3 m: shorter than confirm_m (5 m), so robots
-    // without a compass never merge; with their compasses a run need stand
-    // 2 m. Measured on seed 1: A's part 0.337 m alone, 0.084 m merged.
+    // without a compass never merge on the move; with their compasses a run
+    // need stand 2 m. Measured on seed 1: A's part 0.337 m alone, 0.084 m merged.
     const std::vector<std::string> robots = {"A", "B"};
     TempDir t;
     const FleetRun f = run_fleet(t, "roads", robots);
@@ -323,10 +324,22 @@ TEST(ToolsFleetCompass, RoadsRobotsWithCompassesMergeWithTheDefaults) {
         "merged");
     EXPECT_LT(part_rmse(merged, 0), 0.5 * map_rmse(alone))
         << "A's part: " << map_rmse(alone) << " m alone, " << part_rmse(merged, 0) << " m in the fleet";
+    // Without the compass no run of live evidence stands its 5 m ...
     TempDir blind;
-    const FleetRun off = run_fleet(blind, "roads", robots, 1, {"--compass-deg", "0"});
+    const FleetRun off = run_fleet(blind, "roads", robots, 1, {"--compass-deg", "0", "--look-back", "0"});
     ASSERT_EQ(off.run.code, 0) << off.run.err;
     for (const auto& r : off.fleet.at("robots")) EXPECT_EQ(r.at("merges").size(), 0u) << r.at("name");
+    // ... but at rest each robot finds the other in its map, on one place
+    // (docs/fleet.md, "Looking back at rest"; measured 0.07 and 0.03 m apart).
+    TempDir later;
+    const FleetRun rest = run_fleet(later, "roads", robots, 1, {"--compass-deg", "0"});
+    ASSERT_EQ(rest.run.code, 0) << rest.run.err;
+    for (const auto& r : rest.fleet.at("robots")) {
+        ASSERT_EQ(r.at("merges").size(), 1u) << r.at("name");
+        const nlohmann::json& m = r.at("merges")[0];
+        EXPECT_TRUE(m.at("at_rest").get<bool>() || m.at("via") != r.at("robot_id")) << r.at("name");
+        EXPECT_LT(merge_place_error(rest, m, robots), 0.5) << r.at("name");
+    }
 }
 
 TEST(ToolsFleet, WhereTheRobotsMeetAgainAfterTheMergeThatLoopIsClosedToo) {
@@ -355,6 +368,43 @@ TEST(ToolsFleet, WhereTheRobotsMeetAgainAfterTheMergeThatLoopIsClosedToo) {
         t.path(), {(f.out / "A").string(), "--truth", (f.sim / "A").string(), "--truth-of", "1=" + (f.sim / "B").string()},
         "merged");
     EXPECT_LT(map_rmse(merged), 0.3);
+}
+
+TEST(ToolsFleet, AtRestARobotLooksThroughItsUnmergedPeersMapAndMergesThere) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build";
+#endif
+    // roads seed 15: the stretch A and B share is B's first and A's last, so
+    // B drove it before A had learned it and A reaches it as its recording
+    // ends: no run of live evidence stands (none merges with --look-back 0).
+    // At rest, B's templates matched against A's experiences are a run of 5
+    // distinct views (the offline merge's rule), and B merges there.
+    // Measured: the map 0.119 m, as the offline merge's of the same maps.
+    const std::vector<std::string> robots = {"A", "B"};
+    TempDir off;
+    const FleetRun never = run_fleet(off, "roads", robots, 15, {"--look-back", "0"});
+    ASSERT_EQ(never.run.code, 0) << never.run.err;
+    for (const auto& r : never.fleet.at("robots")) EXPECT_TRUE(r.at("merges").empty()) << r.at("name");
+    TempDir t;
+    const FleetRun f = run_fleet(t, "roads", robots, 15);
+    ASSERT_EQ(f.run.code, 0) << f.run.err;
+    std::size_t at_rest = 0;
+    for (const auto& r : f.fleet.at("robots")) {
+        ASSERT_EQ(r.at("merges").size(), 1u) << r.at("name");
+        const nlohmann::json& m = r.at("merges")[0];
+        if (m.at("at_rest").get<bool>()) {
+            ++at_rest;
+            EXPECT_EQ(m.at("via"), r.at("robot_id"));
+            EXPECT_GE(m.at("evidence").get<int>(), 5);
+        }
+        EXPECT_LT(merge_place_error(f, m, robots), 0.5) << r.at("name");
+    }
+    EXPECT_GE(at_rest, 1u);
+    EXPECT_TRUE(f.fleet.at("settled").get<bool>());
+    const nlohmann::json merged = experience_eval(
+        t.path(), {(f.out / "A").string(), "--truth", (f.sim / "A").string(), "--truth-of", "1=" + (f.sim / "B").string()},
+        "merged");
+    EXPECT_LT(map_rmse(merged), 0.2);
 }
 
 TEST(ToolsFleetCompass, ABiasWithinTheToleranceStillMergesAndOneBeyondItIsRefused) {

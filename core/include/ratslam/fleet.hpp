@@ -63,6 +63,17 @@ struct FleetParams {
     // with the run are a second place the run's views could be: they cancel
     // it, and carry on as a run of their own (0: off).
     std::uint32_t confirm_rival_views = 2;
+    // At rest (idle(): the robot stands still or its recording is over), a
+    // peer still unmerged is looked for in the maps themselves: each of the
+    // peer's experiences is matched against our templates, in the order the
+    // peer made them, by the offline merge's rule (`evidence`: min_matches
+    // distinct views whose g agree, no ambiguous view, compasses agreeing),
+    // this many per tick (0: off). Where the robots shared a stretch that
+    // one drove before the other had learned it, neither robot's live views
+    // meet the other's templates for confirm_m of travel (roads: 12 of 24
+    // seeds unmerged). Each is one match as a frame's against the whole
+    // template store, so the budget bounds the tick's time.
+    std::uint32_t look_back_per_tick = 4;
 };
 
 struct FleetMerge {
@@ -71,6 +82,9 @@ struct FleetMerge {
     std::uint64_t frame = 0;        // own frame count when it happened
     double t = 0.0;
     std::uint32_t evidence = 0;     // consistent matches (own evidence only)
+    // Own evidence found at rest in the peer's map (FleetParams::look_back_per_tick),
+    // not in the robot's live views.
+    bool at_rest = false;
     std::uint32_t joins = 0;        // links joining the maps
     // Of `joins`, those where the peer's map met ours again after drifting,
     // off the merge's transform: a loop closure between the maps
@@ -158,9 +172,12 @@ public:
     // recording is over): the map still relaxes, so what peers sent settles
     // in: whole passes up to a frame's budget (exp_relax_max_updates; at
     // least exp_loops passes), until the map is settled
-    // (ExperienceMap::settled), then nothing. Returns the link updates.
+    // (ExperienceMap::settled), then nothing. Meanwhile it looks for
+    // unmerged peers in their maps (FleetParams::look_back_per_tick), and
+    // merges one found there. Returns the link updates.
     std::uint64_t idle();
-    bool settled() const { return map().experiences().settled(); }
+    // The map is settled and no peer's map is left to look through.
+    bool settled() const { return map().experiences().settled() && !looking_back(); }
 
     // Appends what this robot created since the last call, merge events last.
     // Template deltas point into this robot's map until its next frame.
@@ -199,6 +216,11 @@ private:
     void keep_pending(const Delta& d);
     void retry_pending(std::size_t budget);
     void gather_evidence(Peer& p, const FrameResult& r);
+    // At rest: up to look_back_per_tick of unmerged peers' experiences
+    // matched against our templates; merges where a run is enough.
+    void look_back();
+    bool look_back_at(Peer& p, std::uint32_t& budget);
+    bool looking_back() const;
     void start_confirming(Peer& p);
     void confirm_match(Peer& p, const MergeCandidate& c);
     bool rival_stands(const Peer& p) const;
@@ -210,7 +232,8 @@ private:
     // further apart than `spread`?
     bool view_is_ambiguous(const SharedMap& map, float threshold, double spread);
     bool merge_peer(Peer& p, std::uint32_t own_template, std::uint32_t own_experience, std::uint32_t peer_template,
-                    std::uint32_t peer_experience, const MergeTransform& t, std::uint16_t via, std::uint32_t evidence);
+                    std::uint32_t peer_experience, const MergeTransform& t, std::uint16_t via, std::uint32_t evidence,
+                    bool at_rest);
     bool try_merge_event(const MergeDelta& m);  // false: neither robot is held yet
     static std::uint32_t template_of(const SharedMap& map, GlobalId templ, std::uint32_t experience);
     void handle_merge_event(const MergeDelta& m);

@@ -25,9 +25,11 @@ namespace ratslam {
 // (pc_cell_x_size) in the header, the last key of the shared structure's
 // geometry (structure_keys) it lacked, version 6 each fleet merge's closing
 // joins (FleetMerge::closing_joins), version 7 each template's compass
-// heading (TemplateStore::Info::compass); version 2 to 6 files still load, so
-// a robot's saved map survives the upgrade (without what they lack).
-inline constexpr std::uint32_t kMapFormatVersion = 7;
+// heading (TemplateStore::Info::compass), version 8 whether a fleet merge
+// was found at rest in the peer's map (FleetMerge::at_rest); version 2 to 7
+// files still load, so a robot's saved map survives the upgrade (without
+// what they lack).
+inline constexpr std::uint32_t kMapFormatVersion = 8;
 inline constexpr std::uint32_t kOldestMapFormatVersion = 2;
 
 // What a map file says about itself, readable without a Robot.
