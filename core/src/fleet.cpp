@@ -51,6 +51,16 @@ namespace {
 // Pending deltas retried per frame (the rest wait for the next frame): a
 // retry looks its references up, linear in the map, so this bounds the work.
 constexpr std::size_t kRetriesPerFrame = 64;
+// A robot whose wheels (or visual odometry) have not moved it for this long
+// is at rest though its camera keeps sending frames: it looks back at its
+// unmerged peers' maps as idle() does. Below these speeds it stands still.
+constexpr double kStillBeforeLookingBackS = 1.0;
+constexpr double kStillSpeed = 0.01;      // m/s
+constexpr double kStillTurnRate = 0.01;   // rad/s
+
+bool standing_still(const Odometry& o) {
+    return std::fabs(o.vtrans) < kStillSpeed && std::fabs(o.vrot) < kStillTurnRate;
+}
 // A view that matches more templates than this is ambiguous by itself.
 constexpr std::size_t kMaxSimilarViews = 32;
 
@@ -109,6 +119,8 @@ void FleetMember::observe(const FrameResult& r) {
         if (!p->merged) gather_evidence(*p, r);
     // Before any merge the map holds no peer's experience to meet.
     if (!merges_.empty()) meetings_.observe(engine_.robot(), r);
+    still_s_ = standing_still(r.odometry) ? still_s_ + r.dt : 0.0;
+    if (still_s_ >= kStillBeforeLookingBackS) look_back();
     retry_pending(kRetriesPerFrame);
 }
 

@@ -754,6 +754,25 @@ TEST(Fleet, AtRestARobotFindsInThePeersMapThePlacesItsLiveViewsNeverMergedOn) {
     EXPECT_EQ(structure_digest(f.a->map()), structure_digest(f.b->map()));
 }
 
+TEST(Fleet, ARobotStandingStillWithItsCameraOnLooksBackToo) {
+    // A stops at its last place; its camera goes on sending that view, its odometry says no motion.
+    DriveThenRest f(4);
+    const Odometry still{0.0, 0.0};
+    const Image view = f.world.frame(DriveThenRest::kAFrames - 1);
+    int frames = 0;
+    for (; frames < 60 && f.a->merges().empty(); ++frames) {
+        f.a->process(view.view(), (DriveThenRest::kBFrames + DriveThenRest::kAFrames + frames) * f.world.dt, &still);
+        if (frames < 9) {
+            EXPECT_TRUE(f.a->merges().empty()) << "still for " << frames + 1 << " frames: not a second yet";
+        }
+    }
+    ASSERT_EQ(f.a->merges().size(), 1u) << "after " << frames << " frames standing still";
+    EXPECT_TRUE(f.a->merges()[0].at_rest);
+    EXPECT_EQ(f.place(f.a->merges()[0].own_experience, f.a->merges()[0].own_experience_t),
+              f.place(f.a->merges()[0].peer_experience, f.a->merges()[0].peer_experience_t));
+    // Driving, it never looks back (DriveThenRest: no merge before the rest).
+}
+
 TEST(Fleet, LookingBackAtRestIsBoundedPerTickAndCanBeTurnedOff) {
     // One experience of B's a tick: the run of 5 takes at least 5 ticks; all of them at once, one tick.
     DriveThenRest slow(1), fast(1000), off(0);

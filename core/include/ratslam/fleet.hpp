@@ -63,16 +63,19 @@ struct FleetParams {
     // with the run are a second place the run's views could be: they cancel
     // it, and carry on as a run of their own (0: off).
     std::uint32_t confirm_rival_views = 2;
-    // At rest (idle(): the robot stands still or its recording is over), a
-    // peer still unmerged is looked for in the maps themselves: each of the
-    // peer's experiences is matched against our templates, in the order the
-    // peer made them, by the offline merge's rule (`evidence`: min_matches
-    // distinct views whose g agree, no ambiguous view, compasses agreeing),
-    // this many per tick (0: off). Where the robots shared a stretch that
-    // one drove before the other had learned it, neither robot's live views
-    // meet the other's templates for confirm_m of travel (roads: 12 of 24
-    // seeds unmerged). Each is one match as a frame's against the whole
-    // template store, so the budget bounds the tick's time.
+    // At rest (idle(): the daemon calls it once its recording is over, the
+    // fleet tool also while the other recordings play; and every frame of a
+    // robot whose odometry has not moved it for a second, its camera still
+    // running), a peer still unmerged is looked for in the maps themselves:
+    // each of the peer's experiences is matched against our templates, in
+    // the order the peer made them, by the offline merge's rule (`evidence`:
+    // min_matches distinct views whose g agree, no ambiguous view, compasses
+    // agreeing), this many per tick or still frame (0: off). Where the robots
+    // shared a stretch that one drove before the other had learned it,
+    // neither robot's live views meet the other's templates for confirm_m of
+    // travel (roads: 12 of 24 seeds unmerged). Each is one match as a
+    // frame's against the whole template store, so the budget bounds the
+    // tick's time.
     std::uint32_t look_back_per_tick = 4;
 };
 
@@ -161,7 +164,8 @@ public:
     ~FleetMember();
 
     // One camera frame: the robot's own update, then the merge evidence
-    // against every peer not merged yet (and the merge when it is enough).
+    // against every peer not merged yet (and the merge when it is enough);
+    // standing still, the look back at rest (FleetParams::look_back_per_tick).
     FrameResult process(const ImageView& image, double t, const Odometry* wheel);
     // The same in two halves, for a caller that runs the engine itself (the
     // daemon's frame loop): engine().process(...), then observe(its result).
@@ -260,6 +264,7 @@ private:
     DeltaCursor cursor_;
     std::uint32_t next_merge_seq_ = 0;
     std::uint64_t frame_ = 0;
+    double still_s_ = 0.0;  // how long the robot has stood still, by its odometry
     double t_ = 0.0;
     FleetCounters counters_;
     MergeObserver* observer_ = nullptr;
