@@ -213,6 +213,12 @@ int plot_pose_cell_sheet(const std::filesystem::path& png, const std::string& sc
                       {"--pose-cells-3d"});
 }
 
+// What robot `robot`'s merge was made on, for the demo's lines and captions.
+const char* merge_how(const FleetMerge& m, std::uint16_t robot) {
+    if (m.via != robot) return "its peer's merge event";
+    return m.at_rest ? "its own evidence, at rest (its map against the peer's)" : "its own evidence";
+}
+
 // The fleet's merges step by step: each robot's own map when it merged its peer
 // and the two merged then (each in its own frame), both robots' maps at the end,
 // and the single robot.
@@ -225,9 +231,7 @@ int plot_fleet_sheet(const std::filesystem::path& png, const std::string& scenar
         if (r.merges.empty()) continue;
         const FleetMerge& merge = r.merges.front();
         const auto frame = static_cast<unsigned long long>(merge.frame);
-        const std::string how = merge.via != r.id ? "on its peer's merge event"
-                                : merge.at_rest   ? "on its own evidence, at rest"
-                                                  : "on its own evidence";
+        const std::string how = std::string("on ") + merge_how(merge, r.id);
         sheet.add(dirs[i] + "/" + fleet_merge_map_name(merge.peer, false),
                   fmt("robot %s's own map at its frame %llu", r.name.c_str(), frame));
         sheet.add(dirs[i] + "/" + fleet_merge_map_name(merge.peer, true),
@@ -300,11 +304,7 @@ int run_fleet_of_two(const std::string& a, const std::string& b, const std::file
             std::printf("robot %s merged robot %u at its frame %llu (t %.2f s) on %s; %u of the peer's places agree, "
                         "%u disagree; %u joins (%u closing)\n",
                         r.name.c_str(), fm.peer, static_cast<unsigned long long>(fm.frame), fm.t,
-                        fm.via != r.id ? "its peer's merge event"
-                        : fm.at_rest   ? "its own evidence, at rest (its map against the peer's)"
-                                       : "its own evidence",
-                        fm.overlap_agreeing,
-                        fm.overlap_disagreeing, fm.joins, fm.closing_joins);
+                        merge_how(fm, r.id), fm.overlap_agreeing, fm.overlap_disagreeing, fm.joins, fm.closing_joins);
     for (const FleetRobotSummary& r : m.fleet_run.robots)
         if (r.meetings.joins > 0)
             std::printf("robot %s met its peers' places again after merging: %u joins (%u closing, in %u closures)\n",

@@ -61,6 +61,7 @@ constexpr double kStillTurnRate = 0.01;   // rad/s
 bool standing_still(const Odometry& o) {
     return std::fabs(o.vtrans) < kStillSpeed && std::fabs(o.vrot) < kStillTurnRate;
 }
+
 // A view that matches more templates than this is ambiguous by itself.
 constexpr std::size_t kMaxSimilarViews = 32;
 

@@ -757,6 +757,7 @@ TEST(Fleet, AtRestARobotFindsInThePeersMapThePlacesItsLiveViewsNeverMergedOn) {
 TEST(Fleet, ARobotStandingStillWithItsCameraOnLooksBackToo) {
     // A stops at its last place; its camera goes on sending that view, its odometry says no motion.
     DriveThenRest f(4);
+    ASSERT_TRUE(f.a->merges().empty()) << "driving, it never looks back";
     const Odometry still{0.0, 0.0};
     const Image view = f.world.frame(DriveThenRest::kAFrames - 1);
     int frames = 0;
@@ -770,7 +771,6 @@ TEST(Fleet, ARobotStandingStillWithItsCameraOnLooksBackToo) {
     EXPECT_TRUE(f.a->merges()[0].at_rest);
     EXPECT_EQ(f.place(f.a->merges()[0].own_experience, f.a->merges()[0].own_experience_t),
               f.place(f.a->merges()[0].peer_experience, f.a->merges()[0].peer_experience_t));
-    // Driving, it never looks back (DriveThenRest: no merge before the rest).
 }
 
 TEST(Fleet, LookingBackAtRestIsBoundedPerTickAndCanBeTurnedOff) {
