@@ -453,9 +453,11 @@ bool check_together(const toml::table& root, const std::string& file, DaemonConf
         }
     }
     if (c.compass.enabled) {
-        if (!encoders) {
-            error = where_key(root, file, kCompass, "chip") + "the compass corrects the wheels' rotation: it needs "
-                    "[encoders] backend = \"gpiod\" or \"can\"";
+        // With encoders it corrects their rotation; with visual odometry it
+        // gives the templates their heading.
+        if (c.source != SourceKind::kCamera) {
+            error = where_key(root, file, kCompass, "chip") +
+                    "a compass is read with source = \"camera\" only (a recording has its own, compass.csv)";
             return false;
         }
         const toml::node* address = root.get(kCompass)->as_table()->get("address");

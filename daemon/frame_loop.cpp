@@ -13,7 +13,20 @@ struct RobotOdometry::Parts {
     std::unique_ptr<drivers::CanEncoderOdometry> can;
     std::unique_ptr<drivers::Magnetometer> magnetometer;
     std::unique_ptr<drivers::CompassFusedOdometry> fused;
+    std::unique_ptr<drivers::CompassOnlyOdometry> compass_only;
 };
+
+namespace {
+
+bool open_magnetometer(const CompassConfig& compass, drivers::Sys& sys, std::unique_ptr<drivers::Magnetometer>& out,
+                       std::string& key, std::string& error) {
+    out = std::make_unique<drivers::Magnetometer>(sys);
+    if (out->open(compass.chip, compass.i2c_bus, error)) return true;
+    key = error.find(": open: ") != std::string::npos ? "i2c_bus" : "chip";
+    return false;
+}
+
+}  // namespace
 
 RobotOdometry::RobotOdometry() : parts_(std::make_unique<Parts>()) {}
 RobotOdometry::~RobotOdometry() = default;
@@ -22,7 +35,15 @@ bool RobotOdometry::open(const EncodersConfig& encoders, const CompassConfig& co
                          std::string& key, std::string& error, drivers::EdgeEventSource* edges) {
     source_ = nullptr;
     parts_ = std::make_unique<Parts>();
-    if (encoders.backend == EncoderBackend::kNone) return true;
+    if (encoders.backend == EncoderBackend::kNone) {
+        // Visual odometry moves the robot; a compass gives its templates the heading.
+        if (!compass.enabled) return true;
+        if (!open_magnetometer(compass, sys, parts_->magnetometer, key, error)) return false;
+        parts_->compass_only =
+            std::make_unique<drivers::CompassOnlyOdometry>(*parts_->magnetometer, compass.hard_iron, compass.z_down);
+        source_ = parts_->compass_only.get();
+        return true;
+    }
     const drivers::DiffDriveParams drive = drivers::diff_drive_params(encoders.geometry);
     if (const std::string problem = drivers::check(drive); !problem.empty()) {
         key = "counts_per_revolution";
@@ -56,11 +77,7 @@ bool RobotOdometry::open(const EncodersConfig& encoders, const CompassConfig& co
         wheels = parts_->gpio.get();
     }
     if (compass.enabled) {
-        parts_->magnetometer = std::make_unique<drivers::Magnetometer>(sys);
-        if (!parts_->magnetometer->open(compass.chip, compass.i2c_bus, error)) {
-            key = error.find(": open: ") != std::string::npos ? "i2c_bus" : "chip";
-            return false;
-        }
+        if (!open_magnetometer(compass, sys, parts_->magnetometer, key, error)) return false;
         parts_->fused = std::make_unique<drivers::CompassFusedOdometry>(
             *wheels, *parts_->magnetometer, compass.hard_iron, compass.fusion_gain_per_s, compass.z_down);
         wheels = parts_->fused.get();
@@ -70,7 +87,8 @@ bool RobotOdometry::open(const EncodersConfig& encoders, const CompassConfig& co
 }
 
 const drivers::CompassStats* RobotOdometry::compass_stats() const {
-    return parts_->fused ? &parts_->fused->stats() : nullptr;
+    if (parts_->fused) return &parts_->fused->stats();
+    return parts_->compass_only ? &parts_->compass_only->stats() : nullptr;
 }
 
 StepResult FrameLoop::step() {
@@ -89,7 +107,8 @@ StepResult FrameLoop::step() {
     // Whatever arrived since the loop last drained belongs to this interval.
     odometry_failed_ = !wheel_->drain();
     const drivers::Motion m = wheel_->motion_until(frame_.t);
-    const Odometry odometry{m.vtrans, m.vrot, m.compass};
+    Odometry odometry{m.vtrans, m.vrot, m.compass};
+    odometry.visual = m.visual;
     last_ = engine_.process(view, frame_.t, &odometry);
     return StepResult::kProcessed;
 }

@@ -16,7 +16,9 @@ namespace ratslam::daemon {
 
 // The wheel encoders of [encoders] and the compass of [compass], opened once
 // at start. The odometry they give is EncoderOdometry (GPIO edges) or
-// CanEncoderOdometry, wrapped by CompassFusedOdometry when a compass is set.
+// CanEncoderOdometry, wrapped by CompassFusedOdometry when a compass is set;
+// a compass without encoders is CompassOnlyOdometry (visual odometry moves
+// the robot, the compass heads its templates).
 class RobotOdometry {
 public:
     RobotOdometry();
@@ -24,14 +26,14 @@ public:
     RobotOdometry(const RobotOdometry&) = delete;
     RobotOdometry& operator=(const RobotOdometry&) = delete;
 
-    // Opens what the configuration names (nothing with backend "none": source()
-    // stays nullptr). `edges`, if given, replaces libgpiod for backend "gpiod"
+    // Opens what the configuration names (nothing with backend "none" and no
+    // compass: source() stays nullptr). `edges`, if given, replaces libgpiod for backend "gpiod"
     // (tests). On failure `key` is the configuration key at fault.
     bool open(const EncodersConfig& encoders, const CompassConfig& compass, drivers::Sys& sys, std::string& key,
               std::string& error, drivers::EdgeEventSource* edges = nullptr);
 
     drivers::OdometrySource* source() const { return source_; }
-    // nullptr without a compass.
+    // nullptr without a compass (fused with the wheels, or alone).
     const drivers::CompassStats* compass_stats() const;
 
 private:
@@ -51,7 +53,8 @@ enum class StepResult {
 // One frame-ready event of the event loop: reads a frame and, if one came,
 // takes in the odometry source's pending input (drain()), asks it for the
 // motion since the previous frame and processes the frame with that as the
-// wheel odometry; without an odometry source the engine uses visual odometry.
+// wheel odometry; without an odometry source, or with a compass alone
+// (Motion::visual), the engine uses visual odometry.
 // Set up once; step() neither allocates nor throws.
 class FrameLoop {
 public:

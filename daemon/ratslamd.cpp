@@ -215,10 +215,11 @@ bool Daemon::start() {
         return false;
     }
     notifier_.send("READY=1");
-    const char* odometry = wheel_ == nullptr                    ? "visual odometry"
-                           : source_.playback != nullptr        ? "the recording's odometry"
+    const char* odometry = wheel_ == nullptr                  ? "visual odometry"
+                           : source_.playback != nullptr      ? "the recording's odometry"
+                           : c_.visual_odometry               ? "visual odometry, the compass heading the templates"
                            : robot_odometry_.compass_stats() ? "wheel encoders fused with the compass"
-                                                                : "wheel encoders";
+                                                              : "wheel encoders";
     log_line(kInfo, "ready: %dx%d frames, %s, state in %s", frame_.width, frame_.height, odometry,
              c_.state_directory.c_str());
     return true;
@@ -232,7 +233,7 @@ bool Daemon::open_configured_source(std::string& error) {
 
 // The encoders and the compass (a camera source); a recording brings its own odometry.
 bool Daemon::open_odometry(std::string& error) {
-    if (c_.visual_odometry) return true;
+    if (c_.visual_odometry && !c_.compass.enabled) return true;
 #ifdef RATSLAMD_HOST_SOURCES
     if (source_.playback != nullptr) {
         wheel_ = &source_.playback->odometry();

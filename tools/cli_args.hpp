@@ -49,4 +49,16 @@ inline bool parse_compass_deg(const char* command, const char* v, MergeEvidenceP
     return true;
 }
 
+// --odometry wheel|visual into `visual`; on a bad value prints "ratslam
+// COMMAND: --odometry expects ..." and returns false.
+inline bool parse_odometry(const char* command, const char* v, bool& visual) {
+    const std::string s = v;
+    if (s != "wheel" && s != "visual") {
+        std::fprintf(stderr, "ratslam %s: --odometry expects 'wheel' or 'visual', got '%s'\n", command, v);
+        return false;
+    }
+    visual = s == "visual";
+    return true;
+}
+
 }  // namespace ratslam::tools

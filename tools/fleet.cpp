@@ -69,6 +69,7 @@ struct Player {
     std::vector<ClosureRecord> closures;
     std::size_t merges_reported = 0;
     std::uint32_t odometry_gaps = 0, tracks_lost = 0;
+    bool visual_odometry = false;  // --odometry visual, or a recording without odometry
 };
 
 // A published delta on its way: it owns its template's pixels, since the
@@ -172,6 +173,7 @@ nlohmann::ordered_json robot_json(const FleetRobotSummary& r) {
         jr["experiences"] = r.experiences;
         jr["links"] = r.links;
         jr["loop_closures"] = r.loop_closures;
+        jr["odometry"] = r.visual_odometry ? "visual" : "wheel";
         jr["odometry_gaps"] = r.odometry_gaps;
         jr["tracks_lost"] = r.tracks_lost;
         jr["rejected_matches"] = r.rejected_matches;
@@ -323,7 +325,7 @@ void print_summary(const FleetSummary& s) {
 void usage(std::FILE* f) {
     std::fputs(
         "usage: ratslam fleet DATASET DATASET... [--config FILE] [--set KEY=VALUE]... [--out DIR] [--merge-matches N]\n"
-        "                     [--latency S] [--quiet]\n"
+        "                     [--latency S] [--odometry wheel|visual] [--quiet]\n"
         "  Plays the robots' recordings at the same time (interleaved by timestamp), robot i\n"
         "  (id i, from 0) playing the i-th DATASET with its own engine. They share only the\n"
         "  deltas they publish (templates, experiences, links, merge events); each merges a\n"
@@ -355,6 +357,9 @@ void usage(std::FILE* f) {
         "  --confirm-gap-m M  metres (and 10 frames) without a match that agrees with the run\n"
         "                     that end it (default 1)\n"
         "  --latency S        seconds a delta takes to reach the peers (default 0)\n"
+        "  --odometry visual  every robot maps with visual odometry, the odometry columns\n"
+        "                     ignored (a compass, compass.csv, still gives each template its\n"
+        "                     heading); a recording without odometry always does\n"
         "  --look-back N      at rest, N of an unmerged peer's experiences matched against\n"
         "                     the robot's templates per tick, to merge on (default 4; 0: off)\n"
         "  --settle-frames N  at most N ticks of relaxation at rest once all recordings are\n"
@@ -388,11 +393,12 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
             std::fprintf(stderr, "ratslam fleet: %s\n", error.c_str());
             return 1;
         }
-        if (!p.source->has_odometry()) {
-            std::fprintf(stderr, "ratslam fleet: %s: no odometry (fleet runs need wheel odometry)\n",
-                         o.datasets[i].c_str());
-            return 1;
-        }
+        // A recording without odometry (a bag with no odometry topic, a
+        // video alone) can only be mapped with visual odometry, as a daemon
+        // with a camera and no encoders maps.
+        p.visual_odometry = o.visual_odometry || !p.source->has_odometry();
+        if (p.visual_odometry && !o.visual_odometry && !o.quiet)
+            std::fprintf(stderr, "ratslam fleet: %s: no odometry: mapped with visual odometry\n", p.name.c_str());
         if (p.source->width() != players[0].source->width() || p.source->height() != players[0].source->height()) {
             std::fprintf(stderr, "ratslam fleet: %s: images are %dx%d, the first dataset's %dx%d\n",
                          o.datasets[i].c_str(), p.source->width(), p.source->height(), players[0].source->width(),
@@ -453,12 +459,15 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
         }
         const io::Frame& f = next->frame;
         const ImageView view{f.pixels.data(), f.width, f.height, f.width};
-        const Odometry wheel{f.vtrans, f.vrot, f.compass};
+        // With visual odometry the camera measures the speeds; a compass
+        // still gives the templates their headings.
+        Odometry odometry{f.vtrans, f.vrot, f.compass};
+        odometry.visual = next->visual_odometry;
         if (f.odometry_gap) {
             next->member->robot().mark_odometry_gap();
             ++next->odometry_gaps;
         }
-        const FrameResult r = next->member->process(view, f.t, &wheel);
+        const FrameResult r = next->member->process(view, f.t, &odometry);
         if (r.lost_track) ++next->tracks_lost;
         next->times.push_back(f.t);
         next->poses.push_back(next->member->robot().relative_pose());
@@ -504,6 +513,7 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
         r.links = p.member->map().experiences().link_count();
         r.loop_closures = static_cast<std::uint32_t>(p.closures.size());
         r.odometry_gaps = p.odometry_gaps;
+        r.visual_odometry = p.visual_odometry;
         r.tracks_lost = p.tracks_lost;
         r.merges = p.member->merges();
         r.counters = p.member->counters();
@@ -585,6 +595,9 @@ int fleet_main(int argc, char** argv) {
                 std::fprintf(stderr, "ratslam fleet: --settle-frames expects 0..100000, got '%s'\n", v);
                 return 2;
             }
+        } else if (a == "--odometry") {
+            const char* v = value("--odometry");
+            if (v == nullptr || !parse_odometry("fleet", v, o.visual_odometry)) return 2;
         } else if (a == "--quiet") {
             o.quiet = true;
         } else if (!a.empty() && a[0] == '-') {

@@ -19,6 +19,7 @@ struct FleetOptions {
     FleetParams fleet;
     double latency_s = 0.0;             // a delta reaches the peers this long after it was made
     int settle_frames = 2000;           // most idle ticks after the recordings end, until settled
+    bool visual_odometry = false;       // every robot on visual odometry (--odometry visual)
     bool quiet = false;
 };
 
@@ -28,6 +29,7 @@ struct FleetRobotSummary {
     std::size_t frames = 0;
     std::uint32_t templates = 0, experiences = 0, links = 0, loop_closures = 0;
     std::uint32_t odometry_gaps = 0, tracks_lost = 0;  // odometry_gaps.csv frames; those that lost track
+    bool visual_odometry = false;       // mapped with visual odometry
     std::vector<FleetMerge> merges;
     FleetCounters counters;
     std::uint32_t rejected_matches = 0;

@@ -202,7 +202,8 @@ void usage(std::FILE* f) {
         "            (--merge-matches N distinct views, default 5), then merge and map on in it;\n"
         "            --compass-deg D: a match of views the robots' compasses (compass.csv) say\n"
         "            were seen facing more than D degrees apart is no evidence (default 45; 0: off)\n"
-        "  --odometry visual  ignore the odometry columns and use visual odometry\n"
+        "  --odometry visual  ignore the odometry columns and use visual odometry (a compass,\n"
+        "            compass.csv, still gives each template its heading)\n"
         "  --image-topic, --odom-topic  a bag's topics; default from the config's topic_root as\n"
         "            OpenRatSLAM names them (<root>/camera/image[/compressed], <root>/odom); a bag\n"
         "            without the odometry topic is mapped with visual odometry\n",
@@ -375,13 +376,16 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     const Clock::time_point t0 = Clock::now();
     while (reader.next(frame, error)) {
         const ImageView view{frame.pixels.data(), frame.width, frame.height, frame.width};
-        const Odometry wheel{frame.vtrans, frame.vrot, frame.compass};
+        // With visual odometry the camera measures the speeds; a compass
+        // (compass.csv) still gives the templates their headings.
+        Odometry odometry{frame.vtrans, frame.vrot, frame.compass};
+        odometry.visual = visual_odometry;
         if (frame.odometry_gap || (o.moved && frame.index == 0)) {
             robot->mark_odometry_gap();
             ++odometry_gaps;
         }
         timer.begin_frame();
-        const FrameResult r = robot->process(view, frame.t, visual_odometry ? nullptr : &wheel, &timer);
+        const FrameResult r = robot->process(view, frame.t, &odometry, &timer);
         timer.end_frame();
         times.push_back(frame.t);
         poses.push_back(robot->relative_pose());
@@ -530,13 +534,7 @@ int replay_main(int argc, char** argv) {
             o.robot_id = static_cast<std::uint16_t>(id);
         } else if (a == "--odometry") {
             const char* v = value("--odometry");
-            if (v == nullptr) return 2;
-            if (std::strcmp(v, "visual") == 0) {
-                o.visual_odometry = true;
-            } else if (std::strcmp(v, "wheel") != 0) {
-                std::fprintf(stderr, "ratslam replay: --odometry expects 'wheel' or 'visual', got '%s'\n", v);
-                return 2;
-            }
+            if (v == nullptr || !parse_odometry("replay", v, o.visual_odometry)) return 2;
         } else if (a == "--moved") {
             o.moved = true;
         } else if (a == "--no-progress") {

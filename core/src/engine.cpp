@@ -343,17 +343,19 @@ FrameResult Robot::process(const ImageView& image, double t, const Odometry* whe
     t_prev_ = t;
     has_t_prev_ = true;
 
-    if (wheel != nullptr) {
-        result.odometry = *wheel;
-    } else {
+    const bool visual = wheel == nullptr || wheel->visual;
+    if (visual) {
         result.odometry = vo_.process(image, result.dt);
         notify(observer, Stage::VisualOdometry);
+    } else {
+        result.odometry = *wheel;
     }
     // Across a gap neither the wheels nor the change of image say how far
     // the robot went (visual odometry still takes this frame as its reference).
     const bool gap = gap_next_;
     gap_next_ = false;
     if (gap) result.odometry = Odometry{};
+    result.odometry.visual = visual;
     // A compass reads the heading, whatever the gap or the source of motion.
     compass_ = wheel != nullptr ? wheel->compass : kNoCompass;
     result.odometry.compass = compass_;

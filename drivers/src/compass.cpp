@@ -270,4 +270,17 @@ Motion CompassFusedOdometry::motion_until(double t) {
     return m;
 }
 
+Motion CompassOnlyOdometry::motion_until(double /*t*/) {
+    Motion m;
+    m.visual = true;
+    ++stats_.reads;
+    MagneticField field;
+    if (compass_.read(field) != CompassRead::kOk) {
+        ++stats_.failures;
+        return m;  // no heading this frame: the match is not checked
+    }
+    m.compass = heading(field, offsets_, z_down_);
+    return m;
+}
+
 }  // namespace ratslam::drivers

@@ -824,6 +824,56 @@ TEST(MapFile, ATemplateKeepsTheCompassHeadingItWasLearnedAtAndAMapFileKeepsIt) {
     EXPECT_EQ(untouched.map().templates().size(), 0u);
 }
 
+// A robot with a compass and no wheel encoders: its camera measures the
+// speeds (visual odometry, as with no odometry at all: the speeds given are
+// not used), and its templates keep the compass heading, so that a merge can
+// check which way two robots faced.
+TEST(Engine, VisualOdometryWithACompassMovesAsWithoutOneAndItsTemplatesKeepTheHeading) {
+    const LoopWorld world;
+    const Params p = LoopWorld::params();
+    Engine plain(p, 1, world.width, world.height), with_compass(p, 1, world.width, world.height);
+    std::vector<float> learned_facing;
+    int moved = 0;
+    for (int i = 0; i < 80; ++i) {
+        const Image img = world.frame(i);
+        const double facing = wrap_angle(0.05 * i - 1.0);
+        Odometry camera{9.0, -3.0, facing, true};
+        const FrameResult a = plain.process(img.view(), i * world.dt, nullptr);
+        const FrameResult b = with_compass.process(img.view(), i * world.dt, &camera);
+        ASSERT_EQ(a.odometry.vtrans, b.odometry.vtrans) << "frame " << i;
+        ASSERT_EQ(a.odometry.vrot, b.odometry.vrot) << "frame " << i;
+        EXPECT_TRUE(a.odometry.visual && b.odometry.visual) << "frame " << i;
+        EXPECT_NE(b.odometry.vtrans, 9.0) << "frame " << i << ": the given speed was used";
+        EXPECT_TRUE(std::isnan(a.odometry.compass));
+        EXPECT_EQ(b.odometry.compass, facing);
+        moved += b.odometry.vtrans != 0.0 || b.odometry.vrot != 0.0 ? 1 : 0;
+        if (b.new_template) learned_facing.push_back(static_cast<float>(facing));
+    }
+    EXPECT_GT(moved, 40) << "visual odometry should measure motion on most frames";
+    const ExperienceMap& ea = plain.map().experiences();
+    const ExperienceMap& eb = with_compass.map().experiences();
+    ASSERT_EQ(ea.size(), eb.size());
+    ASSERT_GT(ea.size(), 5u);
+    for (std::uint32_t e = 0; e < ea.size(); ++e) {
+        EXPECT_EQ(ea.experience(e).x, eb.experience(e).x) << "experience " << e;
+        EXPECT_EQ(ea.experience(e).y, eb.experience(e).y) << "experience " << e;
+    }
+    const TemplateStore& ta = plain.map().templates();
+    const TemplateStore& tb = with_compass.map().templates();
+    ASSERT_EQ(tb.size(), learned_facing.size());
+    ASSERT_EQ(ta.size(), tb.size());
+    for (std::uint32_t k = 0; k < tb.size(); ++k) {
+        EXPECT_EQ(tb.info(k).compass, learned_facing[k]) << "template " << k;
+        EXPECT_TRUE(std::isnan(ta.info(k).compass)) << "template " << k;
+    }
+    // Wheel odometry is still the wheels' own.
+    Engine wheeled(p, 1, world.width, world.height);
+    const Odometry wheels{0.5, 0.1, 0.3};
+    const FrameResult w = wheeled.process(world.frame(0).view(), 0.0, &wheels);
+    EXPECT_FALSE(w.odometry.visual);
+    EXPECT_EQ(w.odometry.vtrans, 0.5);
+}
+
 // A map file records the shared structure's geometry (structure_keys; the
 // pose cells' size in metres since version 5): a configuration of other
 // templates or cells would misread every template or place, so each key is

@@ -80,6 +80,8 @@ public:
         for (int i = 0; i < 3; ++i) std::memcpy(&qmc_[static_cast<std::size_t>(2 * i)], &v[i], 2);
         qmc_[6] = 0x01;  // data ready
     }
+    // The next readings find no new data (the chip not ready).
+    void hold_compass() { qmc_[6] = 0x00; }
     std::uint64_t compass_reads = 0;
 
     int socket(int, int, int) override { return kCanFd; }

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "daemon_config.hpp"
 #include "daemon_harness.hpp"
@@ -131,6 +132,53 @@ TEST(FrameLoop, WithoutEncodersACameraUsesVisualOdometry) {
     ASSERT_TRUE(odometry.open(c.encoders, c.compass, sys, key, error)) << error;
     EXPECT_EQ(odometry.source(), nullptr);
     EXPECT_TRUE(sys.log.empty());  // nothing was opened
+}
+
+// A camera robot with a compass and no encoders: visual odometry moves it
+// exactly as without the compass, and each template keeps the heading the
+// compass read when it was learned (a frame whose reading fails has none).
+TEST(FrameLoop, ACompassWithoutEncodersHeadsTheTemplatesOfAVisualOdometryRobot) {
+    const DaemonConfig c = load("[compass]\nchip = \"qmc5883l\"\n");
+    ASSERT_TRUE(c.visual_odometry);
+    FakeRobotSys sys;
+    RobotOdometry odometry;
+    std::string key, error;
+    ASSERT_TRUE(odometry.open(c.encoders, c.compass, sys, key, error)) << key << ": " << error;
+    ASSERT_NE(odometry.source(), nullptr);
+    ScriptedFrames camera(40), same_camera(40);
+    drivers::GreyFrame frame, same_frame;
+    frame.allocate(camera.width(), camera.height());
+    same_frame.allocate(camera.width(), camera.height());
+    Engine engine(c.engine.params, c.robot_id, camera.width(), camera.height());
+    Engine blind(c.engine.params, c.robot_id, camera.width(), camera.height());
+    FrameLoop loop(camera, odometry.source(), frame, engine);
+    FrameLoop blind_loop(same_camera, nullptr, same_frame, blind);
+    std::vector<double> learned;  // the heading each template was learned at (NaN: none read)
+    for (int i = 0; i < 40; ++i) {
+        const double heading = std::remainder(0.1 * i, 2.0 * kPi);
+        sys.set_heading(heading);
+        if (i == 7) sys.hold_compass();
+        ASSERT_EQ(loop.step(), StepResult::kProcessed) << i;
+        ASSERT_EQ(blind_loop.step(), StepResult::kProcessed) << i;
+        const FrameResult& r = loop.last();
+        EXPECT_TRUE(r.odometry.visual) << i;
+        EXPECT_EQ(r.odometry.vtrans, blind_loop.last().odometry.vtrans) << i;
+        EXPECT_EQ(r.odometry.vrot, blind_loop.last().odometry.vrot) << i;
+        EXPECT_EQ(r.experience, blind_loop.last().experience) << i;
+        if (i == 7) EXPECT_TRUE(std::isnan(r.odometry.compass));
+        else EXPECT_NEAR(r.odometry.compass, heading, 1e-3) << i;
+        if (r.new_template) learned.push_back(r.odometry.compass);
+    }
+    const TemplateStore& templates = engine.map().templates();
+    ASSERT_EQ(templates.size(), learned.size());
+    ASSERT_GT(templates.size(), 3u);
+    for (std::uint32_t k = 0; k < templates.size(); ++k) {
+        if (std::isnan(learned[k])) EXPECT_TRUE(std::isnan(templates.info(k).compass)) << k;
+        else EXPECT_NEAR(templates.info(k).compass, learned[k], 1e-6) << k;
+        EXPECT_TRUE(std::isnan(blind.map().templates().info(k).compass)) << k;
+    }
+    EXPECT_EQ(odometry.compass_stats()->reads, 40u);
+    EXPECT_EQ(odometry.compass_stats()->failures, 1u);
 }
 
 TEST(FrameLoop, AnEncoderInterfaceThatCannotBeOpenedNamesItsKey) {

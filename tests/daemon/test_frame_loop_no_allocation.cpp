@@ -105,6 +105,34 @@ TEST(DaemonNoAllocation, CameraWithCanEncodersAndCompass) {
     EXPECT_EQ(odometry.compass_stats()->failures, 0u);
 }
 
+TEST(DaemonNoAllocation, CameraWithACompassAndVisualOdometry) {
+    const DaemonConfig c = load("[compass]\nchip = \"qmc5883l\"\n");
+    FakeRobotSys sys;
+    sys.logging = false;
+    RobotOdometry odometry;
+    std::string key, error;
+    ASSERT_TRUE(odometry.open(c.encoders, c.compass, sys, key, error)) << key << ": " << error;
+    ScriptedFrames camera(kWarmUp + kCounted);
+    drivers::GreyFrame frame;
+    frame.allocate(camera.width(), camera.height());
+    Engine engine(c.engine.params, c.robot_id, camera.width(), camera.height());
+    FrameLoop loop(camera, odometry.source(), frame, engine);
+    long during = 0;
+    for (int i = 0; i < kWarmUp + kCounted; ++i) {
+        StepResult r = StepResult::kNone;
+        const long n = allocations_in([&] {
+            sys.set_heading(0.01 * i);
+            r = loop.step();
+        });
+        if (i >= kWarmUp) during += n;
+        ASSERT_EQ(r, StepResult::kProcessed) << i;
+    }
+    EXPECT_EQ(during, 0) << "allocations in " << kCounted << " frames";
+    EXPECT_TRUE(loop.last().odometry.visual);
+    EXPECT_EQ(odometry.compass_stats()->reads, static_cast<std::uint64_t>(kWarmUp + kCounted));
+    EXPECT_EQ(odometry.compass_stats()->failures, 0u);
+}
+
 TEST(DaemonNoAllocation, CameraWithGpioEncoders) {
     const DaemonConfig c = load(
         "[encoders]\nbackend = \"gpiod\"\ncounts_per_revolution = 1000\nwheel_radius_m = 0.05\ntrack_width_m = 0.2\n");

@@ -2,6 +2,10 @@
 // same map, file for file, for raw and compressed images, for a bag without
 // odometry (visual odometry on both sides), for a bag whose topics are out of
 // order in time, and for OpenRatSLAM's three shipped configs unchanged.
+#include <algorithm>
+#include <cmath>
+#include <string>
+
 #include <gtest/gtest.h>
 
 #include "bag_test_util.hpp"
@@ -92,6 +96,41 @@ TEST_F(BagReplay, BagWithoutOdometryUsesVisualOdometry) {
     style.odometry_topic = "";
     expect_same_map(make_recording(40), style, tiny_config(), {"--odometry", "visual"});
     EXPECT_NE(bag_err_.find("odometry none (visual odometry)"), std::string::npos) << bag_err_;
+}
+
+// `ratslam fleet` on bags without odometry (as OpenRatSLAM's own datasets
+// often are): each robot maps with visual odometry, as replay does, instead
+// of being refused.
+TEST_F(BagReplay, AFleetOfBagsWithoutOdometryMapsWithVisualOdometry) {
+    BagStyle style;
+    style.odometry_topic = "";
+    write_text(t_ / "config.ini", tiny_config());
+    write_bag(t_ / "a.bag", make_recording(60), style);
+    write_bag(t_ / "b.bag", make_recording(60), style);
+    const RunResult r = run_ratslam({"fleet", (t_ / "a.bag").string(), (t_ / "b.bag").string(), "--config",
+                                     (t_ / "config.ini").string(), "--out", (t_ / "fleet").string()},
+                                    t_ / "logs");
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_NE(r.err.find("a.bag: no odometry: mapped with visual odometry"), std::string::npos) << r.err;
+    const auto j = read_json(t_ / "fleet" / "fleet.json");
+    ASSERT_EQ(j.at("robots").size(), 2u);
+    for (const auto& robot : j.at("robots")) {
+        EXPECT_EQ(robot.at("odometry"), "visual");
+        EXPECT_EQ(robot.at("frames"), 60);
+        EXPECT_GT(robot.at("experiences").get<int>(), 2) << robot.at("name");
+    }
+    // The camera moved the robot: its experiences are not all on one spot.
+    const std::string csv = read_text(t_ / "fleet" / "a.bag" / "experiences.csv");
+    double farthest = 0.0;
+    std::size_t at = csv.find('\n');
+    for (std::size_t next; at != std::string::npos && (next = csv.find('\n', at + 1)) != std::string::npos; at = next) {
+        const std::string row = csv.substr(at + 1, next - at - 1);
+        std::size_t c = 0;
+        for (int k = 0; k < 4; ++k) c = row.find(',', c) + 1;  // id,robot,seq,t, then x,y
+        const std::size_t comma = row.find(',', c);
+        farthest = std::max(farthest, std::hypot(std::stod(row.substr(c)), std::stod(row.substr(comma + 1))));
+    }
+    EXPECT_GT(farthest, 0.5) << "every experience near the origin";
 }
 
 // Odometry received late and written after the images, newest first: it is

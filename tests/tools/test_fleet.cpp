@@ -301,6 +301,33 @@ TEST(ToolsFleetCompass, AnAliasSeenFacingAnotherWayIsRefusedByTheCompasses) {
     }
 }
 
+TEST(ToolsFleetCompass, RobotsOnVisualOdometryKeepTheirCompassesAgainstAnAlias) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build";
+#endif
+    // aliased seed 5 with --odometry visual: without the compass the robots
+    // merge on an alias (measured 4.71 m apart); with it every match is
+    // checked and the merge is on the true place (0.11 m). Visual odometry
+    // used to drop the compass.
+    const std::vector<std::string> robots = {"A", "B"};
+    TempDir blind;
+    const FleetRun off = run_fleet(blind, "aliased", robots, 5, {"--odometry", "visual", "--compass-deg", "0"});
+    ASSERT_EQ(off.run.code, 0) << off.run.err;
+    int false_merges = 0;
+    for (const auto& r : off.fleet.at("robots"))
+        for (const auto& m : r.at("merges")) false_merges += merge_place_error(off, m, robots) > 1.0 ? 1 : 0;
+    EXPECT_GT(false_merges, 0) << "without the compass check the alias should merge (the case this test is for)";
+    TempDir checked;
+    const FleetRun on = run_fleet(checked, "aliased", robots, 5, {"--odometry", "visual"});
+    ASSERT_EQ(on.run.code, 0) << on.run.err;
+    for (const auto& r : on.fleet.at("robots")) {
+        EXPECT_EQ(r.at("odometry"), "visual") << r.at("name");
+        EXPECT_GT(r.at("deltas").at("compass_disagreeing").get<std::uint64_t>(), 0u) << r.at("name");
+        for (const auto& m : r.at("merges"))
+            EXPECT_LT(merge_place_error(on, m, robots), 1.0) << r.at("name") << ": a false merge";
+    }
+}
+
 TEST(ToolsFleetCompass, RoadsRobotsWithCompassesMergeWithTheDefaults) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build";
@@ -473,6 +500,9 @@ TEST(ToolsFleet, BadInputIsRefusedAndWritesNothing) {
     r = run_ratslam({"fleet", a.string(), a.string(), "--confirm-gap-m", "-1"}, logs);
     EXPECT_EQ(r.code, 2);
     EXPECT_THAT(r.err, HasSubstr("--confirm-gap-m"));
+    r = run_ratslam({"fleet", a.string(), a.string(), "--odometry", "laser"}, logs);
+    EXPECT_EQ(r.code, 2);
+    EXPECT_THAT(r.err, HasSubstr("--odometry expects 'wheel' or 'visual', got 'laser'"));
     EXPECT_FALSE(fs::exists(t / "o"));
 }
 
@@ -490,6 +520,7 @@ TEST(ToolsFleet, ARobotLosesTrackAtAGapInItsOdometry) {
     ASSERT_EQ(r.code, 0) << r.err;
     const nlohmann::json j = read_json(t / "o" / "fleet.json");
     ASSERT_EQ(j.at("robots").size(), 2u);
+    EXPECT_EQ(j.at("robots")[0].at("odometry"), "wheel");
     EXPECT_EQ(j.at("robots")[0].at("odometry_gaps").get<int>(), 1);
     EXPECT_EQ(j.at("robots")[0].at("tracks_lost").get<int>(), 1);
     EXPECT_EQ(j.at("robots")[1].at("odometry_gaps").get<int>(), 0);

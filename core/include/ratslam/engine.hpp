@@ -105,7 +105,8 @@ public:
 
     // One camera frame at time t (s). `wheel` is the odometry since the
     // previous frame (speeds, and the compass heading if there is one);
-    // nullptr uses visual odometry from the frame (and no compass).
+    // nullptr, or one marked `visual`, uses visual odometry from the frame
+    // (with the compass of `wheel`, if any).
     // Does not allocate.
     FrameResult process(const ImageView& image, double t, const Odometry* wheel, StageObserver* observer = nullptr);
 

@@ -21,6 +21,11 @@ struct Odometry {
     // moves nothing (the wheels' vrot is already fused with it): a template
     // keeps it, so that a merge can check two robots faced the same way.
     double compass = kNoCompass;
+    // The speeds are the camera's: Robot::process measures them by visual
+    // odometry and keeps the compass. A robot with a compass but no wheel
+    // encoders passes {0, 0, heading, true}; a frame's result says which
+    // source moved the robot.
+    bool visual = false;
 };
 
 class VisualOdometry {

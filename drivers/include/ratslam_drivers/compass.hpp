@@ -141,4 +141,26 @@ private:
     CompassStats stats_;
 };
 
+// The compass alone, for a robot without wheel encoders whose camera measures
+// its motion (visual odometry): each frame's Motion is `visual`, with the
+// heading read then for the templates (NaN when the chip cannot be read:
+// not ready, saturated, bus error; counted).
+class CompassOnlyOdometry final : public OdometrySource {
+public:
+    CompassOnlyOdometry(Magnetometer& compass, HardIronOffsets offsets, bool z_down = false)
+        : compass_(compass), offsets_(offsets), z_down_(z_down) {}
+    int poll_fd() const override { return -1; }
+    bool drain() override { return true; }
+    Motion motion_until(double t) override;
+    const std::string& last_error() const override { return no_error_; }
+    const CompassStats& stats() const { return stats_; }
+
+private:
+    Magnetometer& compass_;
+    HardIronOffsets offsets_;
+    bool z_down_;
+    CompassStats stats_;
+    std::string no_error_;
+};
+
 }  // namespace ratslam::drivers

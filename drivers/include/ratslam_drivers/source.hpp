@@ -57,6 +57,9 @@ struct Motion {
     // The heading at the interval's end from a compass (rad, counter-clockwise,
     // in the world's frame, as compass.csv), NaN without one.
     double compass = std::numeric_limits<double>::quiet_NaN();
+    // The source measures no motion (a compass alone): the camera's visual
+    // odometry moves the robot, vtrans and vrot are not used.
+    bool visual = false;
 };
 
 class OdometrySource {
