@@ -187,6 +187,7 @@ private:
     Source source_;
     RobotOdometry robot_odometry_;
     drivers::OdometrySource* wheel_ = nullptr;  // nullptr: visual odometry
+    std::unique_ptr<drivers::CompassOf> recording_compass_;  // a recording's compass with visual odometry
     drivers::GreyFrame frame_;
     // The robot: its engine, and what it shares with peers (with [fleet]
     // disabled it has none, and maps exactly as a lone engine).
@@ -216,8 +217,10 @@ bool Daemon::start() {
     }
     notifier_.send("READY=1");
     const char* odometry = wheel_ == nullptr                  ? "visual odometry"
-                           : source_.playback != nullptr      ? "the recording's odometry"
+                           : c_.visual_odometry && source_.playback != nullptr
+                               ? "visual odometry, the recording's compass (if any) heading the templates"
                            : c_.visual_odometry               ? "visual odometry, the compass heading the templates"
+                           : source_.playback != nullptr      ? "the recording's odometry"
                            : robot_odometry_.compass_stats() ? "wheel encoders fused with the compass"
                                                               : "wheel encoders";
     log_line(kInfo, "ready: %dx%d frames, %s, state in %s", frame_.width, frame_.height, odometry,
@@ -233,13 +236,17 @@ bool Daemon::open_configured_source(std::string& error) {
 
 // The encoders and the compass (a camera source); a recording brings its own odometry.
 bool Daemon::open_odometry(std::string& error) {
-    if (c_.visual_odometry && !c_.compass.enabled) return true;
 #ifdef RATSLAMD_HOST_SOURCES
     if (source_.playback != nullptr) {
         wheel_ = &source_.playback->odometry();
+        if (c_.visual_odometry) {  // the camera moves the robot; compass.csv heads its templates
+            recording_compass_ = std::make_unique<drivers::CompassOf>(*wheel_);
+            wheel_ = recording_compass_.get();
+        }
         return true;
     }
 #endif
+    if (c_.visual_odometry && !c_.compass.enabled) return true;
     std::string key;
     if (!robot_odometry_.open(c_.encoders, c_.compass, drivers::real_sys(), key, error)) {
         error = config_path_ + ": key '" + key + "': " + error;

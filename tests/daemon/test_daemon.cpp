@@ -7,6 +7,7 @@
 #include <signal.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <random>
 #include <string>
@@ -165,6 +166,40 @@ TEST(Daemon, SigtermWritesAFinalSnapshotAndExitsZero) {
     EXPECT_GE(s.info.frames, reported);
     EXPECT_NE(read_text(dir / "stderr.txt").find("snapshot (stop) " + s.name), std::string::npos);
     for (const std::string& m : seen) EXPECT_NE(m, "WATCHDOG=1");  // no $WATCHDOG_USEC, no pings
+}
+
+// odometry = "visual" with a recording: the camera moves the robot and the
+// recording's compass heads the templates, as `ratslam replay --odometry
+// visual` does.
+TEST(Daemon, ARecordingOnVisualOdometryKeepsItsCompassInTheTemplates) {
+    TempDir dir;
+    std::string config = daemon_test::sim_config(dir / "state", 0, 3600);
+    config.insert(config.find("[ratslam]"), "odometry = \"visual\"\n");
+    write_text(dir / "c.toml", config);
+    ASSERT_EQ(daemon_test::run_daemon(dir / "c.toml", dir / "stderr.txt"), 0) << read_text(dir / "stderr.txt");
+    EXPECT_NE(read_text(dir / "stderr.txt").find("visual odometry, the recording's compass (if any) heading the templates"),
+              std::string::npos)
+        << read_text(dir / "stderr.txt");
+    const Snapshot s = newest_snapshot(dir / "c.toml", dir / "state");
+    ASSERT_FALSE(s.name.empty());
+    DaemonConfig c;
+    std::string error;
+    ASSERT_TRUE(load_daemon_config((dir / "c.toml").string(), c, error)) << error;
+    const std::string bytes = read_text(dir / "state" / s.name);
+    Engine engine(c.engine.params, c.robot_id, s.info.image_width, s.info.image_height);
+    ASSERT_TRUE(decode_map(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), engine.robot(),
+                           s.info.image_width, s.info.image_height, error))
+        << error;
+    const TemplateStore& templates = engine.map().templates();
+    ASSERT_GT(templates.size(), 10u);
+    for (std::uint32_t k = 0; k < templates.size(); ++k)
+        EXPECT_TRUE(std::isfinite(templates.info(k).compass)) << "template " << k;
+    // The camera, not the recorded wheels, moved it: the wheels' map differs.
+    write_text(dir / "wheels.toml", daemon_test::sim_config(dir / "wheels", 0, 3600));
+    ASSERT_EQ(daemon_test::run_daemon(dir / "wheels.toml", dir / "wheels.txt"), 0) << read_text(dir / "wheels.txt");
+    const Snapshot w = newest_snapshot(dir / "wheels.toml", dir / "wheels");
+    ASSERT_FALSE(w.name.empty());
+    EXPECT_NE(read_text(dir / "wheels" / w.name), bytes);
 }
 
 // Runs the whole recording without interruption; the final snapshot's bytes.

@@ -220,5 +220,37 @@ TEST(FrameLoop, ARecordingUsesItsRecordedOdometry) {
     EXPECT_GT(moving, 40);
 }
 
+// A recording replayed with visual odometry (odometry = "visual"): the camera
+// moves the robot, the recording's compass heads its templates.
+TEST(FrameLoop, ARecordingOnVisualOdometryKeepsItsCompass) {
+    drivers::SimPlayback sim(drivers::real_sys(), 0.0), same(drivers::real_sys(), 0.0);
+    std::string error;
+    ASSERT_TRUE(sim.open("loop", "", 1, error)) << error;
+    ASSERT_TRUE(same.open("loop", "", 1, error)) << error;
+    drivers::GreyFrame frame, same_frame;
+    frame.allocate(sim.width(), sim.height());
+    same_frame.allocate(sim.width(), sim.height());
+    DaemonConfig c = load("");
+    Engine engine(c.engine.params, 0, sim.width(), sim.height());
+    Engine blind(c.engine.params, 0, sim.width(), sim.height());
+    drivers::CompassOf compass(sim.odometry());
+    FrameLoop loop(sim, &compass, frame, engine);
+    FrameLoop blind_loop(same, nullptr, same_frame, blind);
+    int headed = 0;
+    for (int i = 0; i < 50; ++i) {
+        ASSERT_EQ(loop.step(), StepResult::kProcessed);
+        ASSERT_EQ(blind_loop.step(), StepResult::kProcessed);
+        const Odometry& o = loop.last().odometry;
+        EXPECT_TRUE(o.visual) << i;
+        EXPECT_EQ(o.vtrans, blind_loop.last().odometry.vtrans) << i;
+        EXPECT_EQ(o.vrot, blind_loop.last().odometry.vrot) << i;
+        headed += std::isfinite(o.compass) ? 1 : 0;
+    }
+    EXPECT_EQ(headed, 50) << "the recording's compass";
+    ASSERT_GT(engine.map().templates().size(), 2u);
+    EXPECT_TRUE(std::isfinite(engine.map().templates().info(0).compass));
+    EXPECT_TRUE(std::isnan(blind.map().templates().info(0).compass));
+}
+
 }  // namespace
 }  // namespace ratslam::daemon

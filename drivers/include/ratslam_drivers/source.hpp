@@ -75,4 +75,23 @@ public:
     virtual const std::string& last_error() const = 0;
 };
 
+// Another source's compass with the camera's motion: each Motion of `inner`
+// marked `visual` (a recording replayed with visual odometry keeps its
+// compass.csv, as `ratslam replay --odometry visual` does).
+class CompassOf final : public OdometrySource {
+public:
+    explicit CompassOf(OdometrySource& inner) : inner_(inner) {}
+    int poll_fd() const override { return inner_.poll_fd(); }
+    bool drain() override { return inner_.drain(); }
+    Motion motion_until(double t) override {
+        Motion m = inner_.motion_until(t);
+        m.visual = true;
+        return m;
+    }
+    const std::string& last_error() const override { return inner_.last_error(); }
+
+private:
+    OdometrySource& inner_;
+};
+
 }  // namespace ratslam::drivers
