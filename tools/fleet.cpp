@@ -180,10 +180,7 @@ nlohmann::ordered_json robot_json(const FleetRobotSummary& r) {
         char digest[20];
         std::snprintf(digest, sizeof digest, "%016llx", static_cast<unsigned long long>(r.digest));
         jr["digest"] = digest;
-        jr["meetings"] = {{"joins", r.meetings.joins},
-                          {"closing_joins", r.meetings.closing_joins},
-                          {"closures", r.meetings.closures},
-                          {"refused", r.meetings.refused}};
+        jr["meetings"] = meetings_json(r.meetings);
         jr["deltas"] = {{"applied", r.counters.applied},       {"duplicates", r.counters.duplicates},
                         {"pending", r.counters.pending},       {"pending_dropped", r.counters.pending_dropped},
                         {"full", r.counters.full},             {"invalid", r.counters.invalid},

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "plot_map.hpp"
+#include "ratslam/angles.hpp"
 #include "replay.hpp"
 #include "ratslam/map_file.hpp"
 #include "ratslam_io/config.hpp"
@@ -23,7 +24,6 @@ namespace ratslam::tools {
 namespace {
 
 namespace fs = std::filesystem;
-constexpr double kPi = 3.14159265358979323846;
 
 }  // namespace
 

@@ -158,10 +158,7 @@ std::string summary_json(const ReplaySummary& s) {
             m["y"] = s.merge.own_y;
             m["g"] = {{"tx", s.merge.transform.tx}, {"ty", s.merge.transform.ty}, {"rot", s.merge.transform.rot}};
             m["f"] = {s.merge.transform.dx, s.merge.transform.dy, s.merge.transform.dth};
-            m["meetings"] = {{"joins", s.meetings.joins},
-                             {"closing_joins", s.meetings.closing_joins},
-                             {"closures", s.meetings.closures},
-                             {"refused", s.meetings.refused}};
+            m["meetings"] = meetings_json(s.meetings);
         }
         j["merge"] = m;
     }
@@ -235,6 +232,13 @@ bool write_merge_maps(const std::string& dir, const std::vector<std::uint8_t>& o
 }
 
 }  // namespace
+
+nlohmann::ordered_json meetings_json(const MeetingCounters& meetings) {
+    return {{"joins", meetings.joins},
+            {"closing_joins", meetings.closing_joins},
+            {"closures", meetings.closures},
+            {"refused", meetings.refused}};
+}
 
 std::string experiences_csv(const SharedMap& map) {
     std::string out = "id,robot,seq,t,x,y,th,template_id\n";

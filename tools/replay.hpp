@@ -10,6 +10,7 @@
 #include "shared_session.hpp"
 #include "ratslam/params.hpp"
 #include "ratslam_io/config.hpp"
+#include <nlohmann/json_fwd.hpp>
 
 namespace ratslam::tools {
 
@@ -45,6 +46,10 @@ std::string closures_csv(const SharedMap& map, const std::vector<ClosureRecord>&
 // poses; frames before its first experience are left out.
 std::string trajectory_tum(const SharedMap& map, const std::vector<double>& times,
                            const std::vector<RelativePose>& poses);
+
+// The joins found after a merge, as summary.json's merge and fleet.json's
+// robots give them (docs/formats.md).
+nlohmann::ordered_json meetings_json(const MeetingCounters& meetings);
 
 // Per-stage timing summary, milliseconds per frame.
 struct StageTiming {

@@ -4,10 +4,11 @@
 #include <cmath>
 #include <limits>
 
+#include "ratslam/angles.hpp"
+
 namespace ratslam {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 
 void notify(StageObserver* observer, Stage stage) {
     if (observer != nullptr) observer->stage_done(stage);

@@ -6,13 +6,14 @@
 #include <cstring>
 #include <thread>
 
+#include "ratslam/angles.hpp"
 #include "ratslam/worker_pool.hpp"
 
 namespace ratslam {
 
 namespace {
 
-constexpr float kPi = 3.14159265358979323846f;
+constexpr float kPiF = static_cast<float>(kPi);
 
 // OpenRatSLAM skips stored templates whose mean differs from the current one
 // by more than the match threshold plus this margin.
@@ -269,9 +270,9 @@ ViewMatch LocalView::finish(const RangeBest& range) const {
         int o = best_offset;
         if (o > tx_ / 2) o -= tx_;
         best.shift = -o;
-        float rel = -2.0f * kPi * static_cast<float>(best_offset) / static_cast<float>(tx_);
-        while (rel <= -kPi) rel += 2.0f * kPi;
-        while (rel > kPi) rel -= 2.0f * kPi;
+        float rel = -2.0f * kPiF * static_cast<float>(best_offset) / static_cast<float>(tx_);
+        while (rel <= -kPiF) rel += 2.0f * kPiF;
+        while (rel > kPiF) rel -= 2.0f * kPiF;
         best.relative_heading = rel;
     } else {
         best.shift = p_.vt_shift_match - best_offset;

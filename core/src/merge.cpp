@@ -4,12 +4,12 @@
 #include <cmath>
 #include <unordered_map>
 
+#include "ratslam/angles.hpp"
 #include "ratslam/local_view.hpp"
 
 namespace ratslam {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 
 int wrap_int(long v, int n) {
     if (n <= 0) return 0;

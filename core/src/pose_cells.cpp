@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "ratslam/angles.hpp"
+
 #if defined(__ARM_NEON) || defined(__ARM_NEON__)
 #include <arm_neon.h>
 #elif defined(__SSE2__)
@@ -13,7 +15,6 @@ namespace ratslam {
 
 namespace {
 
-constexpr double kTwoPi = 6.28318530717958647692;
 // Half-size of the box averaged around the peak for the best estimate
 // (OpenRatSLAM's PC_CELLS_TO_AVG): a 7x7x7 box.
 constexpr int kBestBoxHalf = 3;

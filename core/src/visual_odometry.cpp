@@ -3,10 +3,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include "ratslam/angles.hpp"
+
 namespace ratslam {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 int resolve_max(int v, int full) { return v < 0 ? full : std::min(v, full); }
 }  // namespace
 

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "ratslam/angles.hpp"
 #include "ratslam/engine.hpp"
 #include "ratslam/merge.hpp"
 
@@ -31,7 +32,7 @@ struct MergeEvidenceParams {
 };
 
 // compass_tolerance from degrees (--compass-deg, [fleet] merge_compass_deg).
-inline double compass_tolerance_from_deg(double deg) { return deg * 3.14159265358979323846 / 180.0; }
+inline double compass_tolerance_from_deg(double deg) { return deg * kPi / 180.0; }
 
 // Do the compass headings of two robots' views agree? `peer_compass` is the
 // heading of the robot that learned the matched template when it learned it,
