@@ -3,6 +3,7 @@ find_package(benchmark REQUIRED)
 
 # Google Benchmark programs: per-module costs and template-matching scaling.
 add_executable(ratslam_bench
+  bench_fleet.cpp
   bench_modules.cpp
   bench_matching.cpp
   bench_kernels.cpp)

@@ -182,6 +182,9 @@ public:
     std::uint64_t idle();
     // The map is settled and no peer's map is left to look through.
     bool settled() const { return map().experiences().settled() && !looking_back(); }
+    // An unmerged peer's map is still to be looked through (or again: the
+    // robot learned a template since).
+    bool looking_back() const;
 
     // Appends what this robot created since the last call, merge events last.
     // Template deltas point into this robot's map until its next frame.
@@ -224,7 +227,6 @@ private:
     // matched against our templates; merges where a run is enough.
     void look_back();
     bool look_back_at(Peer& p, std::uint32_t& budget);
-    bool looking_back() const;
     void start_confirming(Peer& p);
     void confirm_match(Peer& p, const MergeCandidate& c);
     bool rival_stands(const Peer& p) const;
