@@ -27,8 +27,9 @@ public:
     RobotOdometry& operator=(const RobotOdometry&) = delete;
 
     // Opens what the configuration names (nothing with backend "none" and no
-    // compass: source() stays nullptr). `edges`, if given, replaces libgpiod for backend "gpiod"
-    // (tests). On failure `key` is the configuration key at fault.
+    // compass: source() stays nullptr). `edges`, if given, replaces libgpiod
+    // for backend "gpiod" (tests). On failure `key` is the configuration key
+    // at fault.
     bool open(const EncodersConfig& encoders, const CompassConfig& compass, drivers::Sys& sys, std::string& key,
               std::string& error, drivers::EdgeEventSource* edges = nullptr);
 

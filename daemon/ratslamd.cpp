@@ -186,7 +186,7 @@ private:
     Notifier notifier_;
     Source source_;
     RobotOdometry robot_odometry_;
-    drivers::OdometrySource* wheel_ = nullptr;  // nullptr: visual odometry
+    drivers::OdometrySource* wheel_ = nullptr;  // nullptr: visual odometry, no compass
     std::unique_ptr<drivers::CompassOf> recording_compass_;  // a recording's compass with visual odometry
     drivers::GreyFrame frame_;
     // The robot: its engine, and what it shares with peers (with [fleet]
