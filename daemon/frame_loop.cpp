@@ -1,5 +1,8 @@
 #include "frame_loop.hpp"
 
+#include <cinttypes>
+#include <cstdio>
+
 #include "ratslam_drivers/can_encoders.hpp"
 #include "ratslam_drivers/gpiod_edge_source.hpp"
 
@@ -89,6 +92,10 @@ bool RobotOdometry::open(const EncodersConfig& encoders, const CompassConfig& co
 const drivers::CompassStats* RobotOdometry::compass_stats() const {
     if (parts_->fused) return &parts_->fused->stats();
     return parts_->compass_only ? &parts_->compass_only->stats() : nullptr;
+}
+
+int compass_status(char* out, std::size_t size, const drivers::CompassStats& stats) {
+    return std::snprintf(out, size, ", compass failed %" PRIu64 " of %" PRIu64 " reads", stats.failures, stats.reads);
 }
 
 StepResult FrameLoop::step() {

@@ -2,6 +2,8 @@
 // in ratslamd_lib so that the tests run exactly what ratslamd's event loop runs.
 #pragma once
 
+#include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -42,6 +44,28 @@ private:
     std::unique_ptr<Parts> parts_;
     drivers::OdometrySource* source_ = nullptr;
 };
+
+// A compass that stops answering leaves the frames without a heading (the
+// merges' compass checks then pass) or the wheels turning the robot alone:
+// worth a warning, once per run of failed reads.
+class CompassWatch {
+public:
+    // After a frame's read: true when it failed and the one before did not.
+    bool failing_started(const drivers::CompassStats& stats) {
+        const bool failing = stats.failures > failures_seen_;
+        failures_seen_ = stats.failures;
+        const bool started = failing && !failing_;
+        failing_ = failing;
+        return started;
+    }
+
+private:
+    std::uint64_t failures_seen_ = 0;
+    bool failing_ = false;
+};
+
+// ", compass failed F of R reads", for the status line; snprintf's count.
+int compass_status(char* out, std::size_t size, const drivers::CompassStats& stats);
 
 enum class StepResult {
     kProcessed,     // a frame went through the engine

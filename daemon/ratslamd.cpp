@@ -204,6 +204,7 @@ private:
     int exit_code_ = 0;
     bool disconnected_ = false;
     bool odometry_failing_ = false;
+    CompassWatch compass_watch_;
     bool templates_full_ = false, experiences_full_ = false, links_full_ = false;  // reported once
 };
 
@@ -470,6 +471,10 @@ bool Daemon::on_frame_ready() {
         if (loop_->odometry_failed() && !odometry_failing_)
             log_line(kWarning, "wheel odometry: %s", wheel_->last_error().c_str());
         odometry_failing_ = loop_->odometry_failed();
+        if (const drivers::CompassStats* compass = robot_odometry_.compass_stats();
+            compass != nullptr && compass_watch_.failing_started(*compass))
+            log_line(kWarning, "compass: no reading (not ready, saturated or a bus error): %s",
+                     c_.visual_odometry ? "the templates go without a heading" : "the wheels alone turn the robot");
         report_full_arenas();
         return true;
     }
@@ -550,6 +555,9 @@ void Daemon::send_status() {
                             ", refused %u/%u/%u",
                             frames(), engine().map().templates().size(), engine().map().experiences().size(),
                             dropped(), n.templates_refused, n.experiences_refused, n.links_refused);
+    if (const drivers::CompassStats* compass = robot_odometry_.compass_stats();
+        compass != nullptr && len > 0 && static_cast<std::size_t>(len) < sizeof status)
+        len += compass_status(status + len, sizeof status - static_cast<std::size_t>(len), *compass);
     if (fleet_ && len > 0 && static_cast<std::size_t>(len) < sizeof status)
         std::snprintf(status + len, sizeof status - static_cast<std::size_t>(len),
                       ", peers %zu, merged %zu, met again %u joins / %u closures, packets dropped %" PRIu64

@@ -136,7 +136,8 @@ TEST(FrameLoop, WithoutEncodersACameraUsesVisualOdometry) {
 
 // A camera robot with a compass and no encoders: visual odometry moves it
 // exactly as without the compass, and each template keeps the heading the
-// compass read when it was learned (a frame whose reading fails has none).
+// compass read when it was learned (a frame whose reading fails has none;
+// the daemon warns once per run of failed reads, and its status counts them).
 TEST(FrameLoop, ACompassWithoutEncodersHeadsTheTemplatesOfAVisualOdometryRobot) {
     const DaemonConfig c = load("[compass]\nchip = \"qmc5883l\"\n");
     ASSERT_TRUE(c.visual_odometry);
@@ -154,10 +155,13 @@ TEST(FrameLoop, ACompassWithoutEncodersHeadsTheTemplatesOfAVisualOdometryRobot) 
     FrameLoop loop(camera, odometry.source(), frame, engine);
     FrameLoop blind_loop(same_camera, nullptr, same_frame, blind);
     std::vector<double> learned;  // the heading each template was learned at (NaN: none read)
+    CompassWatch watch;
+    std::vector<int> warned_at;
+    const auto unread = [](int i) { return i == 7 || i == 20 || i == 21; };
     for (int i = 0; i < 40; ++i) {
         const double heading = std::remainder(0.1 * i, 2.0 * kPi);
         sys.set_heading(heading);
-        if (i == 7) sys.hold_compass();
+        if (unread(i)) sys.hold_compass();
         ASSERT_EQ(loop.step(), StepResult::kProcessed) << i;
         ASSERT_EQ(blind_loop.step(), StepResult::kProcessed) << i;
         const FrameResult& r = loop.last();
@@ -165,10 +169,12 @@ TEST(FrameLoop, ACompassWithoutEncodersHeadsTheTemplatesOfAVisualOdometryRobot) 
         EXPECT_EQ(r.odometry.vtrans, blind_loop.last().odometry.vtrans) << i;
         EXPECT_EQ(r.odometry.vrot, blind_loop.last().odometry.vrot) << i;
         EXPECT_EQ(r.experience, blind_loop.last().experience) << i;
-        if (i == 7) EXPECT_TRUE(std::isnan(r.odometry.compass));
+        if (unread(i)) EXPECT_TRUE(std::isnan(r.odometry.compass)) << i;
         else EXPECT_NEAR(r.odometry.compass, heading, 1e-3) << i;
         if (r.new_template) learned.push_back(r.odometry.compass);
+        if (watch.failing_started(*odometry.compass_stats())) warned_at.push_back(i);
     }
+    EXPECT_EQ(warned_at, (std::vector<int>{7, 20})) << "one warning per run of failed reads";
     const TemplateStore& templates = engine.map().templates();
     ASSERT_EQ(templates.size(), learned.size());
     ASSERT_GT(templates.size(), 3u);
@@ -178,7 +184,10 @@ TEST(FrameLoop, ACompassWithoutEncodersHeadsTheTemplatesOfAVisualOdometryRobot) 
         EXPECT_TRUE(std::isnan(blind.map().templates().info(k).compass)) << k;
     }
     EXPECT_EQ(odometry.compass_stats()->reads, 40u);
-    EXPECT_EQ(odometry.compass_stats()->failures, 1u);
+    EXPECT_EQ(odometry.compass_stats()->failures, 3u);
+    char status[64];
+    compass_status(status, sizeof status, *odometry.compass_stats());
+    EXPECT_STREQ(status, ", compass failed 3 of 40 reads");
 }
 
 TEST(FrameLoop, AnEncoderInterfaceThatCannotBeOpenedNamesItsKey) {
