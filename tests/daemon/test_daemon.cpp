@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <memory>
 #include <random>
 #include <string>
 #include <thread>
@@ -61,6 +62,7 @@ std::uint64_t status_frames(const std::string& status) {
 struct Snapshot {
     std::string name;
     MapInfo info;
+    std::shared_ptr<Engine> engine;  // the snapshot decoded into the configuration's robot
 };
 
 // The newest snapshot, checked to decode into a robot of the configuration's parameters.
@@ -75,13 +77,13 @@ Snapshot newest_snapshot(const fs::path& config, const fs::path& state) {
     const std::string bytes = read_text(state / s.name);
     const auto* data = reinterpret_cast<const std::uint8_t*>(bytes.data());
     EXPECT_TRUE(read_map_info(data, bytes.size(), s.info, error)) << s.name << ": " << error;
-    Engine engine(c.engine.params, c.robot_id, s.info.image_width, s.info.image_height);
-    EXPECT_TRUE(decode_map(data, bytes.size(), engine.robot(), s.info.image_width, s.info.image_height, error))
+    s.engine = std::make_shared<Engine>(c.engine.params, c.robot_id, s.info.image_width, s.info.image_height);
+    EXPECT_TRUE(decode_map(data, bytes.size(), s.engine->robot(), s.info.image_width, s.info.image_height, error))
         << s.name << ": " << error;
     std::uint64_t named_frames = 0;
     EXPECT_TRUE(parse_snapshot_name(s.name, named_frames));
     EXPECT_EQ(named_frames, s.info.frames) << s.name;
-    EXPECT_EQ(engine.robot().counters().frames, s.info.frames) << s.name;
+    EXPECT_EQ(s.engine->robot().counters().frames, s.info.frames) << s.name;
     return s;
 }
 
@@ -182,15 +184,7 @@ TEST(Daemon, ARecordingOnVisualOdometryKeepsItsCompassInTheTemplates) {
         << read_text(dir / "stderr.txt");
     const Snapshot s = newest_snapshot(dir / "c.toml", dir / "state");
     ASSERT_FALSE(s.name.empty());
-    DaemonConfig c;
-    std::string error;
-    ASSERT_TRUE(load_daemon_config((dir / "c.toml").string(), c, error)) << error;
-    const std::string bytes = read_text(dir / "state" / s.name);
-    Engine engine(c.engine.params, c.robot_id, s.info.image_width, s.info.image_height);
-    ASSERT_TRUE(decode_map(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), engine.robot(),
-                           s.info.image_width, s.info.image_height, error))
-        << error;
-    const TemplateStore& templates = engine.map().templates();
+    const TemplateStore& templates = s.engine->map().templates();
     ASSERT_GT(templates.size(), 10u);
     for (std::uint32_t k = 0; k < templates.size(); ++k)
         EXPECT_TRUE(std::isfinite(templates.info(k).compass)) << "template " << k;
@@ -199,7 +193,7 @@ TEST(Daemon, ARecordingOnVisualOdometryKeepsItsCompassInTheTemplates) {
     ASSERT_EQ(daemon_test::run_daemon(dir / "wheels.toml", dir / "wheels.txt"), 0) << read_text(dir / "wheels.txt");
     const Snapshot w = newest_snapshot(dir / "wheels.toml", dir / "wheels");
     ASSERT_FALSE(w.name.empty());
-    EXPECT_NE(read_text(dir / "wheels" / w.name), bytes);
+    EXPECT_NE(read_text(dir / "wheels" / w.name), read_text(dir / "state" / s.name));
 }
 
 // Runs the whole recording without interruption; the final snapshot's bytes.
@@ -368,15 +362,7 @@ TEST(Daemon, FullArenasAreReportedOnceAndTheRunGoesOn) {
     EXPECT_EQ(snap.info.frames, 1276u);
     EXPECT_EQ(snap.info.templates, 25u);
     EXPECT_EQ(snap.info.experiences, 40u);
-    DaemonConfig c;
-    std::string error;
-    ASSERT_TRUE(load_daemon_config((dir / "c.toml").string(), c, error)) << error;
-    const std::string bytes = read_text(dir / "state" / snap.name);
-    Engine engine(c.engine.params, c.robot_id, snap.info.image_width, snap.info.image_height);
-    ASSERT_TRUE(decode_map(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), engine.robot(),
-                           snap.info.image_width, snap.info.image_height, error))
-        << error;
-    const RobotCounters& n = engine.robot().counters();
+    const RobotCounters& n = snap.engine->robot().counters();
     EXPECT_GT(n.templates_refused, 0u);
     EXPECT_GT(n.experiences_refused, 0u);
     EXPECT_EQ(n.templates_created, 25u);

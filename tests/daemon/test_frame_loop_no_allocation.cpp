@@ -7,6 +7,7 @@
 // allocates (docs/daemon.md).
 #include <gtest/gtest.h>
 
+#include <memory>
 #include <string>
 
 #include "counting_allocator.hpp"
@@ -71,94 +72,92 @@ void replay_without_allocating(bool visual) {
 TEST(DaemonNoAllocation, ReplayingWithRecordedOdometry) { replay_without_allocating(false); }
 TEST(DaemonNoAllocation, ReplayingWithVisualOdometry) { replay_without_allocating(true); }
 
+// A camera robot on the fake CAN bus and I2C compass (and `edges` for GPIO
+// encoders), its frame loop set up as the daemon sets it up.
+struct CameraRig {
+    FakeRobotSys sys;
+    RobotOdometry odometry;
+    ScriptedFrames camera{kWarmUp + kCounted};
+    drivers::GreyFrame frame;
+    std::unique_ptr<Engine> engine;
+    std::unique_ptr<FrameLoop> loop;
+
+    // False, with the failure reported, when the configuration's odometry does not open.
+    bool open(const DaemonConfig& c, drivers::EdgeEventSource* edges = nullptr) {
+        sys.logging = false;
+        std::string key, error;
+        if (!odometry.open(c.encoders, c.compass, sys, key, error, edges)) {
+            ADD_FAILURE() << key << ": " << error;
+            return false;
+        }
+        frame.allocate(camera.width(), camera.height());
+        engine = std::make_unique<Engine>(c.engine.params, c.robot_id, camera.width(), camera.height());
+        loop = std::make_unique<FrameLoop>(camera, odometry.source(), frame, *engine);
+        return true;
+    }
+
+    // Steps kWarmUp + kCounted frames, `feed(i)` giving frame i's input just
+    // before it (inside the count); the allocations of the counted frames, or
+    // -1 (with a failure) when a frame was not processed.
+    template <class Feed>
+    long allocations_after_warm_up(Feed feed) {
+        long during = 0;
+        for (int i = 0; i < kWarmUp + kCounted; ++i) {
+            StepResult r = StepResult::kNone;
+            const long n = allocations_in([&] {
+                feed(i);
+                r = loop->step();
+            });
+            if (r != StepResult::kProcessed) {
+                ADD_FAILURE() << "frame " << i << " not processed";
+                return -1;
+            }
+            if (i >= kWarmUp) during += n;
+        }
+        return during;
+    }
+};
+
 TEST(DaemonNoAllocation, CameraWithCanEncodersAndCompass) {
-    const DaemonConfig c = load(
+    CameraRig rig;
+    ASSERT_TRUE(rig.open(load(
         "[encoders]\nbackend = \"can\"\ncounts_per_revolution = 1000\nwheel_radius_m = 0.05\ntrack_width_m = 0.2\n"
         "can_left_id = 0x201\ncan_right_id = 0x201\ncan_right_offset = 4\ncan_width = 4\ncan_signed = true\n"
-        "[compass]\nchip = \"qmc5883l\"\n");
-    FakeRobotSys sys;
-    sys.logging = false;
-    RobotOdometry odometry;
-    std::string key, error;
-    ASSERT_TRUE(odometry.open(c.encoders, c.compass, sys, key, error)) << key << ": " << error;
-    ScriptedFrames camera(kWarmUp + kCounted);
-    drivers::GreyFrame frame;
-    frame.allocate(camera.width(), camera.height());
-    Engine engine(c.engine.params, c.robot_id, camera.width(), camera.height());
-    FrameLoop loop(camera, odometry.source(), frame, engine);
+        "[compass]\nchip = \"qmc5883l\"\n")));
     std::int32_t left = 0, right = 0;
-    long during = 0;
-    for (int i = 0; i < kWarmUp + kCounted; ++i) {
+    const long during = rig.allocations_after_warm_up([&](int i) {
         left += 60;
         right += 70;  // a wide circle
-        StepResult r = StepResult::kNone;
-        const long n = allocations_in([&] {
-            sys.report_counts(left, right);
-            sys.set_heading(0.01 * i);
-            r = loop.step();
-        });
-        if (i >= kWarmUp) during += n;
-        ASSERT_EQ(r, StepResult::kProcessed) << i;
-    }
+        rig.sys.report_counts(left, right);
+        rig.sys.set_heading(0.01 * i);
+    });
     EXPECT_EQ(during, 0) << "allocations in " << kCounted << " frames";
-    EXPECT_GT(loop.last().odometry.vtrans, 0.0);
-    EXPECT_EQ(odometry.compass_stats()->failures, 0u);
+    EXPECT_GT(rig.loop->last().odometry.vtrans, 0.0);
+    EXPECT_EQ(rig.odometry.compass_stats()->failures, 0u);
 }
 
 TEST(DaemonNoAllocation, CameraWithACompassAndVisualOdometry) {
-    const DaemonConfig c = load("[compass]\nchip = \"qmc5883l\"\n");
-    FakeRobotSys sys;
-    sys.logging = false;
-    RobotOdometry odometry;
-    std::string key, error;
-    ASSERT_TRUE(odometry.open(c.encoders, c.compass, sys, key, error)) << key << ": " << error;
-    ScriptedFrames camera(kWarmUp + kCounted);
-    drivers::GreyFrame frame;
-    frame.allocate(camera.width(), camera.height());
-    Engine engine(c.engine.params, c.robot_id, camera.width(), camera.height());
-    FrameLoop loop(camera, odometry.source(), frame, engine);
-    long during = 0;
-    for (int i = 0; i < kWarmUp + kCounted; ++i) {
-        StepResult r = StepResult::kNone;
-        const long n = allocations_in([&] {
-            sys.set_heading(0.01 * i);
-            r = loop.step();
-        });
-        if (i >= kWarmUp) during += n;
-        ASSERT_EQ(r, StepResult::kProcessed) << i;
-    }
+    CameraRig rig;
+    ASSERT_TRUE(rig.open(load("[compass]\nchip = \"qmc5883l\"\n")));
+    const long during = rig.allocations_after_warm_up([&](int i) { rig.sys.set_heading(0.01 * i); });
     EXPECT_EQ(during, 0) << "allocations in " << kCounted << " frames";
-    EXPECT_TRUE(loop.last().odometry.visual);
-    EXPECT_EQ(odometry.compass_stats()->reads, static_cast<std::uint64_t>(kWarmUp + kCounted));
-    EXPECT_EQ(odometry.compass_stats()->failures, 0u);
+    EXPECT_TRUE(rig.loop->last().odometry.visual);
+    EXPECT_EQ(rig.odometry.compass_stats()->reads, static_cast<std::uint64_t>(kWarmUp + kCounted));
+    EXPECT_EQ(rig.odometry.compass_stats()->failures, 0u);
 }
 
 TEST(DaemonNoAllocation, CameraWithGpioEncoders) {
-    const DaemonConfig c = load(
-        "[encoders]\nbackend = \"gpiod\"\ncounts_per_revolution = 1000\nwheel_radius_m = 0.05\ntrack_width_m = 0.2\n");
-    FakeRobotSys sys;
+    CameraRig rig;
     FakeEdges edges;
-    RobotOdometry odometry;
-    std::string key, error;
-    ASSERT_TRUE(odometry.open(c.encoders, c.compass, sys, key, error, &edges)) << key << ": " << error;
-    ScriptedFrames camera(kWarmUp + kCounted);
-    drivers::GreyFrame frame;
-    frame.allocate(camera.width(), camera.height());
-    Engine engine(c.engine.params, c.robot_id, camera.width(), camera.height());
-    FrameLoop loop(camera, odometry.source(), frame, engine);
-    long during = 0;
-    for (int i = 0; i < kWarmUp + kCounted; ++i) {
-        StepResult r = StepResult::kNone;
-        const long n = allocations_in([&] {
-            edges.turn(false, 40);
-            edges.turn(true, 44);
-            r = loop.step();
-        });
-        if (i >= kWarmUp) during += n;
-        ASSERT_EQ(r, StepResult::kProcessed) << i;
-    }
+    ASSERT_TRUE(rig.open(
+        load("[encoders]\nbackend = \"gpiod\"\ncounts_per_revolution = 1000\nwheel_radius_m = 0.05\ntrack_width_m = 0.2\n"),
+        &edges));
+    const long during = rig.allocations_after_warm_up([&](int) {
+        edges.turn(false, 40);
+        edges.turn(true, 44);
+    });
     EXPECT_EQ(during, 0) << "allocations in " << kCounted << " frames";
-    EXPECT_GT(loop.last().odometry.vtrans, 0.0);
+    EXPECT_GT(rig.loop->last().odometry.vtrans, 0.0);
 }
 
 }  // namespace

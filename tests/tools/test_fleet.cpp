@@ -52,6 +52,15 @@ double merge_place_error(const FleetRun& f, const nlohmann::json& merge, const s
     return std::hypot(a.first - b.first, a.second - b.second);
 }
 
+// The merges of every robot of `f` whose matched places are more than 1 m
+// apart on the ground truth.
+int false_merges(const FleetRun& f, const std::vector<std::string>& robots) {
+    int n = 0;
+    for (const auto& r : f.fleet.at("robots"))
+        for (const auto& m : r.at("merges")) n += merge_place_error(f, m, robots) > 1.0 ? 1 : 0;
+    return n;
+}
+
 // Replays each of the simulation's recordings `names` on its own into t/alone<NAME>.
 bool replay_alone(const TempDir& t, const FleetRun& f, const std::vector<std::string>& names) {
     for (const std::string& name : names) {
@@ -284,10 +293,7 @@ TEST(ToolsFleetCompass, AnAliasSeenFacingAnotherWayIsRefusedByTheCompasses) {
     TempDir blind;
     const FleetRun off = run_fleet(blind, "aliased", robots, 5, {"--compass-deg", "0", "--confirm-m", "2"});
     ASSERT_EQ(off.run.code, 0) << off.run.err;
-    int false_merges = 0;
-    for (const auto& r : off.fleet.at("robots"))
-        for (const auto& m : r.at("merges")) false_merges += merge_place_error(off, m, robots) > 1.0 ? 1 : 0;
-    EXPECT_GT(false_merges, 0) << "without the compass check the alias should merge (the case this test is for)";
+    EXPECT_GT(false_merges(off, robots), 0) << "without the compass check the alias should merge (the case this test is for)";
     // Also when B's compass reads 40 degrees off its heading, within the
     // tolerance.
     for (const std::vector<std::string>& sim : {std::vector<std::string>{}, {"--compass-bias-deg", "B=40"}}) {
@@ -313,10 +319,7 @@ TEST(ToolsFleetCompass, RobotsOnVisualOdometryKeepTheirCompassesAgainstAnAlias) 
     TempDir blind;
     const FleetRun off = run_fleet(blind, "aliased", robots, 5, {"--odometry", "visual", "--compass-deg", "0"});
     ASSERT_EQ(off.run.code, 0) << off.run.err;
-    int false_merges = 0;
-    for (const auto& r : off.fleet.at("robots"))
-        for (const auto& m : r.at("merges")) false_merges += merge_place_error(off, m, robots) > 1.0 ? 1 : 0;
-    EXPECT_GT(false_merges, 0) << "without the compass check the alias should merge (the case this test is for)";
+    EXPECT_GT(false_merges(off, robots), 0) << "without the compass check the alias should merge (the case this test is for)";
     TempDir checked;
     const FleetRun on = run_fleet(checked, "aliased", robots, 5, {"--odometry", "visual"});
     ASSERT_EQ(on.run.code, 0) << on.run.err;
