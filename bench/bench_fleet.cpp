@@ -3,8 +3,10 @@
 // a frame with one unmerged peer (the view matched against the peer's
 // templates, for evidence), a frame standing still (the look back: up to
 // look_back_per_tick of the peer's experiences matched against the robot's
-// own templates), and an idle tick at rest while the look goes on. Each
-// against the same frame without it, in one run (docs/benchmarks.md).
+// own templates), an idle tick at rest while the look goes on, and a frame
+// with four unmerged peers, with and without evidence_templates_per_frame
+// letting them take turns. Each against the same frame without it, in one
+// run (docs/benchmarks.md).
 #include <benchmark/benchmark.h>
 
 #include <cstdint>
@@ -33,21 +35,21 @@ const Panorama& drive() {
     return world;
 }
 
-std::unique_ptr<SharedMap> peer_map(const Params& p) {
+std::unique_ptr<SharedMap> peer_map(const Params& p, std::uint16_t robot) {
     auto map = std::make_unique<SharedMap>(p);
-    Rng rng(77);
+    Rng rng(76 + robot);
     std::vector<std::uint8_t> cells(static_cast<std::size_t>(map->templates().cells()));
     for (std::uint32_t i = 0; i < kPeerPlaces; ++i) {
         TemplateStore::Info info;
         make_stored_template(rng, 0.4, cells, info);
-        map->templates().add(GlobalId{1, i}, cells.data(), info);
+        map->templates().add(GlobalId{robot, i}, cells.data(), info);
         Experience e;
-        e.id = GlobalId{1, i};
+        e.id = GlobalId{robot, i};
         e.template_index = i;
         e.x = 0.5 * i;
         e.t_created = 0.1 * i;
         map->add_experience(e);
-        if (i > 0) map->experiences().add_link(GlobalId{1, i - 1}, i - 1, i, LinkGeometry{0.5, 0.0, 0.0}, 1.0);
+        if (i > 0) map->experiences().add_link(GlobalId{robot, i - 1}, i - 1, i, LinkGeometry{0.5, 0.0, 0.0}, 1.0);
     }
     return map;
 }
@@ -60,22 +62,23 @@ Params fleet_params() {
     return p;
 }
 
-// A member past its warm-up on the panorama drive, with the peer's whole map
-// received, or without a peer.
+// A member past its warm-up on the panorama drive, with its peers' whole maps
+// received (robots 1 to `peers`).
 struct Member {
     std::unique_ptr<FleetMember> member;
     std::uint64_t frame = 0;
 
-    Member(bool with_peer, std::uint32_t look_back_per_tick) {
+    Member(std::uint16_t peers, std::uint32_t look_back_per_tick, std::uint32_t evidence_templates_per_frame = 20000) {
         const Params p = fleet_params();
         FleetParams fleet;
         fleet.look_back_per_tick = look_back_per_tick;
+        fleet.evidence_templates_per_frame = evidence_templates_per_frame;
         member = std::make_unique<FleetMember>(p, 0, kWidth, kHeight, fleet);
-        if (with_peer) {
-            const std::unique_ptr<SharedMap> peer = peer_map(p);
+        for (std::uint16_t robot = 1; robot <= peers; ++robot) {
+            const std::unique_ptr<SharedMap> peer = peer_map(p, robot);
             DeltaCursor cursor;
             std::vector<Delta> deltas;
-            collect_deltas(*peer, 1, cursor, deltas);
+            collect_deltas(*peer, robot, cursor, deltas);
             for (const Delta& d : deltas) member->receive(d);
         }
         while (frame < kWarmUp) drive_on();
@@ -98,11 +101,12 @@ void report(benchmark::State& state, const FleetMember& m) {
     state.counters["templates"] = m.map().templates().size();
     state.counters["merges"] = static_cast<double>(m.merges().size());
     state.counters["looking"] = m.looking_back() ? 1 : 0;  // 1: the look was on until the end
+    state.counters["deferred"] = static_cast<double>(m.counters().evidence_deferred);
 }
 
 // Driving on: arg 0 no peer, 1 one unmerged peer of kPeerPlaces places.
 void BM_Fleet_Frame(benchmark::State& state) {
-    static Member alone(false, 4), with_peer(true, 4);
+    static Member alone(0, 4), with_peer(1, 4);
     Member& m = state.range(0) == 0 ? alone : with_peer;
     for (auto _ : state) {
         FrameResult r = m.drive_on();
@@ -112,11 +116,29 @@ void BM_Fleet_Frame(benchmark::State& state) {
 }
 BENCHMARK(BM_Fleet_Frame)->ArgName("peers")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
+// Driving on with four unmerged peers of kPeerPlaces places each: arg is
+// evidence_templates_per_frame, 0 (no limit: all four every frame) or
+// kPeerPlaces (one peer a frame, in turn).
+void BM_Fleet_FourPeersFrame(benchmark::State& state) {
+    static Member all(4, 4, 0), in_turn(4, 4, kPeerPlaces);
+    Member& m = state.range(0) == 0 ? all : in_turn;
+    for (auto _ : state) {
+        FrameResult r = m.drive_on();
+        benchmark::DoNotOptimize(r);
+    }
+    report(state, *m.member);
+}
+BENCHMARK(BM_Fleet_FourPeersFrame)
+    ->ArgName("evidence_per_frame")
+    ->Arg(0)
+    ->Arg(kPeerPlaces)
+    ->Unit(benchmark::kMicrosecond);
+
 // Standing still with the unmerged peer: arg is look_back_per_tick (0: no
 // look back). Fixed iterations, so the look (kPeerPlaces / 4 frames) is not
 // over before the measurement is, over 5 repetitions too.
 void BM_Fleet_StillFrame(benchmark::State& state) {
-    static Member no_look(true, 0), looking(true, 4);
+    static Member no_look(1, 0), looking(1, 4);
     Member& m = state.range(0) == 0 ? no_look : looking;
     static bool parked_for_a_second = false;
     if (!parked_for_a_second) {  // 1 s still before a frame looks back
@@ -137,7 +159,7 @@ BENCHMARK(BM_Fleet_StillFrame)->ArgName("look_back")->Arg(0)->Arg(4)->Iterations
 // An idle tick at rest (no frame) while the look goes on, and once it is
 // over and the map settled.
 void BM_Fleet_IdleTick(benchmark::State& state) {
-    static Member looking(true, 4), done(true, 4);
+    static Member looking(1, 4), done(1, 4);
     static bool settled = false;
     if (!settled) {
         for (int i = 0; i < 100000 && !done.member->settled(); ++i) done.member->idle();

@@ -331,6 +331,11 @@ bool assign_fleet(std::string_view key, const toml::node& n, const std::string& 
         f.look_back_per_tick = static_cast<int>(i);
         return true;
     }
+    if (key == "evidence_templates_per_frame") {
+        if (!get_int(n, file, key, 0, 100000000, i, error)) return false;
+        f.evidence_templates_per_frame = static_cast<int>(i);
+        return true;
+    }
     if (key == "rate_bytes_per_s") return get_real(n, file, key, 0.0, true, f.rate_bytes_per_s, error);
     if (key == "max_peers") {
         if (!get_int(n, file, key, 1, 64, i, error)) return false;

@@ -56,6 +56,7 @@ struct FleetConfig {
     double merge_compass_deg = 45.0;                // MergeEvidenceParams::compass_tolerance, degrees
     double confirm_gap_m = 1.0;                     // FleetParams::confirm_gap_m
     int look_back_per_tick = 4;                     // FleetParams::look_back_per_tick
+    int evidence_templates_per_frame = 20000;       // FleetParams::evidence_templates_per_frame
     double rate_bytes_per_s = 100000.0;             // send cap (token bucket)
     int max_peers = 8;
 };

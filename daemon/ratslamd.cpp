@@ -272,6 +272,7 @@ bool Daemon::open_engine(std::string& error) {
     fleet.evidence.compass_tolerance = compass_tolerance_from_deg(c_.fleet.merge_compass_deg);
     fleet.confirm_gap_m = c_.fleet.confirm_gap_m;
     fleet.look_back_per_tick = static_cast<std::uint32_t>(c_.fleet.look_back_per_tick);
+    fleet.evidence_templates_per_frame = static_cast<std::uint32_t>(c_.fleet.evidence_templates_per_frame);
     fleet.max_peers = static_cast<std::uint32_t>(c_.fleet.max_peers);
     member_ = std::make_unique<FleetMember>(c_.engine.params, c_.robot_id, w, h, fleet);
     frame_.allocate(w, h);

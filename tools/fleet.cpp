@@ -190,7 +190,8 @@ nlohmann::ordered_json robot_json(const FleetRobotSummary& r) {
                         {"cancelled_unseen", r.counters.cancelled_unseen},
                         {"cancelled_ambiguous", r.counters.cancelled_ambiguous},
                         {"peers_refused", r.counters.peers_refused},
-                        {"compass_disagreeing", r.counters.compass_disagreeing}};
+                        {"compass_disagreeing", r.counters.compass_disagreeing},
+                        {"evidence_deferred", r.counters.evidence_deferred}};
         nlohmann::ordered_json merges = nlohmann::ordered_json::array();
         for (const FleetMerge& m : r.merges)
             merges.push_back({{"peer", m.peer},
@@ -359,6 +360,8 @@ void usage(std::FILE* f) {
         "                     heading); a recording without odometry always does\n"
         "  --look-back N      at rest, N of an unmerged peer's experiences matched against\n"
         "                     the robot's templates per tick, to merge on (default 4; 0: off)\n"
+        "  --evidence-per-frame N  at most N unmerged peers' templates matched by a frame's\n"
+        "                     view, the peers taking turns (default 20000; 0: no limit)\n"
         "  --settle-frames N  at most N ticks of relaxation at rest once all recordings are\n"
         "                     over, until every map is settled (default 2000); a robot\n"
         "                     whose recording ended earlier relaxes every 50 ms meanwhile\n",
@@ -585,6 +588,15 @@ int fleet_main(int argc, char** argv) {
                 return 2;
             }
             o.fleet.look_back_per_tick = static_cast<std::uint32_t>(n);
+        } else if (a == "--evidence-per-frame") {
+            const char* v = value("--evidence-per-frame");
+            if (v == nullptr) return 2;
+            int n = 0;
+            if (!parse_int(v, 0, 100000000, n)) {
+                std::fprintf(stderr, "ratslam fleet: --evidence-per-frame expects 0..100000000, got '%s'\n", v);
+                return 2;
+            }
+            o.fleet.evidence_templates_per_frame = static_cast<std::uint32_t>(n);
         } else if (a == "--settle-frames") {
             const char* v = value("--settle-frames");
             if (v == nullptr) return 2;

@@ -20,6 +20,9 @@ struct FleetMember::Peer {
     // The peer's structure in its own frames, until it is merged (then freed).
     std::unique_ptr<SharedMap> replica;
     MergeEvidence evidence;
+    // Frames whose view was matched against this peer's templates: the clock
+    // of its evidence's gap rules, so that waiting a turn is no gap.
+    std::uint64_t evidence_frames = 0;
     bool merged = false;
     MergeTransform to_own;  // peer frames -> own frames, once merged
     // A run of evidence that was enough, standing for confirm_m of travel.
@@ -27,7 +30,7 @@ struct FleetMember::Peer {
     double confirm_travel = 0.0;
     // When the last match that agreed with the run came: travel and frame.
     double confirm_last_agreeing = 0.0;
-    std::uint64_t confirm_last_agreeing_frame = 0;
+    std::uint64_t confirm_last_agreeing_frame = 0;  // evidence_frames
     std::uint32_t confirm_agreeing = 0, confirm_disagreeing = 0;  // matches meanwhile
     // Every match of the run and every agreeing one since was compass-checked:
     // the run need stand only confirm_compass_m.
@@ -116,13 +119,39 @@ FrameResult FleetMember::process(const ImageView& image, double t, const Odometr
 void FleetMember::observe(const FrameResult& r) {
     frame_ = engine_.robot().counters().frames;
     t_ = engine_.robot().state().t_prev;
-    for (auto& p : peers_)
-        if (!p->merged) gather_evidence(*p, r);
+    gather_evidence_in_turn(r);
     // Before any merge the map holds no peer's experience to meet.
     if (!merges_.empty()) meetings_.observe(engine_.robot(), r);
     still_s_ = standing_still(r.odometry) ? still_s_ + r.dt : 0.0;
     if (still_s_ >= kStillBeforeLookingBackS) look_back();
     retry_pending(kRetriesPerFrame);
+}
+
+void FleetMember::gather_evidence_in_turn(const FrameResult& r) {
+    // A merge may add peers (events it lets in): those wait for the next frame.
+    const std::size_t n = peers_.size();
+    const std::uint64_t budget = fleet_.evidence_templates_per_frame;
+    std::uint64_t spent = 0;
+    bool matched_one = false, budget_spent = false;
+    std::size_t next_turn = evidence_turn_;
+    for (std::size_t k = 0; k < n; ++k) {
+        const std::size_t i = (evidence_turn_ + k) % n;
+        Peer& p = *peers_[i];
+        if (p.merged) continue;
+        // A run stands the robot's travel, whether or not its peer is matched now.
+        if (p.confirming) p.confirm_travel += std::fabs(r.odometry.vtrans * r.dt);
+        const std::uint32_t size = p.replica->templates().size();
+        if (budget_spent || (matched_one && budget != 0 && spent + size > budget)) {
+            if (!budget_spent) next_turn = i;
+            budget_spent = true;
+            ++counters_.evidence_deferred;
+            continue;
+        }
+        gather_evidence(p, r);
+        spent += size;
+        matched_one = true;
+    }
+    evidence_turn_ = budget_spent ? next_turn : 0;
 }
 
 void FleetMember::look_back() {
@@ -292,8 +321,8 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
     const SharedMap& mine = engine_.map();
     const SharedMap& theirs = *p.replica;
     const double spread = p.evidence.params().ambiguous_spread;
+    ++p.evidence_frames;
     if (p.confirming) {
-        p.confirm_travel += std::fabs(r.odometry.vtrans * r.dt);
         // The peer's map grew meanwhile: a view of the run that it has now
         // seen at another place was no evidence after all.
         for (const MergeCandidate& c : p.run)
@@ -324,10 +353,10 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
                         // the maps are young: no evidence either.
                         !view_is_ambiguous(theirs, threshold, spread) && !view_is_ambiguous(mine, threshold, spread);
     if (!usable) {
-        p.evidence.miss(frame_);
+        p.evidence.miss(p.evidence_frames);
     } else {
         MergeCandidate c;
-        c.frame = frame_;
+        c.frame = p.evidence_frames;
         c.peer_template = m.index;
         c.own_template = own_template;
         c.own_experience = theirs.templates().info(m.index).first_experience;  // the peer's experience of it
@@ -352,7 +381,7 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
     // contradicted. A fast robot covers the gap in a few frames; missing as
     // many frames as a run may (max_gap_frames) is no silence.
     if (p.confirming && p.confirm_travel - p.confirm_last_agreeing > fleet_.confirm_gap_m &&
-        frame_ - p.confirm_last_agreeing_frame > static_cast<std::uint64_t>(p.evidence.params().max_gap_frames))
+        p.evidence_frames - p.confirm_last_agreeing_frame > static_cast<std::uint64_t>(p.evidence.params().max_gap_frames))
         cancel_candidate(p, counters_.cancelled_unseen);
     if (!p.confirming || p.confirm_travel < (p.compass_checked ? fleet_.confirm_compass_m : fleet_.confirm_m)) return;
     const MergeCandidate e = p.best;
@@ -376,7 +405,7 @@ void FleetMember::start_confirming(Peer& p) {
     // Enough evidence: now it must stand while we travel on.
     p.confirming = true;
     p.confirm_travel = p.confirm_last_agreeing = 0.0;
-    p.confirm_last_agreeing_frame = frame_;
+    p.confirm_last_agreeing_frame = p.evidence_frames;
     p.confirm_agreeing = p.confirm_disagreeing = 0;
     p.candidate = p.evidence.latest();
     p.best = p.candidate;
@@ -395,7 +424,7 @@ void FleetMember::confirm_match(Peer& p, const MergeCandidate& c) {
     (agrees ? p.confirm_agreeing : p.confirm_disagreeing)++;
     if (agrees) {
         p.confirm_last_agreeing = p.confirm_travel;
-        p.confirm_last_agreeing_frame = frame_;
+        p.confirm_last_agreeing_frame = p.evidence_frames;
         p.compass_checked = p.compass_checked && c.compass_checked;
         if (c.error < p.best.error) p.best = c;
     }

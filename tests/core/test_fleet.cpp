@@ -280,10 +280,12 @@ struct Fleet {
     bool solo_matched_at_merge = false;
     static constexpr int kBStart = 20;
     double b_vrot_bias = 0.0;  // rad/s B's wheel odometry turns too far (its map drifts)
+    bool b_hears_a = true;     // false: only A hears the other, so only A's own evidence merges
 
     // b_map_turn_deg: B's map starts turned this much further than A's
     // (exp_initial_em_deg), as robots with their own configurations may.
-    explicit Fleet(double b_map_turn_deg = 0.0, double confirm_m = 2.0) {
+    explicit Fleet(double b_map_turn_deg = 0.0, double confirm_m = 2.0, const FleetParams& tuned = FleetParams{})
+        : fleet(tuned) {
         fleet.confirm_m = confirm_m;
         Params params_b = params;
         params_b.em.exp_initial_em_deg += b_map_turn_deg;
@@ -306,7 +308,7 @@ struct Fleet {
                 merge_frame_a = i;
                 solo_matched_at_merge = same_own_state();
             }
-            exchange(*a, *b);
+            if (b_hears_a) exchange(*a, *b);
             const Odometry odo_b{odo.vtrans, odo.vrot + b_vrot_bias};
             b->process(fb.view(), i * world.dt, &odo_b);
             exchange(*b, *a);
@@ -363,6 +365,67 @@ TEST(Fleet, TwoRobotsMappingAtOnceMergeOnTheFlyIntoOneStructure) {
     EXPECT_EQ(b_in_a, f.b->robot().counters().experiences_created);
     EXPECT_EQ(a_own, f.a->robot().counters().experiences_created);
     EXPECT_LT(a_own, 45u) << "A made experiences of places B had already learned";
+}
+
+// A robot mapping a loop of views nobody else sees, heard whole by `to`.
+void hear_robot_elsewhere(FleetMember& to, std::uint16_t robot, int frames) {
+    LoopWorld elsewhere;
+    for (int k = 0; k < elsewhere.places; ++k)
+        elsewhere.views[static_cast<std::size_t>(k)] =
+            testing::random_image(elsewhere.width, elsewhere.height, 9000 + 100 * robot + static_cast<std::uint64_t>(k));
+    Engine e(LoopWorld::params(), robot, elsewhere.width, elsewhere.height);
+    const Odometry odo = elsewhere.odometry();
+    for (int i = 0; i < frames; ++i) e.process(elsewhere.frame(i).view(), i * elsewhere.dt, &odo);
+    DeltaCursor cursor;
+    std::vector<Delta> out;
+    collect_deltas(e.map(), robot, cursor, out);
+    for (const Delta& d : out) to.receive(d);
+}
+
+TEST(Fleet, UnmergedPeersTakeTurnsWithinTheEvidenceBudgetAndStillMerge) {
+    // A hears three robots mapping elsewhere (30 templates each) before B,
+    // the one it meets, so B comes last in the turn. B does not hear A: A's
+    // own evidence must merge. A run may miss only 2 of its peer's frames:
+    // waiting a turn of four must not count.
+    constexpr std::uint32_t kElsewhereTemplates = 30;
+    auto run_with = [](std::uint32_t evidence_per_frame) {
+        FleetParams tuned;
+        tuned.evidence_templates_per_frame = evidence_per_frame;
+        tuned.evidence.max_gap_frames = 2;
+        auto f = std::make_unique<Fleet>(0.0, 2.0, tuned);
+        f->b_hears_a = false;
+        for (std::uint16_t robot = 2; robot <= 4; ++robot) hear_robot_elsewhere(*f->a, robot, kElsewhereTemplates);
+        f->run(60);
+        return f;
+    };
+    auto expect_merged_b_where_the_paths_meet = [](const Fleet& f) {
+        ASSERT_TRUE(f.a->merged_with(1));
+        ASSERT_EQ(f.a->merges().size(), 1u);
+        const FleetMerge& m = f.a->merges()[0];
+        EXPECT_EQ(m.via, 0u);
+        EXPECT_GE(m.evidence, 5u);
+        const int own_place = static_cast<int>(std::lround(m.own_experience_t / f.world.dt));
+        const int peer_place = Fleet::kBStart + static_cast<int>(std::lround(m.peer_experience_t / f.world.dt));
+        EXPECT_EQ(own_place, peer_place);
+        for (std::uint16_t robot = 2; robot <= 4; ++robot) EXPECT_FALSE(f.a->merged_with(robot));
+    };
+    const auto all = run_with(0);  // no limit: every peer every frame
+    expect_merged_b_where_the_paths_meet(*all);
+    EXPECT_EQ(all->a->counters().evidence_deferred, 0u);
+
+    // Room for one robot elsewhere a frame: one peer a frame, in turn.
+    const auto in_turn = run_with(kElsewhereTemplates);
+    expect_merged_b_where_the_paths_meet(*in_turn);
+    ASSERT_FALSE(in_turn->a->merges().empty());
+    // Three of the four waited every frame until the merge and two after it
+    // (B is first heard after A's first frame, when two of three waited).
+    const std::uint64_t merge_frame = in_turn->a->merges()[0].frame, frames = in_turn->a->robot().counters().frames;
+    EXPECT_EQ(in_turn->a->counters().evidence_deferred, 2 + 3 * (merge_frame - 1) + 2 * (frames - merge_frame));
+    // A meets B's places from frame kBStart on. Its run takes five of B's
+    // turns (every fourth frame), then stands 2 m of the robot's travel,
+    // turns or not (4 frames here; counted on B's turns alone, 16).
+    EXPECT_GT(merge_frame, all->a->merges()[0].frame);
+    EXPECT_LE(merge_frame, static_cast<std::uint64_t>(Fleet::kBStart + 4 * 5 + 4));
 }
 
 TEST(Fleet, MergingLeavesTheRobotsOwnPoseCellsAndFrameAlone) {

@@ -295,10 +295,12 @@ TEST(DaemonConfig, TheFleetTableIsReadAndItsRulesChecked) {
                                 "peers = [\"127.0.0.1:5001\", \"10.0.0.2:5000\"]\nkey_file = \"/etc/k\"\n"
                                 "merge_matches = 3\nconfirm_m = 2.5\nconfirm_gap_m = 0.5\nrate_bytes_per_s = 50000\n"
                                 "max_peers = 4\nconfirm_compass_m = 1.5\nmerge_compass_deg = 30\n"
-                                "multicast_interface = \"wlan0\"\nlook_back_per_tick = 0\n");
+                                "multicast_interface = \"wlan0\"\nlook_back_per_tick = 0\n"
+                                "evidence_templates_per_frame = 0\n");
     ASSERT_TRUE(l.ok) << l.error;
     const FleetConfig& f = l.config.fleet;
     EXPECT_EQ(f.look_back_per_tick, 0);
+    EXPECT_EQ(f.evidence_templates_per_frame, 0);
     EXPECT_EQ(f.multicast_interface, "wlan0");
     EXPECT_TRUE(f.enabled);
     EXPECT_EQ(f.port, 5000);
@@ -322,6 +324,7 @@ TEST(DaemonConfig, TheFleetTableIsReadAndItsRulesChecked) {
     EXPECT_EQ(l.config.fleet.confirm_compass_m, 2.0);
     EXPECT_EQ(l.config.fleet.merge_compass_deg, 45.0);
     EXPECT_EQ(l.config.fleet.look_back_per_tick, 4);
+    EXPECT_EQ(l.config.fleet.evidence_templates_per_frame, 20000);
 
     const struct {
         const char* table;
@@ -340,6 +343,7 @@ TEST(DaemonConfig, TheFleetTableIsReadAndItsRulesChecked) {
         {"merge_compass_deg = 181\n", "merge_compass_deg", "degrees in 0..180"},
         {"merge_compass_deg = -1\n", "merge_compass_deg", ""},
         {"look_back_per_tick = -1\n", "look_back_per_tick", ""},
+        {"evidence_templates_per_frame = -1\n", "evidence_templates_per_frame", ""},
         {"key = \"00\"\n", "key", "unknown key in table [fleet]"},
     };
     for (const auto& c : cases) {

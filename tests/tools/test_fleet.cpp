@@ -464,6 +464,34 @@ TEST(ToolsFleetCompass, ABiasWithinTheToleranceStillMergesAndOneBeyondItIsRefuse
     }
 }
 
+TEST(ToolsFleet, FivePeersTakingTurnsWithinTheEvidenceBudgetMergeIntoTheSameGroups) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build";
+#endif
+    // roads A..E, seed 1: each robot has four peers. With room for one peer's
+    // templates a frame (--evidence-per-frame 1: one peer a frame, in turn)
+    // the robots group as with no limit (A, B and C; D and E), each merge on
+    // the place both saw. Measured: C merged A at its frame 65 instead of 51.
+    const std::vector<std::string> robots = {"A", "B", "C", "D", "E"};
+    const std::vector<std::size_t> merges = {2, 2, 2, 1, 1};
+    for (const char* per_frame : {"0", "1"}) {
+        TempDir t;
+        const FleetRun f = run_fleet(t, "roads", robots, 1, {"--evidence-per-frame", per_frame});
+        ASSERT_EQ(f.run.code, 0) << f.run.err;
+        ASSERT_EQ(f.fleet.at("robots").size(), robots.size());
+        for (std::size_t i = 0; i < robots.size(); ++i) {
+            const nlohmann::json& r = f.fleet.at("robots")[i];
+            ASSERT_EQ(r.at("merges").size(), merges[i]) << per_frame << ", " << robots[i];
+            for (const auto& m : r.at("merges")) EXPECT_LT(merge_place_error(f, m, robots), 0.5) << per_frame << ", " << robots[i];
+            const std::uint64_t deferred = r.at("deltas").at("evidence_deferred").get<std::uint64_t>();
+            if (per_frame[0] == '0') EXPECT_EQ(deferred, 0u) << robots[i];
+            else EXPECT_GT(deferred, 0u) << robots[i];
+        }
+        EXPECT_EQ(f.fleet.at("robots")[0].at("digest"), f.fleet.at("robots")[2].at("digest"));
+        EXPECT_EQ(f.fleet.at("robots")[3].at("digest"), f.fleet.at("robots")[4].at("digest"));
+    }
+}
+
 TEST(ToolsFleet, AMergeEventOnAViewUnitedWithItsTwinStillMergesTheThirdRobot) {
     // roads A, B, C with deltas 0.3 s late: A and C drive off together and
     // never match each other's views first, so neither merges the other on
@@ -503,6 +531,9 @@ TEST(ToolsFleet, BadInputIsRefusedAndWritesNothing) {
     r = run_ratslam({"fleet", a.string(), a.string(), "--confirm-gap-m", "-1"}, logs);
     EXPECT_EQ(r.code, 2);
     EXPECT_THAT(r.err, HasSubstr("--confirm-gap-m"));
+    r = run_ratslam({"fleet", a.string(), a.string(), "--evidence-per-frame", "-1"}, logs);
+    EXPECT_EQ(r.code, 2);
+    EXPECT_THAT(r.err, HasSubstr("--evidence-per-frame expects 0..100000000, got '-1'"));
     r = run_ratslam({"fleet", a.string(), a.string(), "--odometry", "laser"}, logs);
     EXPECT_EQ(r.code, 2);
     EXPECT_THAT(r.err, HasSubstr("--odometry expects 'wheel' or 'visual', got 'laser'"));

@@ -77,6 +77,17 @@ struct FleetParams {
     // frame's against the whole template store, so the budget bounds the
     // tick's time.
     std::uint32_t look_back_per_tick = 4;
+    // Each frame the robot's view is matched against the templates of every
+    // unmerged peer, for evidence: with max_peers peers of vt_max_templates
+    // each, eight times its own match against a full store. At most this many
+    // peer templates a frame (0: no limit): peers take turns, each frame
+    // matching as many as fit, starting where the last frame stopped, and at
+    // least one, however large. A peer waiting its turn misses nothing: its
+    // run's gaps (max_gap_frames) count only the frames it was matched in, and
+    // a confirming run counts all the travel. The default is the template
+    // limit's default: the peers' evidence costs a frame at most what the
+    // robot's own match does.
+    std::uint32_t evidence_templates_per_frame = 20000;
 };
 
 struct FleetMerge {
@@ -132,6 +143,8 @@ struct FleetCounters {
     // Matches that were no evidence because the robots' compasses said they
     // faced different ways (MergeEvidenceParams::compass_tolerance).
     std::uint64_t compass_disagreeing = 0;
+    // Frames an unmerged peer waited its turn (evidence_templates_per_frame).
+    std::uint64_t evidence_deferred = 0;
     // Runs of evidence that did not stand (confirm_m), by why:
     std::uint64_t cancelled_disagreeing = 0;  // more disagreeing matches than confirm_max_disagreeing allows
     std::uint64_t cancelled_rival = 0;        // confirm_rival_views agreed on another place
@@ -164,7 +177,8 @@ public:
     ~FleetMember();
 
     // One camera frame: the robot's own update, then the merge evidence
-    // against every peer not merged yet (and the merge when it is enough);
+    // against the peers not merged yet, in turn within
+    // FleetParams::evidence_templates_per_frame (and the merge when it is enough);
     // standing still, the look back at rest (FleetParams::look_back_per_tick).
     FrameResult process(const ImageView& image, double t, const Odometry* wheel);
     // The same in two halves, for a caller that runs the engine itself (the
@@ -222,6 +236,8 @@ private:
     ApplyStatus apply(Peer& p, const Delta& d);
     void keep_pending(const Delta& d);
     void retry_pending(std::size_t budget);
+    // The frame's evidence against the unmerged peers whose turn it is.
+    void gather_evidence_in_turn(const FrameResult& r);
     void gather_evidence(Peer& p, const FrameResult& r);
     // At rest: up to look_back_per_tick of unmerged peers' experiences
     // matched against our templates; merges where a run is enough.
@@ -266,6 +282,7 @@ private:
     DeltaCursor cursor_;
     std::uint32_t next_merge_seq_ = 0;
     std::uint64_t frame_ = 0;
+    std::size_t evidence_turn_ = 0;  // the peer the next frame's evidence starts with
     double still_s_ = 0.0;  // how long the robot has stood still, by its odometry
     double t_ = 0.0;
     FleetCounters counters_;
