@@ -1,6 +1,8 @@
 #include "fleet_link.hpp"
 
 #include <algorithm>
+#include <cinttypes>
+#include <cstdio>
 
 #include "ratslam/net/crypto.hpp"
 
@@ -99,6 +101,17 @@ void FleetLink::on_timer(std::int64_t now_ms) { transport_.flush(*node_, now_ms)
 void FleetLink::after_frame(std::int64_t now_ms) {
     offer_published();
     transport_.flush(*node_, now_ms);
+}
+
+int meeting_closure_line(char* out, std::size_t size, std::uint64_t frame, const MeetingCounters& now,
+                         const MeetingCounters& logged) {
+    if (now.closures == logged.closures) return 0;
+    return std::snprintf(out, size,
+                         "met peers' places again off the map at frame %" PRIu64
+                         ": a loop closed between the maps, %u joins (since the merges %u joins, %u of them in %u "
+                         "closures; %u refused for a full link arena)",
+                         frame, now.closing_joins - logged.closing_joins, now.joins, now.closing_joins, now.closures,
+                         now.refused);
 }
 
 }  // namespace ratslam::daemon

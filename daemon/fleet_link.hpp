@@ -55,4 +55,12 @@ private:
     std::size_t named_ = 0;  // of the node's other-structure senders, those taken
 };
 
+// The log line for the loop closures between the maps found since `logged`
+// (MapMeetings' counters as of the last line): "met peers' places again off
+// the map at frame F: ...". Returns snprintf's count, or 0 (and writes
+// nothing) when no closure is new: the joins where the map agreed are
+// routine, counted in the status line only.
+int meeting_closure_line(char* out, std::size_t size, std::uint64_t frame, const MeetingCounters& now,
+                         const MeetingCounters& logged);
+
 }  // namespace ratslam::daemon

@@ -338,13 +338,9 @@ void Daemon::log_merges() {
 // joins where the map agreed are routine and only counted in the status line.
 void Daemon::log_meetings() {
     const MeetingCounters& now = member_->meetings();
-    if (now.closures == meetings_logged_.closures) return;
-    log_line(kInfo,
-             "met peers' places again off the map at frame %" PRIu64
-             ": a loop closed between the maps, %u joins (since the merges %u joins, %u of them in %u closures; "
-             "%u refused for a full link arena)",
-             frames(), now.closing_joins - meetings_logged_.closing_joins, now.joins, now.closing_joins, now.closures,
-             now.refused);
+    char line[256];
+    if (meeting_closure_line(line, sizeof line, frames(), now, meetings_logged_) == 0) return;
+    log_line(kInfo, "%s", line);
     meetings_logged_ = now;
 }
 

@@ -22,6 +22,7 @@
 
 #include "daemon_config.hpp"
 #include "daemon_harness.hpp"
+#include "fleet_link.hpp"
 #include "ratslam/engine.hpp"
 #include "ratslam/map_file.hpp"
 #include "snapshots.hpp"
@@ -169,6 +170,31 @@ bool map_error(const TempDir& dir, const fs::path& map_file, int robot, double& 
     }
     rmse = std::stod(text.substr(text.find("\"rmse\":", at) + 7));
     return true;
+}
+
+TEST(FleetDaemons, EachLoopClosedBetweenTheMapsIsLoggedOnceWithItsJoins) {
+    char line[256] = "untouched";
+    // Since the merges: 6 joins where the map agreed, no closure. Routine:
+    // counted in the status line, not logged.
+    const MeetingCounters routine{6, 0, 0, 0};
+    EXPECT_EQ(meeting_closure_line(line, sizeof line, 80, routine, MeetingCounters{}), 0);
+    EXPECT_STREQ(line, "untouched");
+    // A closure of 4 joins at frame 120 (one join refused for a full arena).
+    const MeetingCounters first{10, 4, 1, 1};
+    ASSERT_GT(meeting_closure_line(line, sizeof line, 120, first, routine), 0);
+    EXPECT_STREQ(line,
+                 "met peers' places again off the map at frame 120: a loop closed between the maps, 4 joins "
+                 "(since the merges 10 joins, 4 of them in 1 closures; 1 refused for a full link arena)");
+    // Logged once: more routine joins after it say nothing.
+    std::snprintf(line, sizeof line, "untouched");
+    EXPECT_EQ(meeting_closure_line(line, sizeof line, 130, MeetingCounters{12, 4, 1, 1}, first), 0);
+    EXPECT_STREQ(line, "untouched");
+    // The next closure counts only its own joins.
+    ASSERT_GT(meeting_closure_line(line, sizeof line, 200, MeetingCounters{15, 7, 2, 1}, first), 0);
+    EXPECT_NE(std::string(line).find("at frame 200: a loop closed between the maps, 3 joins (since the merges "
+                                     "15 joins, 7 of them in 2 closures;"),
+              std::string::npos)
+        << line;
 }
 
 TEST(FleetDaemons, ThreeDaemonsDiscoverEachOtherMergeOnTheFlyAndEndWithTheOfflineMap) {
