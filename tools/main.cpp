@@ -3,6 +3,7 @@
 #include <cstring>
 #include <string>
 
+#include "calibrate_vo.hpp"
 #include "convert.hpp"
 #include "demo.hpp"
 #include "fleet.hpp"
@@ -26,6 +27,7 @@ const Command kCommands[] = {
     {"replay", ratslam::tools::replay_main, "run a recorded dataset through the engine"},
     {"merge", ratslam::tools::merge_main, "merge two robots' map files where they share a place (brain-to-brain)"},
     {"fleet", ratslam::tools::fleet_main, "robots mapping at the same time, sharing deltas and merging on the fly"},
+    {"calibrate-vo", ratslam::tools::calibrate_vo_main, "fit visual odometry's vtrans_scaling and camera_fov_deg to a recording's wheels"},
     {"convert", ratslam::tools::convert_main, "a ROS 1 bag to a dataset directory, or a dataset to a bag"},
     {"sequence", ratslam::tools::sequence_main, "play several recordings as one dataset (video sharing, virtual turns)"},
     {"sim", ratslam::sim::cli_main, "simulate a scenario into datasets"},
@@ -35,7 +37,7 @@ const Command kCommands[] = {
 
 void usage(std::FILE* f) {
     std::fputs("usage: ratslam COMMAND [ARGS...]   (ratslam COMMAND --help for its options)\n\ncommands:\n", f);
-    for (const Command& c : kCommands) std::fprintf(f, "  %-8s %s\n", c.name, c.help);
+    for (const Command& c : kCommands) std::fprintf(f, "  %-12s %s\n", c.name, c.help);
 }
 
 }  // namespace

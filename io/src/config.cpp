@@ -212,7 +212,7 @@ const ConfigKey kKeys[] = {
              "nominal frame rate (OpenRatSLAM's vrot scale; the engine uses frame times)",
              kExclusive),
     real_key("vtrans_scaling", kVo, &vo_field<&VO::vtrans_scaling>, 0, kInf,
-             "profile difference -> translation speed factor"),
+             "profile difference -> translation speed factor (fit it to a recording's wheels: `ratslam calibrate-vo`)"),
     real_key("vtrans_max", kVo, &vo_field<&VO::vtrans_max>, 0, kInf,
              "cap on the visual translation speed (m/s)"),
 

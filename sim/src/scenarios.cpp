@@ -20,15 +20,18 @@ namespace ratslam::sim {
 // ---------------------------------------------------------------------------
 namespace {
 constexpr RatslamTuning kTuning[] = {
-    // scenario   crop x_min,x_max,y_min,y_max  tmpl x,y  shift step  thresh  pano  norm  patch  dim  cell  dpc  inject  loops  gate m, per m
-    {"loop",      0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0},
-    {"circle",    0, 120, 0, 24,                60, 12,   4, 1,       0.06,   1,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0},
-    {"lab",       0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0},
-    {"roads",     0, 64, 0, 48,                 32, 12,   4, 1,       0.03,   0,    0.4,  0,     30,  0.6,  2.0, 0.15,   20,    0.0, 0.0},
+    // scenario   crop x_min,x_max,y_min,y_max  tmpl x,y  shift step  thresh  pano  norm  patch  dim  cell  dpc  inject  loops  gate m, per m  vtrans_scaling
+    {"loop",      0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      44},
+    {"circle",    0, 120, 0, 24,                60, 12,   4, 1,       0.06,   1,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      24},
+    {"lab",       0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      44},
+    {"roads",     0, 64, 0, 48,                 32, 12,   4, 1,       0.03,   0,    0.4,  0,     30,  0.6,  2.0, 0.15,   20,    0.0, 0.0,      39},
     // The corridors repeat every 3 m: without the gate, views 3 m (or a half
     // ring) away close loops that odometry cannot have drifted into.
-    {"aliased",   0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,    0.4,  0,     30,  0.8,  2.0, 0.15,   20,    0.5, 0.15},
+    {"aliased",   0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,    0.4,  0,     30,  0.8,  2.0, 0.15,   20,    0.5, 0.15,     30},
 };
+// vtrans_scaling: the median of `ratslam calibrate-vo` over robots A and B of
+// seeds 1 to 24 (loop: its robots of seeds 1 to 6) at the default 100; each
+// recording's own fit lies within about 35% of it (its lighting and scenes).
 
 constexpr double kPi = 3.141592653589793;
 constexpr double kDeg = kPi / 180.0;
@@ -452,7 +455,7 @@ std::string config_ini_text(const RatslamTuning& t, const CameraModel& camera, d
     // panorama's 360).
     std::string o = "[visual_odometry]\n";
     o += "camera_fov_deg=" + fmt("%.9g", std::round((camera.panoramic ? 2.0 * kPi : camera.hfov) / kDeg * 1e6) / 1e6) +
-         "\n\n[ratslam]\n";
+         "\nvtrans_scaling=" + fmt("%.9g", t.vtrans_scaling) + "\n\n[ratslam]\n";
     auto i = [&](const char* k, int v) { o += std::string(k) + "=" + std::to_string(v) + "\n"; };
     auto d = [&](const char* k, double v) { o += std::string(k) + "=" + fmt("%.9g", v) + "\n"; };
     i("image_crop_x_min", t.image_crop_x_min);

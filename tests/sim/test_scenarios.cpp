@@ -122,6 +122,10 @@ void check_dataset(const std::string& dir, const Scenario& sc, Loaded& out) {
     ASSERT_EQ(out.config.count("camera_fov_deg"), 1u);
     EXPECT_NEAR(std::stod(out.config["camera_fov_deg"]), sc.camera.panoramic ? 360.0 : sc.camera.hfov * 180.0 / kPi,
                 1e-5);
+    // And its metres per profile difference: the scenario's, not OpenRatSLAM's 100.
+    ASSERT_EQ(out.config.count("vtrans_scaling"), 1u);
+    EXPECT_EQ(std::stod(out.config["vtrans_scaling"]), tuning_for(sc.name)->vtrans_scaling);
+    EXPECT_LT(std::stod(out.config["vtrans_scaling"]), 50.0);
 
     EXPECT_EQ(std::stoi(out.config["image_crop_x_max"]), sc.camera.width);
     EXPECT_NE(simtest::read_file(dir + "/SOURCE.md").find(sc.name), std::string::npos);

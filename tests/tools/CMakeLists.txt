@@ -15,7 +15,8 @@ ratslam_add_test(tools_tests
   test_merge_maps.cpp
   test_demo.cpp
   test_settings.cpp
-  test_fleet.cpp)
+  test_fleet.cpp
+  test_calibrate_vo.cpp)
 target_include_directories(tools_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(tools_tests PRIVATE nlohmann_json::nlohmann_json
   opencv_core opencv_imgcodecs opencv_videoio)

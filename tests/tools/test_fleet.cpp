@@ -311,23 +311,24 @@ TEST(ToolsFleetCompass, RobotsOnVisualOdometryKeepTheirCompassesAgainstAnAlias) 
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build";
 #endif
-    // aliased seed 5 with --odometry visual: without the compass the robots
-    // merge on an alias (measured 4.71 m apart); with it every match is
-    // checked and the merge is on the true place (0.11 m). Visual odometry
-    // used to drop the compass.
+    // aliased seed 5 with --odometry visual and runs that need stand only
+    // 2 m: without the compass the robots merge on an alias (measured 4.71 m
+    // apart); with it every match is checked and the merge is on the true
+    // place (0.11 m). Visual odometry used to drop the compass.
     const std::vector<std::string> robots = {"A", "B"};
     TempDir blind;
-    const FleetRun off = run_fleet(blind, "aliased", robots, 5, {"--odometry", "visual", "--compass-deg", "0"});
+    const FleetRun off =
+        run_fleet(blind, "aliased", robots, 5, {"--odometry", "visual", "--compass-deg", "0", "--confirm-m", "2"});
     ASSERT_EQ(off.run.code, 0) << off.run.err;
     EXPECT_GT(false_merges(off, robots), 0) << "without the compass check the alias should merge (the case this test is for)";
     TempDir checked;
-    const FleetRun on = run_fleet(checked, "aliased", robots, 5, {"--odometry", "visual"});
+    const FleetRun on = run_fleet(checked, "aliased", robots, 5, {"--odometry", "visual", "--confirm-m", "2"});
     ASSERT_EQ(on.run.code, 0) << on.run.err;
     for (const auto& r : on.fleet.at("robots")) {
         EXPECT_EQ(r.at("odometry"), "visual") << r.at("name");
         EXPECT_GT(r.at("deltas").at("compass_disagreeing").get<std::uint64_t>(), 0u) << r.at("name");
-        for (const auto& m : r.at("merges"))
-            EXPECT_LT(merge_place_error(on, m, robots), 1.0) << r.at("name") << ": a false merge";
+        ASSERT_EQ(r.at("merges").size(), 1u) << r.at("name");
+        EXPECT_LT(merge_place_error(on, r.at("merges")[0], robots), 1.0) << r.at("name") << ": a false merge";
     }
 }
 
