@@ -360,6 +360,10 @@ FrameResult Robot::process(const ImageView& image, double t, const Odometry* whe
     // A compass reads the heading, whatever the gap or the source of motion.
     compass_ = wheel != nullptr ? wheel->compass : kNoCompass;
     result.odometry.compass = compass_;
+    // It heads visual odometry's turns too (the wheels come fused already).
+    if (gap) compass_heading_.restart();
+    else if (visual)
+        result.odometry.vrot = compass_heading_.fuse(result.odometry.vrot, compass_, result.dt, p_.vo.compass_gain_per_s);
 
     local_view_.make_template(image);
     result.view = local_view_.match(map_.templates());

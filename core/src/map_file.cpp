@@ -499,6 +499,9 @@ std::vector<std::uint8_t> encode_map(const Robot& robot, int image_width, int im
     write_floats(w, vo.trans_profile());
     write_floats(w, vo.rot_profile());
     write_fleet(w, fleet);
+    const CompassHeading& heading = robot.compass_heading();
+    w.u8(heading.started() ? 1 : 0);
+    w.f64(heading.heading());
 
     std::vector<std::uint8_t>& out = w.buffer();
     const std::uint64_t payload = out.size() - kHeaderSize;
@@ -730,6 +733,21 @@ bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int im
         if (error.empty()) error = "truncated map file: the fleet state";
         return false;
     }
+    bool heading_started = false;  // before version 9: none (the next compass reading sets it)
+    double heading = 0.0;
+    if (version >= 9) {
+        heading_started = r.u8() != 0;
+        heading = r.f64();
+        if (!r.ok()) {
+            error = "truncated map file: visual odometry's compass heading";
+            return false;
+        }
+        if (!(std::fabs(heading) <= kPi)) {
+            error = "corrupted map file: visual odometry's compass heading is " + std::to_string(heading) +
+                    " rad, not in [-pi, pi]";
+            return false;
+        }
+    }
     if (r.remaining() != 0) {
         error = "corrupted map file: " + std::to_string(r.remaining()) + " unexpected bytes at the end";
         return false;
@@ -764,6 +782,7 @@ bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int im
     std::copy(decay.begin(), decay.end(), robot.template_decay().begin());
     std::copy(decay_frame.begin(), decay_frame.end(), robot.template_decay_frame().begin());
     robot.visual_odometry().restore(primed, trans, rot);
+    robot.compass_heading().restore(heading_started, heading);
     robot.restore(s);
     if (fleet != nullptr) *fleet = std::move(fleet_state);
     return true;

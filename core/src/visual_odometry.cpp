@@ -76,6 +76,23 @@ Odometry VisualOdometry::process(const ImageView& image, double dt) {
     return odo;
 }
 
+double CompassHeading::fuse(double vrot, double compass, double dt, double gain_per_s) {
+    if (!(gain_per_s > 0.0) || !(dt > 0.0)) return vrot;
+    if (std::isnan(compass)) {
+        heading_ = wrap_angle(heading_ + vrot * dt);
+        return vrot;
+    }
+    if (!started_) {
+        started_ = true;
+        heading_ = compass;
+        return vrot;
+    }
+    const double predicted = wrap_angle(heading_ + vrot * dt);
+    const double correction = (1.0 - std::exp(-gain_per_s * dt)) * wrap_angle(compass - predicted);
+    heading_ = wrap_angle(predicted + correction);
+    return vrot + correction / dt;
+}
+
 void VisualOdometry::restore(bool primed, const std::vector<float>& trans, const std::vector<float>& rot) {
     // Profiles of another size (other regions configured) cannot be
     // compared: start afresh from the next frame instead.

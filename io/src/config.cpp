@@ -215,6 +215,11 @@ const ConfigKey kKeys[] = {
              "profile difference -> translation speed factor (fit it to a recording's wheels: `ratslam calibrate-vo`)"),
     real_key("vtrans_max", kVo, &vo_field<&VO::vtrans_max>, 0, kInf,
              "cap on the visual translation speed (m/s)"),
+    real_key("compass_gain_per_s", kVo, &vo_field<&VO::compass_gain_per_s>, 0, kInf,
+             "with a compass (compass.csv, ratslamd's [compass]), the heading integrated from visual "
+             "odometry's turns moves this fraction per second towards the compass's (0 = off; wheels "
+             "are fused by the daemon's [compass] fusion_gain_per_s)",
+             kOurs),
 
     // OpenRatSLAM's graphics keys.
     draw_key("enable"),

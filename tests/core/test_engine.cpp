@@ -690,6 +690,17 @@ void reseal(std::vector<std::uint8_t>& file) {
     for (int i = 0; i < 4; ++i) file.push_back(static_cast<std::uint8_t>(crc >> (8 * i)));
 }
 
+// A version-8 file made from a version-9 one: without visual odometry's
+// compass heading (its 1 + 8 bytes, the last before the checksum).
+std::vector<std::uint8_t> without_compass_heading(const std::vector<std::uint8_t>& v9) {
+    constexpr std::ptrdiff_t kHeading = 1 + 8, kCrc = 4;
+    std::vector<std::uint8_t> v8(v9.begin(), v9.end() - kHeading - kCrc);
+    v8.insert(v8.end(), v9.end() - kCrc, v9.end());
+    v8[8] = 8;
+    reseal(v8);
+    return v8;
+}
+
 // A version-6 file made from a version-7 one: without each template's
 // compass heading (4 bytes after its pose-cell link; the templates follow the
 // 24-byte envelope and the 58-byte header, each 6 + 4 + 12 + 4 + 4 bytes and
@@ -752,7 +763,7 @@ TEST(MapFile, Version2To4FilesStillLoadWithNoSwitchWaitingNoFleetStateAndNoCellS
     const Engine& source = *driven;
     ASSERT_EQ(source.robot().state().pending.target, kNone);
     const std::vector<std::uint8_t> current = encode_map(source.robot(), world.width, world.height);
-    const std::vector<std::uint8_t> v6 = without_template_compass(current, source.robot());
+    const std::vector<std::uint8_t> v6 = without_template_compass(without_compass_heading(current), source.robot());
     Params other_cells = p;
     other_cells.pc.pc_cell_x_size *= 2.0;
     for (std::uint8_t version : {std::uint8_t{2}, std::uint8_t{3}, std::uint8_t{4}}) {
@@ -828,9 +839,10 @@ TEST(MapFile, ATemplateKeepsTheCompassHeadingItWasLearnedAtAndAMapFileKeepsIt) {
 // speeds (visual odometry, as with no odometry at all: the speeds given are
 // not used), and its templates keep the compass heading, so that a merge can
 // check which way two robots faced.
-TEST(Engine, VisualOdometryWithACompassMovesAsWithoutOneAndItsTemplatesKeepTheHeading) {
+TEST(Engine, VisualOdometryWithACompassUnfusedMovesAsWithoutOneAndItsTemplatesKeepTheHeading) {
     const LoopWorld world;
-    const Params p = LoopWorld::params();
+    Params p = LoopWorld::params();
+    p.vo.compass_gain_per_s = 0.0;  // the compass heads the templates only
     Engine plain(p, 1, world.width, world.height), with_compass(p, 1, world.width, world.height);
     std::vector<float> learned_facing;
     int moved = 0;
@@ -872,6 +884,109 @@ TEST(Engine, VisualOdometryWithACompassMovesAsWithoutOneAndItsTemplatesKeepTheHe
     const FrameResult w = wheeled.process(world.frame(0).view(), 0.0, &wheels);
     EXPECT_FALSE(w.odometry.visual);
     EXPECT_EQ(w.odometry.vtrans, 0.5);
+}
+
+TEST(CompassHeading, EachFrameTheHeadingMovesItsShareOfTheDisagreementTowardsTheCompass) {
+    CompassHeading h;
+    const double dt = 0.1, gain = 1.0, share = 1.0 - std::exp(-gain * dt);
+    // The first reading sets the heading and turns nothing.
+    EXPECT_EQ(h.fuse(0.2, 0.5, dt, gain), 0.2);
+    EXPECT_TRUE(h.started());
+    EXPECT_EQ(h.heading(), 0.5);
+    // Then: the camera turned 0.02 rad to 0.52; the compass says 0.6.
+    const double fused = h.fuse(0.2, 0.6, dt, gain);
+    EXPECT_NEAR(fused, 0.2 + share * 0.08 / dt, 1e-12);
+    EXPECT_NEAR(h.heading(), 0.52 + share * 0.08, 1e-12);
+    // Across +-pi the short way round: at 3.1 the compass reads -3.1, 0.083 rad on.
+    CompassHeading across;
+    across.fuse(0.0, 3.1, dt, gain);
+    const double short_way = wrap_angle(-3.1 - 3.1);
+    EXPECT_GT(short_way, 0.0);
+    EXPECT_NEAR(across.fuse(0.0, -3.1, dt, gain), share * short_way / dt, 1e-12);
+    // No reading: the camera's turn alone, integrated.
+    const double before = h.heading();
+    EXPECT_EQ(h.fuse(-0.3, kNoCompass, dt, gain), -0.3);
+    EXPECT_NEAR(h.heading(), before - 0.03, 1e-12);
+    // Off (gain 0), or no time passed: unchanged, nothing moves.
+    EXPECT_EQ(h.fuse(0.7, 2.0, dt, 0.0), 0.7);
+    EXPECT_EQ(h.fuse(0.7, 2.0, 0.0, gain), 0.7);
+    EXPECT_NEAR(h.heading(), before - 0.03, 1e-12);
+    // After a gap the next reading sets the heading again.
+    h.restart();
+    EXPECT_EQ(h.fuse(0.1, -1.0, dt, gain), 0.1);
+    EXPECT_EQ(h.heading(), -1.0);
+}
+
+TEST(Engine, VisualOdometryTurnsAreHeadedByTheCompass) {
+    // Two robots on the same frames and compass (the true heading), visual
+    // odometry fused with it or not. Visual odometry measures the same
+    // turn in both; the fused robot turns by CompassHeading's rule.
+    const LoopWorld world;
+    Params off = LoopWorld::params(), on = off;
+    off.vo.compass_gain_per_s = 0.0;
+    on.vo.compass_gain_per_s = 1.0;
+    Engine raw(off, 1, world.width, world.height), fused(on, 1, world.width, world.height);
+    CompassHeading expected;
+    constexpr int kGapAt = 50;
+    double raw_heading = 0.0, fused_heading = 0.0, truth = 0.0;
+    for (int i = 0; i < 100; ++i) {
+        truth = wrap_angle(world.vrot() * world.dt * i);
+        const Odometry camera{0.0, 0.0, truth, true};
+        if (i == kGapAt) {
+            raw.robot().mark_odometry_gap();
+            fused.robot().mark_odometry_gap();
+            expected.restart();
+        }
+        const FrameResult a = raw.process(world.frame(i).view(), i * world.dt, &camera);
+        const FrameResult b = fused.process(world.frame(i).view(), i * world.dt, &camera);
+        if (i == kGapAt) {
+            EXPECT_EQ(b.odometry.vrot, 0.0) << "across the gap nothing is known to have moved";
+            continue;
+        }
+        ASSERT_EQ(b.odometry.vrot, expected.fuse(a.odometry.vrot, truth, a.dt, on.vo.compass_gain_per_s)) << "frame " << i;
+        EXPECT_EQ(a.odometry.vtrans, b.odometry.vtrans) << "frame " << i;
+        if (i > kGapAt + 1) {
+            raw_heading += a.odometry.vrot * a.dt;
+            fused_heading += b.odometry.vrot * b.dt;
+        }
+    }
+    // Since the gap, the fused heading kept to the compass's; the camera's alone did not.
+    const double turned = wrap_angle(truth - world.vrot() * world.dt * (kGapAt + 1));
+    EXPECT_LT(std::fabs(wrap_angle(fused_heading - turned)), 0.5 * std::fabs(wrap_angle(raw_heading - turned)))
+        << "fused " << fused_heading << ", camera " << raw_heading << ", compass " << turned;
+}
+
+TEST(MapFile, VisualOdometrysCompassHeadingIsSavedSoAResumedRunTurnsAsAnUnbrokenOne) {
+    const LoopWorld world;
+    const Params p = LoopWorld::params();
+    Engine unbroken(p, 1, world.width, world.height);
+    auto frame = [&](Engine& e, int i) {
+        const Odometry camera{0.0, 0.0, wrap_angle(world.vrot() * world.dt * i), true};
+        return e.process(world.frame(i).view(), i * world.dt, &camera);
+    };
+    for (int i = 0; i < 40; ++i) frame(unbroken, i);
+    ASSERT_TRUE(unbroken.robot().compass_heading().started());
+    const std::vector<std::uint8_t> file = encode_map(unbroken.robot(), world.width, world.height);
+    Engine resumed(p, 1, world.width, world.height);
+    std::string error;
+    ASSERT_TRUE(decode_map(file.data(), file.size(), resumed.robot(), world.width, world.height, error)) << error;
+    EXPECT_EQ(resumed.robot().compass_heading().heading(), unbroken.robot().compass_heading().heading());
+    for (int i = 40; i < 60; ++i) {
+        const FrameResult a = frame(unbroken, i), b = frame(resumed, i);
+        ASSERT_EQ(a.odometry.vrot, b.odometry.vrot) << "frame " << i;
+    }
+    // A version-8 file has none: the next reading sets it.
+    const std::vector<std::uint8_t> v8 = without_compass_heading(file);
+    Engine older(p, 1, world.width, world.height);
+    ASSERT_TRUE(decode_map(v8.data(), v8.size(), older.robot(), world.width, world.height, error)) << error;
+    EXPECT_FALSE(older.robot().compass_heading().started());
+    // A heading off the circle is refused by name.
+    std::vector<std::uint8_t> bad = file;
+    const double wrong = 4.0;
+    std::memcpy(bad.data() + bad.size() - 4 - 8, &wrong, sizeof wrong);
+    reseal(bad);
+    EXPECT_FALSE(decode_map(bad.data(), bad.size(), older.robot(), world.width, world.height, error));
+    EXPECT_NE(error.find("visual odometry's compass heading is 4"), std::string::npos) << error;
 }
 
 // A map file records the shared structure's geometry (structure_keys; the
@@ -989,7 +1104,7 @@ TEST(MapFile, TheFleetStateComesBackWhole) {
 
     // A count past the end of the file is refused by name, changing nothing.
     std::vector<std::uint8_t> bad = encode_map(source.robot(), world.width, world.height, &back);
-    const std::size_t merged_count = bytes.size() - 4 - (4 + 2 * 66 + 4 + 12 + 4 + 2 * 149 + 4 + 96);
+    const std::size_t merged_count = bytes.size() - 4 - 9 - (4 + 2 * 66 + 4 + 12 + 4 + 2 * 149 + 4 + 96);
     bad[merged_count] = 0xFF;
     reseal(bad);
     Engine untouched(p, 2, world.width, world.height);
@@ -1000,7 +1115,7 @@ TEST(MapFile, TheFleetStateComesBackWhole) {
 
     // A version-7 file's merge records end before the at-rest flag (each
     // merge record is the last byte shorter): it loads, no merge made at rest.
-    std::vector<std::uint8_t> v7 = bytes;
+    std::vector<std::uint8_t> v7 = without_compass_heading(bytes);
     const std::size_t records_at = v7.size() - 4 - (4 + 96) - 2 * 149;
     for (std::size_t k = 2; k-- > 0;)
         v7.erase(v7.begin() + static_cast<std::ptrdiff_t>(records_at + 149 * (k + 1) - 1));
@@ -1017,7 +1132,7 @@ TEST(MapFile, TheFleetStateComesBackWhole) {
     // merge record is the last 4 + 1 bytes shorter: no closing joins, no
     // at-rest flag) and its templates have no compass: it loads, with no
     // closing joins and no merge made at rest.
-    std::vector<std::uint8_t> v5 = without_template_compass(bytes, source.robot(), 5);
+    std::vector<std::uint8_t> v5 = without_template_compass(without_compass_heading(bytes), source.robot(), 5);
     const std::size_t merges_at = v5.size() - 4 - (4 + 96) - 2 * 149;
     for (std::size_t k = 2; k-- > 0;) {
         const auto end = v5.begin() + static_cast<std::ptrdiff_t>(merges_at + 149 * (k + 1));

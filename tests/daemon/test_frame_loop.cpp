@@ -134,10 +134,11 @@ TEST(FrameLoop, WithoutEncodersACameraUsesVisualOdometry) {
     EXPECT_TRUE(sys.log.empty());  // nothing was opened
 }
 
-// A camera robot with a compass and no encoders: visual odometry moves it
-// exactly as without the compass, and each template keeps the heading the
-// compass read when it was learned (a frame whose reading fails has none;
-// the daemon warns once per run of failed reads, and its status counts them).
+// A camera robot with a compass and no encoders: the compass heads visual
+// odometry's turns (the engine's CompassHeading, compass_gain_per_s), and each
+// template keeps the heading the compass read when it was learned (a frame
+// whose reading fails has none, and turns by the camera alone; the daemon
+// warns once per run of failed reads, and its status counts them).
 TEST(FrameLoop, ACompassWithoutEncodersHeadsTheTemplatesOfAVisualOdometryRobot) {
     const DaemonConfig c = load("[compass]\nchip = \"qmc5883l\"\n");
     ASSERT_TRUE(c.visual_odometry);
@@ -156,6 +157,8 @@ TEST(FrameLoop, ACompassWithoutEncodersHeadsTheTemplatesOfAVisualOdometryRobot) 
     FrameLoop blind_loop(same_camera, nullptr, same_frame, blind);
     std::vector<double> learned;  // the heading each template was learned at (NaN: none read)
     CompassWatch watch;
+    CompassHeading expected;
+    int headed_turns = 0;  // frames the compass changed the camera's turn on
     std::vector<int> warned_at;
     const auto unread = [](int i) { return i == 7 || i == 20 || i == 21; };
     for (int i = 0; i < 40; ++i) {
@@ -167,14 +170,17 @@ TEST(FrameLoop, ACompassWithoutEncodersHeadsTheTemplatesOfAVisualOdometryRobot) 
         const FrameResult& r = loop.last();
         EXPECT_TRUE(r.odometry.visual) << i;
         EXPECT_EQ(r.odometry.vtrans, blind_loop.last().odometry.vtrans) << i;
-        EXPECT_EQ(r.odometry.vrot, blind_loop.last().odometry.vrot) << i;
-        EXPECT_EQ(r.experience, blind_loop.last().experience) << i;
+        EXPECT_EQ(r.odometry.vrot, expected.fuse(blind_loop.last().odometry.vrot, r.odometry.compass, r.dt,
+                                                 c.engine.params.vo.compass_gain_per_s))
+            << i;
+        headed_turns += r.odometry.vrot != blind_loop.last().odometry.vrot ? 1 : 0;
         if (unread(i)) EXPECT_TRUE(std::isnan(r.odometry.compass)) << i;
         else EXPECT_NEAR(r.odometry.compass, heading, 1e-3) << i;
         if (r.new_template) learned.push_back(r.odometry.compass);
         if (watch.failing_started(*odometry.compass_stats())) warned_at.push_back(i);
     }
     EXPECT_EQ(warned_at, (std::vector<int>{7, 20})) << "one warning per run of failed reads";
+    EXPECT_GT(headed_turns, 30);
     const TemplateStore& templates = engine.map().templates();
     ASSERT_EQ(templates.size(), learned.size());
     ASSERT_GT(templates.size(), 3u);
@@ -245,6 +251,7 @@ TEST(FrameLoop, ARecordingOnVisualOdometryKeepsItsCompass) {
     drivers::CompassOf compass(sim.odometry());
     FrameLoop loop(sim, &compass, frame, engine);
     FrameLoop blind_loop(same, nullptr, same_frame, blind);
+    CompassHeading expected;  // the recording's compass heads the camera's turns
     int headed = 0;
     for (int i = 0; i < 50; ++i) {
         ASSERT_EQ(loop.step(), StepResult::kProcessed);
@@ -252,7 +259,9 @@ TEST(FrameLoop, ARecordingOnVisualOdometryKeepsItsCompass) {
         const Odometry& o = loop.last().odometry;
         EXPECT_TRUE(o.visual) << i;
         EXPECT_EQ(o.vtrans, blind_loop.last().odometry.vtrans) << i;
-        EXPECT_EQ(o.vrot, blind_loop.last().odometry.vrot) << i;
+        EXPECT_EQ(o.vrot, expected.fuse(blind_loop.last().odometry.vrot, o.compass, loop.last().dt,
+                                        c.engine.params.vo.compass_gain_per_s))
+            << i;
         headed += std::isfinite(o.compass) ? 1 : 0;
     }
     EXPECT_EQ(headed, 50) << "the recording's compass";

@@ -167,6 +167,8 @@ public:
     const std::vector<std::uint64_t>& template_decay_frame() const { return decay_frame_; }
     VisualOdometry& visual_odometry() { return vo_; }
     const VisualOdometry& visual_odometry() const { return vo_; }
+    CompassHeading& compass_heading() { return compass_heading_; }
+    const CompassHeading& compass_heading() const { return compass_heading_; }
 
 private:
     std::uint32_t select_template(const ViewMatch& match, bool& created);
@@ -195,6 +197,7 @@ private:
     LocalView local_view_;
     PoseCells pose_cells_;
     VisualOdometry vo_;
+    CompassHeading compass_heading_;  // visual odometry's turns headed by the compass
     std::vector<float> decay_;
     std::vector<std::uint64_t> decay_frame_;
     RelativePose pose_;

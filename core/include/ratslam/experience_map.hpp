@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "ratslam/angles.hpp"
 #include "ratslam/id_index.hpp"
 #include "ratslam/ids.hpp"
 #include "ratslam/params.hpp"
@@ -130,7 +131,5 @@ private:
     std::vector<std::uint32_t> prev_, heap_, heap_pos_;
     IdIndex experience_index_, link_index_;
 };
-
-double wrap_angle(double a);  // to (-pi, pi]
 
 }  // namespace ratslam

@@ -29,7 +29,7 @@ namespace ratslam {
 // was found at rest in the peer's map (FleetMerge::at_rest); version 2 to 7
 // files still load, so a robot's saved map survives the upgrade (without
 // what they lack).
-inline constexpr std::uint32_t kMapFormatVersion = 8;
+inline constexpr std::uint32_t kMapFormatVersion = 9;
 inline constexpr std::uint32_t kOldestMapFormatVersion = 2;
 
 // What a map file says about itself, readable without a Robot.

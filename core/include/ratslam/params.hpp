@@ -144,6 +144,11 @@ struct VisualOdometryParams {
     double camera_hz = 10.0;
     double vtrans_scaling = 100.0;
     double vtrans_max = 20.0;
+    // Beyond OpenRatSLAM: with a compass, the heading integrated from visual
+    // odometry's turns moves this fraction per second towards the compass's
+    // (CompassHeading; 0: off). Wheels are fused in the daemon instead
+    // ([compass] fusion_gain_per_s).
+    double compass_gain_per_s = 1.0;
 };
 
 struct Params {

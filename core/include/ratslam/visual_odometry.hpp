@@ -28,6 +28,38 @@ struct Odometry {
     bool visual = false;
 };
 
+// Visual odometry's turns headed by a compass (a complementary filter).
+// Visual odometry turns in whole image columns a frame, so turns slower than
+// that read as none (`ratslam calibrate-vo` counts them); a compass does not
+// drift. Each frame the heading integrated from the camera's turn moves the
+// fraction 1 - exp(-gain dt) of its disagreement with the compass towards
+// it, and the turn reported is the one that gets it there. The daemon fuses
+// wheels the same way (drivers::HeadingFusion; the drivers do not depend on
+// the engine).
+class CompassHeading {
+public:
+    // The turn rate (rad/s) over dt given visual odometry's `vrot` and the
+    // compass at its end (NaN: none; the heading then follows vrot alone).
+    // The first reading only sets the heading. gain_per_s <= 0 or dt <= 0:
+    // vrot unchanged.
+    double fuse(double vrot, double compass, double dt, double gain_per_s);
+    // The motion is not known (an odometry gap): the next reading sets the
+    // heading again, rather than turning the robot by the difference at once.
+    void restart() { started_ = false; }
+
+    bool started() const { return started_; }
+    double heading() const { return heading_; }
+    // State, for map files.
+    void restore(bool started, double heading) {
+        started_ = started;
+        heading_ = heading;
+    }
+
+private:
+    bool started_ = false;
+    double heading_ = 0.0;
+};
+
 class VisualOdometry {
 public:
     // Largest profile shift tried, in columns (OpenRatSLAM uses 40).
