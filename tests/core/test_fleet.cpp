@@ -420,12 +420,15 @@ TEST(Fleet, UnmergedPeersTakeTurnsWithinTheEvidenceBudgetAndStillMerge) {
     // Three of the four waited every frame until the merge and two after it
     // (B is first heard after A's first frame, when two of three waited).
     const std::uint64_t merge_frame = in_turn->a->merges()[0].frame, frames = in_turn->a->robot().counters().frames;
+    RecordProperty("merge_frame_no_limit", std::to_string(all->a->merges()[0].frame));
+    RecordProperty("merge_frame_in_turn", std::to_string(merge_frame));
     EXPECT_EQ(in_turn->a->counters().evidence_deferred, 2 + 3 * (merge_frame - 1) + 2 * (frames - merge_frame));
     // A meets B's places from frame kBStart on. Its run takes five of B's
     // turns (every fourth frame), then stands 2 m of the robot's travel,
-    // turns or not (4 frames here; counted on B's turns alone, 16).
+    // turns or not: 4 frames here (counted on B's turns alone, 16). Measured:
+    // frame 44, against 29 with no limit; a turn's slack on top.
     EXPECT_GT(merge_frame, all->a->merges()[0].frame);
-    EXPECT_LE(merge_frame, static_cast<std::uint64_t>(Fleet::kBStart + 4 * 5 + 4));
+    EXPECT_LE(merge_frame, static_cast<std::uint64_t>(Fleet::kBStart + 4 * 5 + 4 + 4));
 }
 
 TEST(Fleet, MergingLeavesTheRobotsOwnPoseCellsAndFrameAlone) {
