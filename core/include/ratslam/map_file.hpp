@@ -26,9 +26,9 @@ namespace ratslam {
 // geometry (structure_keys) it lacked, version 6 each fleet merge's closing
 // joins (FleetMerge::closing_joins), version 7 each template's compass
 // heading (TemplateStore::Info::compass), version 8 whether a fleet merge
-// was found at rest in the peer's map (FleetMerge::at_rest); version 2 to 7
-// files still load, so a robot's saved map survives the upgrade (without
-// what they lack).
+// was found at rest in the peer's map (FleetMerge::at_rest), version 9 visual
+// odometry's compass heading (CompassHeading); version 2 to 8 files still
+// load, so a robot's saved map survives the upgrade (without what they lack).
 inline constexpr std::uint32_t kMapFormatVersion = 9;
 inline constexpr std::uint32_t kOldestMapFormatVersion = 2;
 
