@@ -4,10 +4,12 @@
 #include <cstdio>
 #include <limits>
 #include <memory>
+#include <numeric>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
+#include "cli_args.hpp"
 #include "ratslam/angles.hpp"
 #include "ratslam/visual_odometry.hpp"
 #include "ratslam_io/files.hpp"
@@ -42,7 +44,7 @@ bool measure(io::FrameSource& reader, const VisualOdometryParams& configured, Vo
     raw.vtrans_max = std::numeric_limits<double>::infinity();
     VisualOdometry vo(raw, reader.width(), reader.height());
     io::Frame frame;
-    double difference_moving = 0.0;
+    double still_difference = 0.0;
     const double rad_per_column = configured.camera_fov_deg * kPi / 180.0 / reader.width();
     std::vector<double> moving_differences;
     moving_differences.reserve(reader.size());
@@ -62,11 +64,10 @@ bool measure(io::FrameSource& reader, const VisualOdometryParams& configured, Vo
         if (wheel_step >= kMovingM) {
             ++c.moving;
             c.wheel_travel_m += wheel_step;
-            difference_moving += difference;
             moving_differences.push_back(difference);
         } else {
             ++c.still;
-            c.still_vo_travel_m += difference;  // scaled once the fit is known
+            still_difference += difference;
         }
         const double wheel_turn = std::fabs(frame.vrot * dt), vo_turn = std::fabs(o.vrot * dt);
         c.wheel_turn_rad += wheel_turn;
@@ -81,11 +82,12 @@ bool measure(io::FrameSource& reader, const VisualOdometryParams& configured, Vo
     c.vtrans_max = configured.vtrans_max;
     c.camera_fov_deg = configured.camera_fov_deg;
     c.deg_per_column = rad_per_column * 180.0 / kPi;
+    const double difference_moving = std::accumulate(moving_differences.begin(), moving_differences.end(), 0.0);
     c.vo_travel_m = difference_moving * configured.vtrans_scaling / configured.camera_hz;
     if (difference_moving > 0.0) c.fitted_vtrans_scaling = c.wheel_travel_m * configured.camera_hz / difference_moving;
     for (const double d : moving_differences)
         if (d * c.fitted_vtrans_scaling > configured.vtrans_max) ++c.capped;
-    c.still_vo_travel_m *= c.fitted_vtrans_scaling / configured.camera_hz;
+    c.still_vo_travel_m = still_difference * c.fitted_vtrans_scaling / configured.camera_hz;
     return true;
 }
 
@@ -193,14 +195,7 @@ int calibrate_vo_main(int argc, char** argv) {
         } else if (a == "--set") {
             const char* v = value("--set");
             if (v == nullptr || !add_setting("calibrate-vo", v, o.settings)) return 2;
-        } else if (!a.empty() && a[0] == '-') {
-            std::fprintf(stderr, "ratslam calibrate-vo: unknown option '%s'\n", a.c_str());
-            usage(stderr);
-            return 2;
-        } else if (o.dataset.empty()) {
-            o.dataset = a;
-        } else {
-            std::fprintf(stderr, "ratslam calibrate-vo: more than one dataset given ('%s')\n", a.c_str());
+        } else if (!take_dataset_argument("calibrate-vo", a, o.dataset, usage)) {
             return 2;
         }
     }

@@ -19,6 +19,33 @@ inline bool parse_int(const char* v, int lo, int hi, int& out) {
     return true;
 }
 
+// `--NAME N` of `ratslam COMMAND`: a whole number in [lo, hi] into `out`; on
+// a bad value prints "ratslam COMMAND: --NAME expects LO..HI, got 'V'" and
+// returns false.
+inline bool parse_int_option(const char* command, const char* name, const char* v, int lo, int hi, int& out) {
+    if (parse_int(v, lo, hi, out)) return true;
+    std::fprintf(stderr, "ratslam %s: %s expects %d..%d, got '%s'\n", command, name, lo, hi, v);
+    return false;
+}
+
+// An argument of `ratslam COMMAND` that is no known option: an option it does
+// not know (said, with the usage) or its one DATASET (a second one is said).
+// False when the command line is bad.
+inline bool take_dataset_argument(const char* command, const std::string& a, std::string& dataset,
+                                  void (*usage)(std::FILE*)) {
+    if (!a.empty() && a[0] == '-') {
+        std::fprintf(stderr, "ratslam %s: unknown option '%s'\n", command, a.c_str());
+        usage(stderr);
+        return false;
+    }
+    if (!dataset.empty()) {
+        std::fprintf(stderr, "ratslam %s: more than one dataset given ('%s')\n", command, a.c_str());
+        return false;
+    }
+    dataset = a;
+    return true;
+}
+
 // A decimal number in [lo, hi] (not NaN), nothing after it.
 inline bool parse_real(const char* v, double lo, double hi, double& out) {
     char* end = nullptr;

@@ -554,11 +554,8 @@ int fleet_main(int argc, char** argv) {
             if (v == nullptr || !add_setting("fleet", v, o.settings)) return 2;
         } else if (a == "--merge-matches") {
             const char* v = value("--merge-matches");
-            if (v == nullptr) return 2;
-            if (!parse_int(v, 1, 1000, o.fleet.evidence.min_matches)) {
-                std::fprintf(stderr, "ratslam fleet: --merge-matches expects 1..1000, got '%s'\n", v);
+            if (v == nullptr || !parse_int_option("fleet", "--merge-matches", v, 1, 1000, o.fleet.evidence.min_matches))
                 return 2;
-            }
         } else if (a == "--latency") {
             const char* v = value("--latency");
             if (v == nullptr) return 2;
@@ -581,29 +578,17 @@ int fleet_main(int argc, char** argv) {
             }
         } else if (a == "--look-back") {
             const char* v = value("--look-back");
-            if (v == nullptr) return 2;
             int n = 0;
-            if (!parse_int(v, 0, 100000, n)) {
-                std::fprintf(stderr, "ratslam fleet: --look-back expects 0..100000, got '%s'\n", v);
-                return 2;
-            }
+            if (v == nullptr || !parse_int_option("fleet", "--look-back", v, 0, 100000, n)) return 2;
             o.fleet.look_back_per_tick = static_cast<std::uint32_t>(n);
         } else if (a == "--evidence-per-frame") {
             const char* v = value("--evidence-per-frame");
-            if (v == nullptr) return 2;
             int n = 0;
-            if (!parse_int(v, 0, 100000000, n)) {
-                std::fprintf(stderr, "ratslam fleet: --evidence-per-frame expects 0..100000000, got '%s'\n", v);
-                return 2;
-            }
+            if (v == nullptr || !parse_int_option("fleet", "--evidence-per-frame", v, 0, 100000000, n)) return 2;
             o.fleet.evidence_templates_per_frame = static_cast<std::uint32_t>(n);
         } else if (a == "--settle-frames") {
             const char* v = value("--settle-frames");
-            if (v == nullptr) return 2;
-            if (!parse_int(v, 0, 100000, o.settle_frames)) {
-                std::fprintf(stderr, "ratslam fleet: --settle-frames expects 0..100000, got '%s'\n", v);
-                return 2;
-            }
+            if (v == nullptr || !parse_int_option("fleet", "--settle-frames", v, 0, 100000, o.settle_frames)) return 2;
         } else if (a == "--odometry") {
             const char* v = value("--odometry");
             if (v == nullptr || !parse_odometry("fleet", v, o.visual_odometry)) return 2;

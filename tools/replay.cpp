@@ -545,14 +545,7 @@ int replay_main(int argc, char** argv) {
             o.progress = false;
         } else if (a == "--quiet") {
             o.quiet = true;
-        } else if (!a.empty() && a[0] == '-') {
-            std::fprintf(stderr, "ratslam replay: unknown option '%s'\n", a.c_str());
-            usage(stderr);
-            return 2;
-        } else if (o.dataset.empty()) {
-            o.dataset = a;
-        } else {
-            std::fprintf(stderr, "ratslam replay: more than one dataset given ('%s')\n", a.c_str());
+        } else if (!take_dataset_argument("replay", a, o.dataset, usage)) {
             return 2;
         }
     }

@@ -94,7 +94,9 @@ TEST(ToolsCalibrateVo, TheFittedScalingTravelsAsFarAsTheWheelsAndMakesTheMap) {
     EXPECT_GT(rot.at("wheel_turn_deg").get<double>(), 360.0);
     EXPECT_GT(rot.at("vo_turn_deg").get<double>(), 0.5 * rot.at("wheel_turn_deg").get<double>());
     EXPECT_NEAR(rot.at("deg_per_column").get<double>(), 75.0 / 64.0, 1e-9);
-    EXPECT_LE(rot.at("turning_frames_read_straight").get<std::size_t>(), rot.at("turning_frames").get<std::size_t>());
+    // Turns under a column a frame read as none (measured: 102 of 321 turning frames).
+    EXPECT_GT(rot.at("turning_frames_read_straight").get<std::size_t>(), 0u);
+    EXPECT_LT(rot.at("turning_frames_read_straight").get<std::size_t>(), rot.at("turning_frames").get<std::size_t>());
     // The map by the camera alone: measured 2.25 m at 100, 0.165 m at the fit.
     const double rmse_default = visual_map_rmse(t, a, 100.0, "vo100"), rmse_fit = visual_map_rmse(t, a, fitted, "vofit");
     RecordProperty("vo_map_rmse_default", std::to_string(rmse_default));
