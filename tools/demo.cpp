@@ -49,7 +49,7 @@ void usage(std::FILE* f) {
         "  evaluated and plotted instead. Everything lands in DIR (default: out/demo), the\n"
         "  brain-to-brain figures also in DIR/demo.json.\n"
         "  --set KEY=VALUE  a configuration key over every dataset's config.ini (repeatable;\n"
-        "                e.g. --set exp_settle_frames=10, to see what a parameter does)\n"
+        "                e.g. --set exp_settle_frames=0, to see what a parameter does)\n"
         "  --seeds LIST  the brain-to-brain job once per seed (N, N-M or N,M,...; at most 100),\n"
         "                each into DIR/seed-N, then a table of all: per mode, how many seeds\n"
         "                merged, came within 10% of the single robot and corrected robot A's\n"

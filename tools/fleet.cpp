@@ -343,7 +343,7 @@ void usage(std::FILE* f) {
     std::fprintf(f, "%s\n", line.c_str());
     std::fputs(
         "  --set KEY=VALUE  a configuration key over every robot's configuration (repeatable;\n"
-        "            any key of docs/configuration.md, e.g. --set exp_settle_frames=10)\n"
+        "            any key of docs/configuration.md, e.g. --set exp_settle_frames=0)\n"
         "  --out     per robot DIR/NAME/{map.rsm,experiences.csv,links.csv,trajectory.tum,config.toml}\n"
         "            and DIR/fleet.json (merges, digests, counters)\n"
         "  --merge-matches N  distinct consistent matches needed to merge (default 5)\n"

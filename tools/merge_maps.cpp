@@ -110,7 +110,7 @@ void usage(std::FILE* f) {
         "  --config  the configuration the maps were made with; default config.toml (or\n"
         "            config.ini) beside A.map, as `ratslam replay --out` leaves it\n"
         "  --set KEY=VALUE  a configuration key over the configuration (repeatable; any key of\n"
-        "            docs/configuration.md, e.g. --set exp_settle_frames=10)\n"
+        "            docs/configuration.md, e.g. --set exp_settle_frames=0)\n"
         "  --compass-deg D  a match of templates learned facing more than D degrees apart, by\n"
         "            the robots' compasses, is no evidence (default 45; 0: off)\n"
         "  --relax   relaxation passes over the joined graph (default 1000); the two links of\n"

@@ -187,7 +187,7 @@ void usage(std::FILE* f) {
         "  DATASET   a dataset directory (frames/, odometry.csv), a video file or a ROS 1 bag (.bag)\n"
         "  --config  TOML (.toml) or OpenRatSLAM INI config; default DATASET/config.ini if present\n"
         "  --set KEY=VALUE  a configuration key over the configuration (repeatable; any key of\n"
-        "            docs/configuration.md, e.g. --set exp_settle_frames=10)\n"
+        "            docs/configuration.md, e.g. --set exp_settle_frames=0)\n"
         "  --out     write experiences.csv, links.csv, trajectory.tum, loop_closures.csv,\n"
         "            summary.txt, summary.json and map.rsm there\n"
         "  --resume  continue from a saved map file\n"

@@ -217,12 +217,21 @@ bool Robot::closure_passes_gate(std::uint32_t target) const {
 
 bool Robot::pending_waits(const FrameResult& result) {
     // Waits while the matched template's view error keeps falling, whichever
-    // template matches best meanwhile; a novel view ends the wait.
+    // template matches best meanwhile; a novel view ends the wait. A frame
+    // that matches it no better ends the wait once another template matches
+    // the view best (the robot has passed the place), or after
+    // exp_settle_patience_frames such frames in a row (the error does not
+    // fall smoothly on the way to the place).
     if (result.new_template) return false;
     if (pending_.frames >= static_cast<std::uint32_t>(p_.em.exp_settle_frames)) return false;
     const float error = local_view_.error_against(map_.templates(), pending_.templ);
-    if (!(error < pending_.error)) return false;
     ++pending_.frames;
+    if (!(error < pending_.error)) {
+        if (result.view.index != pending_.templ) return false;
+        ++pending_.frames_since_best;
+        return pending_.frames_since_best < static_cast<std::uint32_t>(p_.em.exp_settle_patience_frames);
+    }
+    pending_.frames_since_best = 0;
     pending_.error = error;
     pending_.at_best = pose_;
     pending_.time_at_best = time_since_experience_;
@@ -263,7 +272,7 @@ Action Robot::switch_to(std::uint32_t target, std::uint32_t templ, float error, 
         link_to(target, result);
         return result.loop_closure ? Action::LinkExperience : Action::SetExperience;
     }
-    pending_ = PendingSwitch{target, templ, error, pose_, time_since_experience_, 0};
+    pending_ = PendingSwitch{target, templ, error, pose_, time_since_experience_, 0, 0};
     return Action::None;
 }
 
@@ -375,9 +384,12 @@ FrameResult Robot::process(const ImageView& image, double t, const Odometry* whe
     }
     notify(observer, Stage::LocalView);
     if (gap) {
+        // A switch still waiting for its best match is made at the best match
+        // before the gap: the motion up to there is known, and nothing after
+        // the gap says where the robot went.
+        if (pending_.target != kNone) settle_switch(result);
         // The same view on both sides of the gap: the robot has not left its
         // experience's place (a recording replayed from where it ended).
-        pending_ = PendingSwitch{};
         result.lost_track = pose_.experience == kNone || !still_here(templ);
         if (result.lost_track) lose_track();
     }

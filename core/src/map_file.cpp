@@ -502,6 +502,7 @@ std::vector<std::uint8_t> encode_map(const Robot& robot, int image_width, int im
     const CompassHeading& heading = robot.compass_heading();
     w.u8(heading.started() ? 1 : 0);
     w.f64(heading.heading());
+    w.u32(robot.state().pending.frames_since_best);
 
     std::vector<std::uint8_t>& out = w.buffer();
     const std::uint64_t payload = out.size() - kHeaderSize;
@@ -745,6 +746,18 @@ bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int im
         if (!(std::fabs(heading) <= kPi)) {
             error = "corrupted map file: visual odometry's compass heading is " + std::to_string(heading) +
                     " rad, not in [-pi, pi]";
+            return false;
+        }
+    }
+    if (version >= 10) {  // before: a waiting switch's patience starts afresh
+        s.pending.frames_since_best = r.u32();
+        if (!r.ok()) {
+            error = "truncated map file: the waiting switch's frames since its best match";
+            return false;
+        }
+        if (s.pending.frames_since_best > s.pending.frames) {
+            error = "corrupted map file: the waiting switch has " + std::to_string(s.pending.frames_since_best) +
+                    " frames since its best match but waited " + std::to_string(s.pending.frames);
             return false;
         }
     }

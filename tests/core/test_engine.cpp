@@ -263,6 +263,7 @@ TEST(Engine, AfterAnOdometryGapTheClosureGateLetsTheIslandJoin) {
         Params p = LoopWorld::params();
         p.em.exp_closure_gate_m = 0.5;
         p.em.exp_closure_gate_per_m = per_m;
+        p.em.exp_settle_frames = 0;  // the closure is made on the frame that matches
         Engine engine(p, 0, 32, 8);
         const Image a = random_image(32, 8, 1);
         const Odometry stop{0, 0}, go{10.0, 0};
@@ -409,6 +410,15 @@ int drive_until_pending(const SmoothLoop& loop, Engine& engine, std::vector<int>
     return -1;
 }
 
+// An engine of the smooth loop's parameters (settling 10 frames) driven to
+// its first waiting switch of lap 2 (drive_until_pending); `k` gets that frame.
+std::unique_ptr<Engine> engine_waiting_to_switch(const SmoothLoop& loop, int& k) {
+    auto engine = std::make_unique<Engine>(SmoothLoop::params(10), 0, loop.world.width, loop.world.height);
+    std::vector<int> learned_at;
+    k = drive_until_pending(loop, *engine, learned_at);
+    return engine;
+}
+
 TEST(SettleSwitch, AViewOfThePlaceTheRobotIsLeavingCancelsTheSwitch) {
     // The view flickers back to the current experience's own template while a
     // switch waits: the robot is not at the next place yet, so it stays where
@@ -435,10 +445,10 @@ TEST(SettleSwitch, AViewOfThePlaceTheRobotIsLeavingCancelsTheSwitch) {
 TEST(MapFile, AMapSavedWhileASwitchWaitsResumesExactly) {
     const SmoothLoop loop;
     const Params p = SmoothLoop::params(10);
-    Engine engine(p, 0, loop.world.width, loop.world.height);
-    std::vector<int> learned_at;
-    const int k = drive_until_pending(loop, engine, learned_at);
+    int k = 0;
+    const std::unique_ptr<Engine> waiting = engine_waiting_to_switch(loop, k);
     ASSERT_GT(k, 0);
+    Engine& engine = *waiting;
     const std::vector<std::uint8_t> snapshot = encode_map(engine.robot(), loop.world.width, loop.world.height);
     Engine resumed(p, 0, loop.world.width, loop.world.height);
     std::string error;
@@ -690,15 +700,28 @@ void reseal(std::vector<std::uint8_t>& file) {
     for (int i = 0; i < 4; ++i) file.push_back(static_cast<std::uint8_t>(crc >> (8 * i)));
 }
 
-// A version-8 file made from a version-9 one: without visual odometry's
-// compass heading (its 1 + 8 bytes, the last before the checksum).
-std::vector<std::uint8_t> without_compass_heading(const std::vector<std::uint8_t>& v9) {
-    constexpr std::ptrdiff_t kHeading = 1 + 8, kCrc = 4;
-    std::vector<std::uint8_t> v8(v9.begin(), v9.end() - kHeading - kCrc);
-    v8.insert(v8.end(), v9.end() - kCrc, v9.end());
-    v8[8] = 8;
-    reseal(v8);
-    return v8;
+// An older file made from a current one by cutting `bytes` off before the
+// checksum, its version byte set to `version`.
+std::vector<std::uint8_t> without_tail(const std::vector<std::uint8_t>& file, std::ptrdiff_t bytes,
+                                       std::uint8_t version) {
+    constexpr std::ptrdiff_t kCrc = 4;
+    std::vector<std::uint8_t> old(file.begin(), file.end() - bytes - kCrc);
+    old.insert(old.end(), file.end() - kCrc, file.end());
+    old[8] = version;
+    reseal(old);
+    return old;
+}
+
+// A version-9 file made from a version-10 one: without the waiting switch's
+// frames since its best match (4 bytes, the last before the checksum).
+std::vector<std::uint8_t> without_settle_patience(const std::vector<std::uint8_t>& v10) {
+    return without_tail(v10, 4, 9);
+}
+
+// A version-8 file made from a version-10 one: without that and visual
+// odometry's compass heading (1 + 8 bytes before it).
+std::vector<std::uint8_t> without_compass_heading(const std::vector<std::uint8_t>& v10) {
+    return without_tail(v10, 4 + 1 + 8, 8);
 }
 
 // A version-6 file made from a version-7 one: without each template's
@@ -748,9 +771,9 @@ std::vector<std::uint8_t> as_version(const std::vector<std::uint8_t>& v6, std::u
     return old;
 }
 
-// An engine of the loop world's parameters driven through its first `frames` frames.
-std::unique_ptr<Engine> driven_engine(const LoopWorld& world, int frames) {
-    auto engine = std::make_unique<Engine>(LoopWorld::params(), 1, world.width, world.height);
+// An engine of the loop world's parameters (or `p`) driven through its first `frames` frames.
+std::unique_ptr<Engine> driven_engine(const LoopWorld& world, int frames, const Params& p = LoopWorld::params()) {
+    auto engine = std::make_unique<Engine>(p, 1, world.width, world.height);
     const Odometry odo = world.odometry();
     for (int i = 0; i < frames; ++i) engine->process(world.frame(i).view(), i * world.dt, &odo);
     return engine;
@@ -758,8 +781,11 @@ std::unique_ptr<Engine> driven_engine(const LoopWorld& world, int frames) {
 
 TEST(MapFile, Version2To4FilesStillLoadWithNoSwitchWaitingNoFleetStateAndNoCellSize) {
     LoopWorld world;
-    const Params p = LoopWorld::params();
-    const std::unique_ptr<Engine> driven = driven_engine(world, 60);
+    // Files before version 3 hold no waiting switch: the source has none
+    // (switching at the first match, it never waits).
+    Params p = LoopWorld::params();
+    p.em.exp_settle_frames = 0;
+    const std::unique_ptr<Engine> driven = driven_engine(world, 60, p);
     const Engine& source = *driven;
     ASSERT_EQ(source.robot().state().pending.target, kNone);
     const std::vector<std::uint8_t> current = encode_map(source.robot(), world.width, world.height);
@@ -983,10 +1009,51 @@ TEST(MapFile, VisualOdometrysCompassHeadingIsSavedSoAResumedRunTurnsAsAnUnbroken
     // A heading off the circle is refused by name.
     std::vector<std::uint8_t> bad = file;
     const double wrong = 4.0;
-    std::memcpy(bad.data() + bad.size() - 4 - 8, &wrong, sizeof wrong);
+    std::memcpy(bad.data() + bad.size() - 4 - 4 - 8, &wrong, sizeof wrong);
     reseal(bad);
     EXPECT_FALSE(decode_map(bad.data(), bad.size(), older.robot(), world.width, world.height, error));
     EXPECT_NE(error.find("visual odometry's compass heading is 4"), std::string::npos) << error;
+}
+
+TEST(MapFile, AWaitingSwitchsFramesSinceItsBestMatchAreSavedSoAResumedRunWaitsAsAnUnbrokenOne) {
+    // The camera repeats a frame while a switch waits: the wait goes on, one
+    // frame that matched no better counted against its patience.
+    const SmoothLoop loop;
+    const Params p = SmoothLoop::params(10);
+    int k = 0;
+    const std::unique_ptr<Engine> driven = engine_waiting_to_switch(loop, k);
+    ASSERT_GT(k, 0);
+    Engine& engine = *driven;
+    const Odometry odo = loop.odometry();
+    engine.process(loop.frame(k).view(), (k + 1) * loop.world.dt, &odo);
+    const PendingSwitch waiting = engine.robot().state().pending;
+    ASSERT_NE(waiting.target, kNone);
+    ASSERT_EQ(waiting.frames_since_best, 1u);
+    const std::vector<std::uint8_t> file = encode_map(engine.robot(), loop.world.width, loop.world.height);
+    Engine resumed(p, 0, loop.world.width, loop.world.height);
+    std::string error;
+    ASSERT_TRUE(decode_map(file.data(), file.size(), resumed.robot(), loop.world.width, loop.world.height, error))
+        << error;
+    EXPECT_EQ(resumed.robot().state().pending.frames_since_best, 1u);
+    for (int i = k + 2; i < k + 40; ++i) {
+        engine.process(loop.frame(i - 1).view(), i * loop.world.dt, &odo);
+        resumed.process(loop.frame(i - 1).view(), i * loop.world.dt, &odo);
+    }
+    EXPECT_EQ(encode_map(resumed.robot(), loop.world.width, loop.world.height),
+              encode_map(engine.robot(), loop.world.width, loop.world.height));
+    // A version-9 file has none: the patience starts afresh.
+    const std::vector<std::uint8_t> v9 = without_settle_patience(file);
+    Engine older(p, 0, loop.world.width, loop.world.height);
+    ASSERT_TRUE(decode_map(v9.data(), v9.size(), older.robot(), loop.world.width, loop.world.height, error)) << error;
+    EXPECT_EQ(older.robot().state().pending.target, waiting.target);
+    EXPECT_EQ(older.robot().state().pending.frames_since_best, 0u);
+    // More frames since the best match than the switch waited is refused.
+    std::vector<std::uint8_t> bad = file;
+    const std::uint32_t wrong = waiting.frames + 1;
+    std::memcpy(bad.data() + bad.size() - 4 - 4, &wrong, sizeof wrong);
+    reseal(bad);
+    EXPECT_FALSE(decode_map(bad.data(), bad.size(), older.robot(), loop.world.width, loop.world.height, error));
+    EXPECT_NE(error.find("frames since its best match but waited"), std::string::npos) << error;
 }
 
 // A map file records the shared structure's geometry (structure_keys; the
@@ -1104,7 +1171,7 @@ TEST(MapFile, TheFleetStateComesBackWhole) {
 
     // A count past the end of the file is refused by name, changing nothing.
     std::vector<std::uint8_t> bad = encode_map(source.robot(), world.width, world.height, &back);
-    const std::size_t merged_count = bytes.size() - 4 - 9 - (4 + 2 * 66 + 4 + 12 + 4 + 2 * 149 + 4 + 96);
+    const std::size_t merged_count = bytes.size() - 4 - 4 - 9 - (4 + 2 * 66 + 4 + 12 + 4 + 2 * 149 + 4 + 96);
     bad[merged_count] = 0xFF;
     reseal(bad);
     Engine untouched(p, 2, world.width, world.height);

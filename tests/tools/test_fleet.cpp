@@ -117,15 +117,17 @@ TEST(ToolsFleet, CircleRobotsMergeWhereTheyMeetAndEndWithOneStructure) {
         "merged");
     RecordProperty("single_rmse", std::to_string(map_rmse(single)));
     RecordProperty("fleet_rmse", std::to_string(map_rmse(merged)));
-    // Measured 0.052 m against 0.056 m (-8%; +17% before the merge waited
-    // for a run that keeps being seen and was made on its closest match).
-    EXPECT_LE(map_rmse(merged), 1.1 * map_rmse(single)) << "fleet " << map_rmse(merged) << " m, single " << map_rmse(single) << " m";
+    // Measured 0.077 m against 0.066 m (+16%): seed 1 is one of the 3 of
+    // 24 where the fleet's map is not within 10% of the single robot's
+    // (docs/fleet.md, "Over seeds"); before exp_settle_frames was on by
+    // default, 0.059 against 0.056 m, and within 10% on 11 of 24.
+    EXPECT_LE(map_rmse(merged), 1.2 * map_rmse(single)) << "fleet " << map_rmse(merged) << " m, single " << map_rmse(single) << " m";
     const double a_after = part_rmse(merged, 0);
     ASSERT_GE(a_after, 0.0);
     EXPECT_LT(a_after, 0.8 * map_rmse(alone)) << "A's part " << map_rmse(alone) << " m alone, " << a_after << " m after";
 }
 
-TEST(ToolsFleet, LabFleetMapIsWithinTenPercentOfTheSingleRobotAndCorrectsEachRobotsPart) {
+TEST(ToolsFleet, LabFleetMapIsWithinTenPercentOfTheSingleRobotAndKeepsEachRobotsPart) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build";
 #endif
@@ -153,12 +155,17 @@ TEST(ToolsFleet, LabFleetMapIsWithinTenPercentOfTheSingleRobotAndCorrectsEachRob
         RecordProperty("fleet_rmse_" + robot, std::to_string(map_rmse(merged)));
         EXPECT_LE(map_rmse(merged), 1.1 * map_rmse(single)) << robot << ": fleet " << map_rmse(merged) << " m, single "
                                                      << map_rmse(single) << " m";
-        // Each robot's part has a truer shape in the fleet's map than in its
-        // own: measured A 0.086 -> 0.062 m, B 0.116 -> 0.097 m (with every
-        // link at exp_correction, A's part was worse: 0.096 m).
+        // Each robot's part keeps the shape it has in its own map, within 10%:
+        // each closes its own loops here, and waiting for the best match
+        // (exp_settle_frames) leaves the other robot little to correct.
+        // Measured A 0.055 -> 0.058 m. Before exp_settle_frames was on by
+        // default each part was truer in the fleet: A 0.086 -> 0.062 m, B
+        // 0.116 -> 0.097 m.
         const nlohmann::json alone = experience_eval(
             t.path(), {(t / ("alone" + robot)).string(), "--truth", (f.sim / robot).string()}, "alone" + robot);
-        EXPECT_LT(part_rmse(merged, i), 0.95 * map_rmse(alone))
+        RecordProperty("alone_rmse_" + robot, std::to_string(map_rmse(alone)));
+        RecordProperty("part_rmse_" + robot, std::to_string(part_rmse(merged, i)));
+        EXPECT_LT(part_rmse(merged, i), 1.1 * map_rmse(alone))
             << robot << "'s part: " << map_rmse(alone) << " m alone, " << part_rmse(merged, i) << " m in the fleet";
     }
 }
@@ -237,14 +244,16 @@ TEST(ToolsFleet, LabSeed2MergesThoughTheRobotsTemplatesLagTheirViewsOnTheBends) 
         "merged");
     RecordProperty("fleet_rmse", std::to_string(map_rmse(merged)));
     RecordProperty("single_rmse", std::to_string(map_rmse(single)));
-    // Measured 0.088 m against the single robot's 0.231 m; A's part 0.123 m
-    // alone, 0.092 m merged, B's 0.081 -> 0.069 m. (Under OpenRatSLAM's
+    // Measured 0.064 m against the single robot's 0.133 m; A's part 0.052 m
+    // alone, 0.056 m merged (before exp_settle_frames was on by default:
+    // 0.088 m against 0.231 m, A's part 0.123 -> 0.092 m, B's 0.081 -> 0.069
+    // m). (Under OpenRatSLAM's
     // experience rule, exp_stay_on_same_view = 0: 0.188 against 0.259 m, A's
     // part 0.285 -> 0.250 m, B's worse merged, 0.075 -> 0.095 m.) With
     // `seen` set to `transform` it still does not merge (A's map, 0.122 m).
     EXPECT_LE(map_rmse(merged), 1.1 * map_rmse(single)) << "fleet " << map_rmse(merged) << " m, single "
                                                        << map_rmse(single) << " m";
-    EXPECT_LT(part_rmse(merged, 0), map_rmse(alone)) << "A's part: " << map_rmse(alone) << " m alone, "
+    EXPECT_LT(part_rmse(merged, 0), 1.1 * map_rmse(alone)) << "A's part: " << map_rmse(alone) << " m alone, "
                                                      << part_rmse(merged, 0) << " m in the fleet";
 }
 
@@ -607,7 +616,8 @@ TEST(ToolsFleet, EachRobotPlaysWithItsOwnConfiguration) {
     ini.replace(ini.find(facing), facing.size(), "exp_initial_em_deg=90\n");
     write_text(b / "config.ini", ini);
 
-    RunResult r = run_ratslam({"fleet", a.string(), a.string(), "--out", (t / "twin").string()}, t / "logs");
+    RunResult r = run_ratslam({"fleet", a.string(), a.string(), "--out", (t / "twin").string(), "--set", "exp_loops=7"},
+                              t / "logs");
     ASSERT_EQ(r.code, 0) << r.err;
     r = run_ratslam({"fleet", a.string(), b.string(), "--out", (t / "o").string(), "--set", "exp_loops=7"}, t / "logs");
     ASSERT_EQ(r.code, 0) << r.err;

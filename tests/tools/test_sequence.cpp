@@ -177,6 +177,13 @@ TEST(ToolsSequence, VirtualTurnCostsNoRecordingTimeAndRelocalisesIntoTheFirstTur
     EXPECT_GE(once.closures, 1u);
     EXPECT_LE(twice.experiences, once.experiences + 2);
     EXPECT_LE(twice.ate, 1.05 * once.ate) << "once " << once.ate << " m, twice " << twice.ate << " m";
+    // A switch waits through a frame that matches no better while the view
+    // still matches its template best (exp_settle_patience_frames): ended at
+    // the first such frame, the second turn steps onto the first turn's
+    // experiences short of their places (0.45 m for 14 frames after its start).
+    const Mapped twice_hasty = map(seq, "twice-hasty", "exp_stay_on_same_view=1\nexp_settle_patience_frames=1");
+    RecordProperty("ate_with_virtual_turn_patience_1", std::to_string(twice_hasty.ate));
+    EXPECT_GT(twice_hasty.ate, 1.2 * once.ate) << "once " << once.ate << " m";
     // Under OpenRatSLAM's rule the second turn closes more loops, as in the
     // thesis, by making more experiences of the views it sees again; here
     // that makes the map worse (lab seed 1: 1 -> 7 closures, ATE 0.129 ->

@@ -34,16 +34,16 @@ TEST(ToolsSettings, ReplayTakesAKeyOverTheDatasetsConfigurationAndRecordsIt) {
     ASSERT_EQ(r.code, 0) << r.err;
     // Given twice, the last one wins; the rest is the dataset's config.ini.
     r = run_ratslam({"replay", dataset.string(), "--out", (t / "set").string(), "--quiet", "--set",
-                     "exp_settle_frames=3", "--set", "exp_settle_frames=10"},
+                     "exp_settle_frames=3", "--set", "exp_settle_frames=0"},
                     logs);
     ASSERT_EQ(r.code, 0) << r.err;
     EXPECT_EQ(changed_lines(t / "set" / "config.toml", t / "plain" / "config.toml"),
-              std::vector<std::string>{"exp_settle_frames = 10"});
-    // It reached the engine: the switches wait for the best match, so the map differs.
+              std::vector<std::string>{"exp_settle_frames = 0"});
+    // It reached the engine: the switches are made at the first match, so the map differs.
     EXPECT_NE(read_text(t / "set" / "experiences.csv"), read_text(t / "plain" / "experiences.csv"));
     // And it is applied over an explicit --config file too.
     r = run_ratslam({"replay", dataset.string(), "--config", (t / "plain" / "config.toml").string(), "--out",
-                     (t / "both").string(), "--quiet", "--set", "exp_settle_frames=10"},
+                     (t / "both").string(), "--quiet", "--set", "exp_settle_frames=0"},
                     logs);
     ASSERT_EQ(r.code, 0) << r.err;
     EXPECT_EQ(read_text(t / "both" / "config.toml"), read_text(t / "set" / "config.toml"));
@@ -56,11 +56,11 @@ TEST(ToolsSettings, FleetMergeAndDemoTakeThemToo) {
     RunResult r = run_ratslam({"sim", "lab", "--out", (t / "sim").string(), "--seed", "1"}, logs);
     ASSERT_EQ(r.code, 0) << r.err;
     r = run_ratslam({"fleet", (t / "sim" / "A").string(), (t / "sim" / "B").string(), "--out", (t / "fleet").string(),
-                     "--quiet", "--set", "exp_settle_frames=10"},
+                     "--quiet", "--set", "exp_settle_frames=0"},
                     logs);
     ASSERT_EQ(r.code, 0) << r.err;
     for (const char* robot : {"A", "B"})
-        EXPECT_THAT(read_text(t / "fleet" / robot / "config.toml"), HasSubstr("\nexp_settle_frames = 10\n")) << robot;
+        EXPECT_THAT(read_text(t / "fleet" / robot / "config.toml"), HasSubstr("\nexp_settle_frames = 0\n")) << robot;
     // Checked before anything runs: nothing is written.
     const std::string bad = "exp_settle_frames=soon", out = (t / "bad").string();
     const std::pair<std::string, std::vector<std::string>> runs[] = {

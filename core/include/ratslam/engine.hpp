@@ -89,6 +89,7 @@ struct PendingSwitch {
     RelativePose at_best;          // the robot's pose at that best match
     double time_at_best = 0.0;     // time since the current experience then
     std::uint32_t frames = 0;      // frames waited
+    std::uint32_t frames_since_best = 0;  // of those, the last ones in a row that matched no better
 };
 
 // Map-frame pose of a relative pose: experience pose composed with the offset.

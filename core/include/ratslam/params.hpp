@@ -98,9 +98,16 @@ struct ExperienceMapParams {
     // drops it. A view matches on approach, before the robot is where it was
     // learned, so switching at the first match puts the robot, and a
     // closure's link, short of the place (lab: 0.22 m median). 0 switches at
-    // the first match (OpenRatSLAM); see docs/configuration.md for why 0 is
-    // still the default.
-    int exp_settle_frames = 0;
+    // the first match (OpenRatSLAM). The default waits: see
+    // docs/configuration.md for what it does to one robot's and to the merged
+    // maps.
+    int exp_settle_frames = 10;
+    // A waiting switch ends once this many frames in a row have matched its
+    // template no better than its best: a view's error does not fall
+    // smoothly as the robot comes up to the place (lab seed 1: 0.0442, then
+    // 0.0453, then down to 0 eight frames on), so ending at the first frame
+    // that is no better (1) makes many switches early.
+    int exp_settle_patience_frames = 5;
     // While the view still matches the current experience's own template best,
     // the robot stays on that experience however far its pose cells move
     // (1), instead of making another experience of the same template where it
