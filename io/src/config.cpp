@@ -178,7 +178,7 @@ const ConfigKey kKeys[] = {
             kOurs),
     int_key("exp_settle_patience_frames", kRatslam, &em_field<&EM::exp_settle_patience_frames>, 1, kIntMax,
             "a waiting switch is made once this many frames in a row have matched no better than its best "
-            "(1 = at the first such frame)",
+            "while its template still matches the view best (1 = at the first such frame)",
             kOurs),
     int_key("exp_stay_on_same_view", kRatslam, &em_field<&EM::exp_stay_on_same_view>, 0, 1,
             "1: while the view still matches the current experience's template, stay on that "

@@ -410,10 +410,10 @@ int drive_until_pending(const SmoothLoop& loop, Engine& engine, std::vector<int>
     return -1;
 }
 
-// An engine of the smooth loop's parameters (settling 10 frames) driven to
-// its first waiting switch of lap 2 (drive_until_pending); `k` gets that frame.
-std::unique_ptr<Engine> engine_waiting_to_switch(const SmoothLoop& loop, int& k) {
-    auto engine = std::make_unique<Engine>(SmoothLoop::params(10), 0, loop.world.width, loop.world.height);
+// An engine of parameters `p` driven through the smooth loop to its first
+// waiting switch of lap 2 (drive_until_pending); `k` gets that frame.
+std::unique_ptr<Engine> engine_waiting_to_switch(const SmoothLoop& loop, const Params& p, int& k) {
+    auto engine = std::make_unique<Engine>(p, 0, loop.world.width, loop.world.height);
     std::vector<int> learned_at;
     k = drive_until_pending(loop, *engine, learned_at);
     return engine;
@@ -446,7 +446,7 @@ TEST(MapFile, AMapSavedWhileASwitchWaitsResumesExactly) {
     const SmoothLoop loop;
     const Params p = SmoothLoop::params(10);
     int k = 0;
-    const std::unique_ptr<Engine> waiting = engine_waiting_to_switch(loop, k);
+    const std::unique_ptr<Engine> waiting = engine_waiting_to_switch(loop, p, k);
     ASSERT_GT(k, 0);
     Engine& engine = *waiting;
     const std::vector<std::uint8_t> snapshot = encode_map(engine.robot(), loop.world.width, loop.world.height);
@@ -1021,7 +1021,7 @@ TEST(MapFile, AWaitingSwitchsFramesSinceItsBestMatchAreSavedSoAResumedRunWaitsAs
     const SmoothLoop loop;
     const Params p = SmoothLoop::params(10);
     int k = 0;
-    const std::unique_ptr<Engine> driven = engine_waiting_to_switch(loop, k);
+    const std::unique_ptr<Engine> driven = engine_waiting_to_switch(loop, p, k);
     ASSERT_GT(k, 0);
     Engine& engine = *driven;
     const Odometry odo = loop.odometry();

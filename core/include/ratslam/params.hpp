@@ -103,7 +103,9 @@ struct ExperienceMapParams {
     // maps.
     int exp_settle_frames = 10;
     // A waiting switch ends once this many frames in a row have matched its
-    // template no better than its best: a view's error does not fall
+    // template no better than its best, while that template still matches
+    // the view best (a frame that another template matches best ends it at
+    // once: the robot has passed the place). A view's error does not fall
     // smoothly as the robot comes up to the place (lab seed 1: 0.0442, then
     // 0.0453, then down to 0 eight frames on), so ending at the first frame
     // that is no better (1) makes many switches early.
