@@ -100,6 +100,8 @@ std::string summary_text(const ReplaySummary& s) {
     out += fmt("links              %u\n", s.links);
     out += fmt("loop closures      %u\n", s.loop_closures);
     if (s.closures_gated > 0) out += fmt("closures gated     %u (refused: beyond odometry's drift)\n", s.closures_gated);
+    if (s.switches_doubted > 0)
+        out += fmt("switches doubted   %u (dropped: own view matched from short of its place)\n", s.switches_doubted);
     if (s.odometry_gaps > 0)
         out += fmt("odometry gaps      %u (lost track at %u; at the others the view went on)\n", s.odometry_gaps,
                    s.tracks_lost);
@@ -134,6 +136,7 @@ std::string summary_json(const ReplaySummary& s) {
     j["links"] = s.links;
     j["loop_closures"] = s.loop_closures;
     j["closures_gated"] = s.closures_gated;
+    j["switches_doubted"] = s.switches_doubted;
     j["odometry_gaps"] = s.odometry_gaps;
     j["tracks_lost"] = s.tracks_lost;
     j["refused"] = {{"templates", s.templates_refused}, {"experiences", s.experiences_refused},
@@ -444,6 +447,7 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     s.experiences_refused = c.experiences_refused;
     s.links_refused = c.links_refused;
     s.closures_gated = c.closures_gated;
+    s.switches_doubted = c.switches_doubted;
     s.odometry_gaps = odometry_gaps;
     s.tracks_lost = tracks_lost;
     s.stages = timer.summary();

@@ -215,27 +215,61 @@ bool Robot::closure_passes_gate(std::uint32_t target) const {
     return correction <= p_.em.exp_closure_gate_m + p_.em.exp_closure_gate_per_m * travel_since_known_;
 }
 
-bool Robot::pending_waits(const FrameResult& result) {
+bool Robot::pending_doubtful() const {
+    // Only the robot's own views: a peer's camera sees the place under other
+    // light, which raises every error of its templates (simulated circle:
+    // views of the very place at 0.05, the robot's own at 0.02).
+    return p_.em.exp_doubtful_match > 0.0 && pending_.error >= static_cast<float>(p_.em.exp_doubtful_match) &&
+           map_.templates().info(pending_.templ).id.robot == id_;
+}
+
+bool Robot::target_leads_to(std::uint32_t templ) const {
+    // One of the target's outgoing links ends on an experience of `templ`:
+    // the view has moved on the way the map goes on from the target.
+    const ExperienceMap& em = map_.experiences();
+    for (std::uint32_t l = em.experience(pending_.target).first_out; l != kNone; l = em.link(l).next_out)
+        if (em.experience(em.link(l).to).template_index == templ) return true;
+    return false;
+}
+
+void Robot::drop_doubtful(FrameResult& result) {
+    ++counters_.switches_doubted;
+    result.switch_doubted = true;
+    pending_ = PendingSwitch{};
+}
+
+Robot::WaitOutcome Robot::pending_outcome(const FrameResult& result) {
     // Waits while the matched template's view error keeps falling, whichever
     // template matches best meanwhile; a novel view ends the wait. A frame
     // that matches it no better ends the wait once another template matches
     // the view best (the robot has passed the place), or after
     // exp_settle_patience_frames such frames in a row (the error does not
     // fall smoothly on the way to the place).
-    if (result.new_template) return false;
-    if (pending_.frames >= static_cast<std::uint32_t>(p_.em.exp_settle_frames)) return false;
+    //
+    // A doubtful wait (exp_doubtful_match) is a view seen from short of its
+    // place: it waits on, unbounded by the frames or the patience, while its
+    // template still matches the view best (the error falls once the robot
+    // gets there), and what ends it otherwise drops it, unless the view has
+    // moved on to a template the target leads to.
+    const bool doubtful = pending_doubtful();
+    if (result.new_template) return doubtful ? WaitOutcome::Drop : WaitOutcome::Settle;
+    if (!doubtful && pending_.frames >= static_cast<std::uint32_t>(p_.em.exp_settle_frames)) return WaitOutcome::Settle;
     const float error = local_view_.error_against(map_.templates(), pending_.templ);
     ++pending_.frames;
     if (!(error < pending_.error)) {
-        if (result.view.index != pending_.templ) return false;
+        if (result.view.index != pending_.templ)
+            return doubtful && !target_leads_to(result.view.index) ? WaitOutcome::Drop : WaitOutcome::Settle;
         ++pending_.frames_since_best;
-        return pending_.frames_since_best < static_cast<std::uint32_t>(p_.em.exp_settle_patience_frames);
+        if (doubtful) return WaitOutcome::Wait;
+        return pending_.frames_since_best < static_cast<std::uint32_t>(p_.em.exp_settle_patience_frames)
+                   ? WaitOutcome::Wait
+                   : WaitOutcome::Settle;
     }
     pending_.frames_since_best = 0;
     pending_.error = error;
     pending_.at_best = pose_;
     pending_.time_at_best = time_since_experience_;
-    return true;
+    return WaitOutcome::Wait;
 }
 
 bool Robot::still_here(std::uint32_t templ) const {
@@ -310,8 +344,11 @@ Action Robot::choose_action(std::uint32_t templ, float error, double t, FrameRes
     // is then handled as usual from where that leaves the robot.
     Action settled = Action::None;
     if (pending_.target != kNone) {
-        if (pending_waits(result)) return Action::None;
-        if (still_here(templ)) {
+        const WaitOutcome outcome = pending_outcome(result);
+        if (outcome == WaitOutcome::Wait) return Action::None;
+        if (outcome == WaitOutcome::Drop) {
+            drop_doubtful(result);
+        } else if (still_here(templ)) {
             pending_ = PendingSwitch{};
         } else {
             settled = settle_switch(result);
@@ -386,8 +423,13 @@ FrameResult Robot::process(const ImageView& image, double t, const Odometry* whe
     if (gap) {
         // A switch still waiting for its best match is made at the best match
         // before the gap: the motion up to there is known, and nothing after
-        // the gap says where the robot went.
-        if (pending_.target != kNone) settle_switch(result);
+        // the gap says where the robot went. A doubtful one is dropped: the
+        // robot never got to its place.
+        if (pending_.target != kNone && pending_doubtful()) {
+            drop_doubtful(result);
+        } else if (pending_.target != kNone) {
+            settle_switch(result);
+        }
         // The same view on both sides of the gap: the robot has not left its
         // experience's place (a recording replayed from where it ended).
         result.lost_track = pose_.experience == kNone || !still_here(templ);

@@ -503,6 +503,7 @@ std::vector<std::uint8_t> encode_map(const Robot& robot, int image_width, int im
     w.u8(heading.started() ? 1 : 0);
     w.f64(heading.heading());
     w.u32(robot.state().pending.frames_since_best);
+    w.u32(robot.state().counters.switches_doubted);
 
     std::vector<std::uint8_t>& out = w.buffer();
     const std::uint64_t payload = out.size() - kHeaderSize;
@@ -758,6 +759,13 @@ bool decode_map(const std::uint8_t* data, std::size_t size, Robot& robot, int im
         if (s.pending.frames_since_best > s.pending.frames) {
             error = "corrupted map file: the waiting switch has " + std::to_string(s.pending.frames_since_best) +
                     " frames since its best match but waited " + std::to_string(s.pending.frames);
+            return false;
+        }
+    }
+    if (version >= 11) {  // before: none counted
+        s.counters.switches_doubted = r.u32();
+        if (!r.ok()) {
+            error = "truncated map file: the count of doubtful switches dropped";
             return false;
         }
     }

@@ -180,6 +180,12 @@ const ConfigKey kKeys[] = {
             "a waiting switch is made once this many frames in a row have matched no better than its best "
             "while its template still matches the view best (1 = at the first such frame)",
             kOurs),
+    real_key("exp_doubtful_match", kRatslam, &em_field<&EM::exp_doubtful_match>, 0, kInf,
+             "a waiting switch onto one of the robot's own templates whose best view error is still at "
+             "least this is doubtful: it waits while its template matches the view best, and is dropped "
+             "if the view turns novel or moves on to a template the target does not lead to "
+             "(0 = off, as OpenRatSLAM; see \"Doubtful matches\")",
+             kOurs),
     int_key("exp_stay_on_same_view", kRatslam, &em_field<&EM::exp_stay_on_same_view>, 0, 1,
             "1: while the view still matches the current experience's template, stay on that "
             "experience however far the pose cells move (0 = make another experience of that "

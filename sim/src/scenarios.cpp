@@ -20,14 +20,19 @@ namespace ratslam::sim {
 // ---------------------------------------------------------------------------
 namespace {
 constexpr RatslamTuning kTuning[] = {
-    // scenario   crop x_min,x_max,y_min,y_max  tmpl x,y  shift step  thresh  pano  norm  patch  dim  cell  dpc  inject  loops  gate m, per m  vtrans_scaling
-    {"loop",      0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      44},
-    {"circle",    0, 120, 0, 24,                60, 12,   4, 1,       0.06,   1,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      24},
-    {"lab",       0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      44},
-    {"roads",     0, 64, 0, 48,                 32, 12,   4, 1,       0.03,   0,    0.4,  0,     30,  0.6,  2.0, 0.15,   20,    0.0, 0.0,      39},
+    // scenario   crop x_min,x_max,y_min,y_max  tmpl x,y  shift step  thresh  pano  norm  patch  dim  cell  dpc  inject  loops  gate m, per m  doubt  vtrans_scaling
+    {"loop",      0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      0.036, 44},
+    {"circle",    0, 120, 0, 24,                60, 12,   4, 1,       0.06,   1,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      0.036, 24},
+    {"lab",       0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      0.036, 44},
+    // Outdoors the robot's own views of the very place match at up to the
+    // threshold (0.03): no match of its own is doubtful there.
+    {"roads",     0, 64, 0, 48,                 32, 12,   4, 1,       0.03,   0,    0.4,  0,     30,  0.6,  2.0, 0.15,   20,    0.0, 0.0,      0.0,   39},
     // The corridors repeat every 3 m: without the gate, views 3 m (or a half
     // ring) away close loops that odometry cannot have drifted into.
-    {"aliased",   0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,    0.4,  0,     30,  0.8,  2.0, 0.15,   20,    0.5, 0.15,     30},
+    // No doubtful matches: its repeated views make "another template matches
+    // best" the rule, not a sign of a wrong match (at 0.036 seed 1's single
+    // robot went 0.97 -> 4.35 m).
+    {"aliased",   0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,    0.4,  0,     30,  0.8,  2.0, 0.15,   20,    0.5, 0.15,     0.0,   30},
 };
 // vtrans_scaling: the median of `ratslam calibrate-vo` over robots A and B of
 // seeds 1 to 24 (loop: its robots of seeds 1 to 6) at the default 100; each
@@ -479,6 +484,7 @@ std::string config_ini_text(const RatslamTuning& t, const CameraModel& camera, d
         d("exp_closure_gate_m", t.exp_closure_gate_m);
         d("exp_closure_gate_per_m", t.exp_closure_gate_per_m);
     }
+    if (t.exp_doubtful_match > 0.0) d("exp_doubtful_match", t.exp_doubtful_match);
     d("exp_initial_em_deg", std::round(wrap_angle(initial_heading_rad) / kDeg * 1e6) / 1e6);
     return o;
 }

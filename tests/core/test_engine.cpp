@@ -465,6 +465,173 @@ TEST(MapFile, AMapSavedWhileASwitchWaitsResumesExactly) {
               encode_map(engine.robot(), loop.world.width, loop.world.height));
 }
 
+// exp_doubtful_match: a loop of distinct places (LoopWorld) whose robot comes
+// back to place 0 in short steps, seeing it first from short of it: place 0's
+// view blended with a scene of its own, a poor match of template 0.
+struct DoubtfulReturn {
+    LoopWorld world;
+    static constexpr double kDoubt = 0.03;  // of the world's vt_match_threshold 0.05
+    static Params params(double doubt = kDoubt) {
+        Params p = LoopWorld::params();
+        p.em.exp_doubtful_match = doubt;
+        return p;
+    }
+    // Place 0 seen from short of it: `far` of the view is another scene (its
+    // error against template 0 about 0.3 * far: 0.14 gives 0.041).
+    Image short_of_place0(double far, std::uint64_t seed) const {
+        const Image& a = world.views[0];
+        const Image b = random_image(world.width, world.height, 5000 + seed);
+        Image out = a;
+        for (std::size_t i = 0; i < out.pixels.size(); ++i)
+            out.pixels[i] = static_cast<std::uint8_t>(std::lround((1.0 - far) * a.pixels[i] + far * b.pixels[i]));
+        return out;
+    }
+    Image novel(std::uint64_t seed) const { return random_image(world.width, world.height, 9000 + seed); }
+    Image place(int k) const { return world.frame(k); }
+};
+
+// Robot `id` drives the first lap (places 0 to 49, experiences 0 to 49) and
+// then the frames of `lap2`, a quarter step each; returns each lap-2 frame's
+// result.
+struct DoubtRun {
+    std::unique_ptr<Engine> engine;
+    std::vector<FrameResult> lap2;
+};
+DoubtRun drive_return(const DoubtfulReturn& w, const Params& p, const std::vector<Image>& lap2, std::uint16_t id = 0) {
+    DoubtRun run{std::make_unique<Engine>(p, id, w.world.width, w.world.height), {}};
+    const Odometry lap = w.world.odometry();
+    int i = 0;
+    for (; i < w.world.places; ++i) run.engine->process(w.place(i).view(), i * w.world.dt, &lap);
+    const Odometry step{w.world.vtrans() / 4, w.world.vrot() / 4};
+    for (const Image& frame : lap2) run.lap2.push_back(run.engine->process(frame.view(), i++ * w.world.dt, &step));
+    return run;
+}
+
+bool has_link(const ExperienceMap& em, std::uint32_t from, std::uint32_t to) {
+    for (std::uint32_t l = 0; l < em.link_count(); ++l)
+        if (em.link(l).from == from && em.link(l).to == to) return true;
+    return false;
+}
+
+constexpr std::uint32_t kLastOfLap1 = 49;
+
+TEST(DoubtfulMatch, APoorMatchOfItsOwnViewThatTurnsNovelMakesNoSwitch) {
+    const DoubtfulReturn w;
+    // Place 0 from short of it, then a view never seen (the way there was not
+    // mapped), then place 0 itself and place 1.
+    const std::vector<Image> lap2{w.short_of_place0(0.14, 1), w.novel(1), w.place(0), w.place(1)};
+    const DoubtRun doubted = drive_return(w, DoubtfulReturn::params(), lap2);
+    const DoubtRun plain = drive_return(w, DoubtfulReturn::params(0.0), lap2);
+    // The poor match waits in both (it is under the threshold, above the
+    // doubt) ...
+    ASSERT_EQ(doubted.lap2[0].view.index, 0u);
+    ASSERT_GE(doubted.lap2[0].view.error, DoubtfulReturn::kDoubt);
+    ASSERT_EQ(doubted.lap2[0].action, Action::None);
+    ASSERT_EQ(plain.lap2[0].action, Action::None);
+    ASSERT_TRUE(doubted.lap2[1].new_template);
+    // ... and the novel view drops it only where it is doubtful: the robot
+    // makes the new place's experience from where it was, and closes onto
+    // place 0 when it is there.
+    EXPECT_TRUE(doubted.lap2[1].switch_doubted);
+    EXPECT_EQ(doubted.engine->robot().counters().switches_doubted, 1u);
+    const ExperienceMap& d = doubted.engine->map().experiences();
+    const std::uint32_t novel_place = doubted.lap2[1].experience;
+    EXPECT_NE(novel_place, 0u);
+    EXPECT_FALSE(has_link(d, kLastOfLap1, 0));
+    EXPECT_TRUE(has_link(d, kLastOfLap1, novel_place));
+    EXPECT_TRUE(has_link(d, novel_place, 0));
+    EXPECT_EQ(doubted.engine->robot().counters().loop_closures, 1u);
+    // Without it the robot switches onto place 0 at the poor match.
+    EXPECT_FALSE(plain.lap2[1].switch_doubted);
+    EXPECT_EQ(plain.engine->robot().counters().switches_doubted, 0u);
+    EXPECT_TRUE(has_link(plain.engine->map().experiences(), kLastOfLap1, 0));
+}
+
+TEST(DoubtfulMatch, APoorMatchWaitsPastThePatienceAndTheFramesWhileItsViewStillMatchesBest) {
+    const DoubtfulReturn w;
+    // Place 0 from ever further short of it for 12 frames (more than the
+    // patience of 5 frames that match no better, and than exp_settle_frames'
+    // 10), then from right there.
+    constexpr int kShort = 12;
+    std::vector<Image> lap2;
+    for (int k = 0; k < kShort; ++k) lap2.push_back(w.short_of_place0(0.125 + 0.003 * k, 1));
+    lap2.push_back(w.place(0));
+    lap2.push_back(w.place(1));
+    const DoubtRun doubted = drive_return(w, DoubtfulReturn::params(), lap2);
+    const DoubtRun plain = drive_return(w, DoubtfulReturn::params(0.0), lap2);
+    for (std::size_t k = 0; k < kShort; ++k) {
+        ASSERT_EQ(doubted.lap2[k].view.index, 0u) << "frame " << k;
+        ASSERT_GE(doubted.lap2[k].view.error, DoubtfulReturn::kDoubt) << "frame " << k;
+    }
+    // Doubtful, the switch is still waiting on the last frame short of the
+    // place and is made at place 0 itself: the closure's link carries the
+    // whole approach.
+    for (std::size_t k = 0; k < kShort; ++k) EXPECT_EQ(doubted.lap2[k].experience, kLastOfLap1) << "frame " << k;
+    const auto closure_length = [](const ExperienceMap& em) {
+        for (std::uint32_t l = 0; l < em.link_count(); ++l)
+            if (em.link(l).from == kLastOfLap1 && em.link(l).to == 0) return em.link(l).d;
+        return -1.0;
+    };
+    const double step = w.world.step_length() / 4;
+    EXPECT_NEAR(closure_length(doubted.engine->map().experiences()), (kShort + 1) * step, 0.5 * step);
+    // Not doubtful, the patience ends the wait at its first frame's match.
+    EXPECT_NEAR(closure_length(plain.engine->map().experiences()), step, 0.5 * step);
+    EXPECT_EQ(plain.lap2[kShort - 1].experience, 0u);
+}
+
+TEST(DoubtfulMatch, APoorMatchIsDroppedWhenTheViewMovesOnElsewhereAndMadeWhenItMovesOnAlongTheMap) {
+    const DoubtfulReturn w;
+    // From the poor match of place 0 the view moves on to place 1, where the
+    // map goes on from place 0 (its link 0 -> 1): the switch is made ...
+    const DoubtRun along = drive_return(w, DoubtfulReturn::params(), {w.short_of_place0(0.14, 1), w.place(1)});
+    EXPECT_FALSE(along.lap2[1].switch_doubted);
+    EXPECT_TRUE(has_link(along.engine->map().experiences(), kLastOfLap1, 0));
+    // ... but to place 47, where it does not: the poor match was not place 0.
+    const DoubtRun elsewhere = drive_return(w, DoubtfulReturn::params(), {w.short_of_place0(0.14, 1), w.place(47)});
+    ASSERT_EQ(elsewhere.lap2[1].view.index, 47u);
+    EXPECT_TRUE(elsewhere.lap2[1].switch_doubted);
+    EXPECT_FALSE(has_link(elsewhere.engine->map().experiences(), kLastOfLap1, 0));
+    // Not doubtful, it is made either way.
+    const DoubtRun plain = drive_return(w, DoubtfulReturn::params(0.0), {w.short_of_place0(0.14, 1), w.place(47)});
+    EXPECT_TRUE(has_link(plain.engine->map().experiences(), kLastOfLap1, 0));
+}
+
+TEST(DoubtfulMatch, AnOdometryGapDropsADoubtfulWaitAndMakesAnOrdinaryOne) {
+    // A wait still open at a gap is made at its best match before it, unless
+    // it is doubtful: then the robot never got to the place.
+    const DoubtfulReturn w;
+    for (const double far : {0.14, 0.05}) {  // error 0.041 (doubtful), about 0.015 (not)
+        const DoubtRun run = drive_return(w, DoubtfulReturn::params(), {w.short_of_place0(far, 1)});
+        ASSERT_NE(run.engine->robot().state().pending.target, kNone) << far;
+        run.engine->robot().mark_odometry_gap();
+        const Odometry none{};
+        const FrameResult after = run.engine->process(w.short_of_place0(far, 1).view(), 60 * w.world.dt, &none);
+        const bool doubtful = far > 0.1;
+        EXPECT_EQ(after.switch_doubted, doubtful) << far;
+        EXPECT_EQ(has_link(run.engine->map().experiences(), kLastOfLap1, 0), !doubtful) << far;
+    }
+}
+
+TEST(DoubtfulMatch, APeersViewIsNeverDoubtful) {
+    // Robot 1 goes on from robot 0's map: place 0's template is robot 0's,
+    // whose camera sees the place under other light, so its poor match is no
+    // sign of being short of the place.
+    const DoubtfulReturn w;
+    const DoubtRun lap1 = drive_return(w, DoubtfulReturn::params(), {});
+    const std::vector<std::uint8_t> file = encode_map(lap1.engine->robot(), w.world.width, w.world.height);
+    Engine peer(DoubtfulReturn::params(), 1, w.world.width, w.world.height);
+    std::string error;
+    ASSERT_TRUE(decode_map(file.data(), file.size(), peer.robot(), w.world.width, w.world.height, error)) << error;
+    const Odometry step{w.world.vtrans() / 4, w.world.vrot() / 4};
+    int i = w.world.places;
+    const FrameResult poor = peer.process(w.short_of_place0(0.14, 1).view(), i++ * w.world.dt, &step);
+    ASSERT_EQ(poor.view.index, 0u);
+    ASSERT_GE(poor.view.error, DoubtfulReturn::kDoubt);
+    const FrameResult novel = peer.process(w.novel(1).view(), i++ * w.world.dt, &step);
+    EXPECT_FALSE(novel.switch_doubted);
+    EXPECT_TRUE(has_link(peer.map().experiences(), kLastOfLap1, 0));
+}
+
 // The loop-closure gate (exp_closure_gate_m, exp_closure_gate_per_m): a
 // closure whose map correction exceeds base + per_m * travel is refused.
 LoopWorld drifting_loop() {
@@ -712,16 +879,20 @@ std::vector<std::uint8_t> without_tail(const std::vector<std::uint8_t>& file, st
     return old;
 }
 
-// A version-9 file made from a version-10 one: without the waiting switch's
-// frames since its best match (4 bytes, the last before the checksum).
-std::vector<std::uint8_t> without_settle_patience(const std::vector<std::uint8_t>& v10) {
-    return without_tail(v10, 4, 9);
+// A version-10 file made from a version-11 one: without the count of
+// doubtful switches dropped (4 bytes, the last before the checksum).
+std::vector<std::uint8_t> without_doubts(const std::vector<std::uint8_t>& v11) { return without_tail(v11, 4, 10); }
+
+// A version-9 file made from a version-11 one: without that and the waiting
+// switch's frames since its best match (4 bytes before it).
+std::vector<std::uint8_t> without_settle_patience(const std::vector<std::uint8_t>& v11) {
+    return without_tail(v11, 4 + 4, 9);
 }
 
-// A version-8 file made from a version-10 one: without that and visual
-// odometry's compass heading (1 + 8 bytes before it).
-std::vector<std::uint8_t> without_compass_heading(const std::vector<std::uint8_t>& v10) {
-    return without_tail(v10, 4 + 1 + 8, 8);
+// A version-8 file made from a version-11 one: without those and visual
+// odometry's compass heading (1 + 8 bytes before them).
+std::vector<std::uint8_t> without_compass_heading(const std::vector<std::uint8_t>& v11) {
+    return without_tail(v11, 4 + 4 + 1 + 8, 8);
 }
 
 // A version-6 file made from a version-7 one: without each template's
@@ -1009,7 +1180,7 @@ TEST(MapFile, VisualOdometrysCompassHeadingIsSavedSoAResumedRunTurnsAsAnUnbroken
     // A heading off the circle is refused by name.
     std::vector<std::uint8_t> bad = file;
     const double wrong = 4.0;
-    std::memcpy(bad.data() + bad.size() - 4 - 4 - 8, &wrong, sizeof wrong);
+    std::memcpy(bad.data() + bad.size() - 4 - 4 - 4 - 8, &wrong, sizeof wrong);
     reseal(bad);
     EXPECT_FALSE(decode_map(bad.data(), bad.size(), older.robot(), world.width, world.height, error));
     EXPECT_NE(error.find("visual odometry's compass heading is 4"), std::string::npos) << error;
@@ -1050,10 +1221,26 @@ TEST(MapFile, AWaitingSwitchsFramesSinceItsBestMatchAreSavedSoAResumedRunWaitsAs
     // More frames since the best match than the switch waited is refused.
     std::vector<std::uint8_t> bad = file;
     const std::uint32_t wrong = waiting.frames + 1;
-    std::memcpy(bad.data() + bad.size() - 4 - 4, &wrong, sizeof wrong);
+    std::memcpy(bad.data() + bad.size() - 4 - 4 - 4, &wrong, sizeof wrong);
     reseal(bad);
     EXPECT_FALSE(decode_map(bad.data(), bad.size(), older.robot(), loop.world.width, loop.world.height, error));
     EXPECT_NE(error.find("frames since its best match but waited"), std::string::npos) << error;
+}
+
+TEST(MapFile, TheDoubtfulSwitchesDroppedAreSavedAndAVersion10FileHasNone) {
+    const DoubtfulReturn w;
+    const DoubtRun run = drive_return(w, DoubtfulReturn::params(), {w.short_of_place0(0.14, 1), w.novel(1)});
+    ASSERT_EQ(run.engine->robot().counters().switches_doubted, 1u);
+    const std::vector<std::uint8_t> file = encode_map(run.engine->robot(), w.world.width, w.world.height);
+    Engine back(DoubtfulReturn::params(), 0, w.world.width, w.world.height);
+    std::string error;
+    ASSERT_TRUE(decode_map(file.data(), file.size(), back.robot(), w.world.width, w.world.height, error)) << error;
+    EXPECT_EQ(back.robot().counters().switches_doubted, 1u);
+    const std::vector<std::uint8_t> v10 = without_doubts(file);
+    Engine older(DoubtfulReturn::params(), 0, w.world.width, w.world.height);
+    ASSERT_TRUE(decode_map(v10.data(), v10.size(), older.robot(), w.world.width, w.world.height, error)) << error;
+    EXPECT_EQ(older.robot().counters().switches_doubted, 0u);
+    EXPECT_EQ(older.robot().counters().loop_closures, run.engine->robot().counters().loop_closures);
 }
 
 // A map file records the shared structure's geometry (structure_keys; the
@@ -1171,7 +1358,7 @@ TEST(MapFile, TheFleetStateComesBackWhole) {
 
     // A count past the end of the file is refused by name, changing nothing.
     std::vector<std::uint8_t> bad = encode_map(source.robot(), world.width, world.height, &back);
-    const std::size_t merged_count = bytes.size() - 4 - 4 - 9 - (4 + 2 * 66 + 4 + 12 + 4 + 2 * 149 + 4 + 96);
+    const std::size_t merged_count = bytes.size() - 4 - 4 - 4 - 9 - (4 + 2 * 66 + 4 + 12 + 4 + 2 * 149 + 4 + 96);
     bad[merged_count] = 0xFF;
     reseal(bad);
     Engine untouched(p, 2, world.width, world.height);

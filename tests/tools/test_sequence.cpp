@@ -151,13 +151,16 @@ TEST(ToolsSequence, VirtualTurnCostsNoRecordingTimeAndRelocalisesIntoTheFirstTur
         unsigned closures = 0, experiences = 0;
         double ate = 0.0;
     };
-    // Replays `dataset` with `config_line` added to its config.ini.
-    auto map = [&](const fs::path& dataset, const std::string& name, const std::string& config_line) {
+    // Replays `dataset` with `config_line` added to its config.ini (and
+    // `set`, KEY=VALUE, over a key it has already).
+    auto map = [&](const fs::path& dataset, const std::string& name, const std::string& config_line,
+                   const std::string& set = "") {
         const fs::path copy = t / ("in-" + name);
         fs::copy(dataset, copy, fs::copy_options::recursive);
         std::ofstream(copy / "config.ini", std::ios::app) << config_line << "\n";
-        const RunResult rr =
-            run_ratslam({"replay", copy.string(), "--out", (t / name).string(), "--quiet", "--no-progress"}, logs);
+        std::vector<std::string> args = {"replay", copy.string(), "--out", (t / name).string(), "--quiet", "--no-progress"};
+        if (!set.empty()) args.insert(args.end(), {"--set", set});
+        const RunResult rr = run_ratslam(args, logs);
         EXPECT_EQ(rr.code, 0) << rr.err;
         const nlohmann::json summary = read_json(t / name / "summary.json");
         return Mapped{summary.at("loop_closures").get<unsigned>(), summary.at("experiences").get<unsigned>(),
@@ -181,7 +184,10 @@ TEST(ToolsSequence, VirtualTurnCostsNoRecordingTimeAndRelocalisesIntoTheFirstTur
     // still matches its template best (exp_settle_patience_frames): ended at
     // the first such frame, the second turn steps onto the first turn's
     // experiences short of their places (0.45 m for 14 frames after its start).
-    const Mapped twice_hasty = map(seq, "twice-hasty", "exp_stay_on_same_view=1\nexp_settle_patience_frames=1");
+    // (lab's exp_doubtful_match, off here, would wait through that one too:
+    // its best error, 0.0442, is doubtful.)
+    const Mapped twice_hasty =
+        map(seq, "twice-hasty", "exp_stay_on_same_view=1\nexp_settle_patience_frames=1", "exp_doubtful_match=0");
     RecordProperty("ate_with_virtual_turn_patience_1", std::to_string(twice_hasty.ate));
     EXPECT_GT(twice_hasty.ate, 1.2 * once.ate) << "once " << once.ate << " m";
     // Under OpenRatSLAM's rule the second turn closes more loops, as in the

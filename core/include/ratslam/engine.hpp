@@ -58,6 +58,7 @@ struct FrameResult {
     std::uint32_t experience = kNone;  // current experience after the frame
     bool loop_closure = false;         // a new link between two existing experiences
     bool closure_gated = false;        // a closure refused by the loop-closure gate
+    bool switch_doubted = false;       // a doubtful waiting switch dropped (exp_doubtful_match)
     bool lost_track = false;           // an odometry gap left the current experience
     std::uint32_t closure_from = kNone;
     std::uint32_t closure_to = kNone;
@@ -70,6 +71,7 @@ struct RobotCounters {
     std::uint32_t loop_closures = 0;
     std::uint32_t templates_refused = 0, experiences_refused = 0, links_refused = 0;
     std::uint32_t closures_gated = 0;  // closures refused by the loop-closure gate
+    std::uint32_t switches_doubted = 0;  // doubtful waiting switches dropped (exp_doubtful_match)
 };
 
 // The robot's pose in the experience map: the current experience and the
@@ -176,7 +178,13 @@ private:
     void inject_view(std::uint32_t index, float relative_heading);
     void dead_reckon(const Odometry& odo, double dt);
     Action choose_action(std::uint32_t templ, float error, double t, FrameResult& result);
-    bool pending_waits(const FrameResult& result);
+    // What a frame does to a waiting switch: it waits on, is made at its best
+    // match, or is dropped (a doubtful match the frame does not bear out).
+    enum class WaitOutcome { Wait, Settle, Drop };
+    WaitOutcome pending_outcome(const FrameResult& result);
+    bool pending_doubtful() const;
+    bool target_leads_to(std::uint32_t templ) const;
+    void drop_doubtful(FrameResult& result);
     bool still_here(std::uint32_t templ) const;
     std::uint32_t nearest_experience(std::uint32_t templ, float& delta) const;
     Action relocalise(std::uint32_t templ, double t);

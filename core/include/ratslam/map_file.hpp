@@ -28,10 +28,11 @@ namespace ratslam {
 // heading (TemplateStore::Info::compass), version 8 whether a fleet merge
 // was found at rest in the peer's map (FleetMerge::at_rest), version 9 visual
 // odometry's compass heading (CompassHeading), version 10 a waiting switch's
-// frames since its best match (exp_settle_patience_frames); version 2 to 9
+// frames since its best match (exp_settle_patience_frames), version 11 the
+// count of doubtful switches dropped (exp_doubtful_match); version 2 to 10
 // files still load, so a robot's saved map survives the upgrade (without what
 // they lack).
-inline constexpr std::uint32_t kMapFormatVersion = 10;
+inline constexpr std::uint32_t kMapFormatVersion = 11;
 inline constexpr std::uint32_t kOldestMapFormatVersion = 2;
 
 // What a map file says about itself, readable without a Robot.

@@ -110,6 +110,18 @@ struct ExperienceMapParams {
     // 0.0453, then down to 0 eight frames on), so ending at the first frame
     // that is no better (1) makes many switches early.
     int exp_settle_patience_frames = 5;
+    // A waiting switch onto one of the robot's own templates whose best view
+    // error is still at least this is doubtful: a view seen from well short of
+    // its place, along the camera's axis, matches poorly all the way (lab: a
+    // closure at 0.055 stood 1 m short; the robot's own views at the place
+    // match below 0.035). A doubtful wait is not ended by exp_settle_frames or
+    // the patience while its template still matches the view best, and it is
+    // dropped (no switch) when the view turns novel or another template
+    // matches best that the target experience does not lead to. A peer's
+    // templates are never doubtful: another camera's lighting raises every
+    // error. 0 turns it off (OpenRatSLAM). Depends on the environment like
+    // vt_match_threshold: see docs/configuration.md.
+    double exp_doubtful_match = 0.0;
     // While the view still matches the current experience's own template best,
     // the robot stays on that experience however far its pose cells move
     // (1), instead of making another experience of the same template where it

@@ -31,6 +31,9 @@ struct RatslamTuning {
     int exp_loops;
     // Loop-closure gate (0 = off, and then not written to config.ini).
     double exp_closure_gate_m, exp_closure_gate_per_m;
+    // Doubtful matches of the robot's own views (exp_doubtful_match; 0 = off,
+    // and then not written to config.ini).
+    double exp_doubtful_match;
     // Visual odometry's metres per profile difference ([visual_odometry]):
     // what the simulated camera in these scenes needs, not OpenRatSLAM's
     // default 100 (with which the robots' visual odometry travelled 2.3 to
