@@ -425,10 +425,11 @@ FrameResult Robot::process(const ImageView& image, double t, const Odometry* whe
         // before the gap: the motion up to there is known, and nothing after
         // the gap says where the robot went. A doubtful one is dropped: the
         // robot never got to its place.
-        if (pending_.target != kNone && pending_doubtful()) {
-            drop_doubtful(result);
-        } else if (pending_.target != kNone) {
-            settle_switch(result);
+        if (pending_.target != kNone) {
+            if (pending_doubtful())
+                drop_doubtful(result);
+            else
+                settle_switch(result);
         }
         // The same view on both sides of the gap: the robot has not left its
         // experience's place (a recording replayed from where it ended).

@@ -490,15 +490,15 @@ struct DoubtfulReturn {
     Image place(int k) const { return world.frame(k); }
 };
 
-// Robot `id` drives the first lap (places 0 to 49, experiences 0 to 49) and
+// Robot 0 drives the first lap (places 0 to 49, experiences 0 to 49) and
 // then the frames of `lap2`, a quarter step each; returns each lap-2 frame's
 // result.
 struct DoubtRun {
     std::unique_ptr<Engine> engine;
     std::vector<FrameResult> lap2;
 };
-DoubtRun drive_return(const DoubtfulReturn& w, const Params& p, const std::vector<Image>& lap2, std::uint16_t id = 0) {
-    DoubtRun run{std::make_unique<Engine>(p, id, w.world.width, w.world.height), {}};
+DoubtRun drive_return(const DoubtfulReturn& w, const Params& p, const std::vector<Image>& lap2) {
+    DoubtRun run{std::make_unique<Engine>(p, 0, w.world.width, w.world.height), {}};
     const Odometry lap = w.world.odometry();
     int i = 0;
     for (; i < w.world.places; ++i) run.engine->process(w.place(i).view(), i * w.world.dt, &lap);
@@ -507,10 +507,14 @@ DoubtRun drive_return(const DoubtfulReturn& w, const Params& p, const std::vecto
     return run;
 }
 
-bool has_link(const ExperienceMap& em, std::uint32_t from, std::uint32_t to) {
+// The link from `from` to `to` (that direction), or nullptr.
+const Link* find_link(const ExperienceMap& em, std::uint32_t from, std::uint32_t to) {
     for (std::uint32_t l = 0; l < em.link_count(); ++l)
-        if (em.link(l).from == from && em.link(l).to == to) return true;
-    return false;
+        if (em.link(l).from == from && em.link(l).to == to) return &em.link(l);
+    return nullptr;
+}
+bool has_link(const ExperienceMap& em, std::uint32_t from, std::uint32_t to) {
+    return find_link(em, from, to) != nullptr;
 }
 
 constexpr std::uint32_t kLastOfLap1 = 49;
@@ -567,15 +571,14 @@ TEST(DoubtfulMatch, APoorMatchWaitsPastThePatienceAndTheFramesWhileItsViewStillM
     // place and is made at place 0 itself: the closure's link carries the
     // whole approach.
     for (std::size_t k = 0; k < kShort; ++k) EXPECT_EQ(doubted.lap2[k].experience, kLastOfLap1) << "frame " << k;
-    const auto closure_length = [](const ExperienceMap& em) {
-        for (std::uint32_t l = 0; l < em.link_count(); ++l)
-            if (em.link(l).from == kLastOfLap1 && em.link(l).to == 0) return em.link(l).d;
-        return -1.0;
-    };
+    const Link* doubted_closure = find_link(doubted.engine->map().experiences(), kLastOfLap1, 0);
+    const Link* plain_closure = find_link(plain.engine->map().experiences(), kLastOfLap1, 0);
+    ASSERT_NE(doubted_closure, nullptr);
+    ASSERT_NE(plain_closure, nullptr);
     const double step = w.world.step_length() / 4;
-    EXPECT_NEAR(closure_length(doubted.engine->map().experiences()), (kShort + 1) * step, 0.5 * step);
+    EXPECT_NEAR(doubted_closure->d, (kShort + 1) * step, 0.5 * step);
     // Not doubtful, the patience ends the wait at its first frame's match.
-    EXPECT_NEAR(closure_length(plain.engine->map().experiences()), step, 0.5 * step);
+    EXPECT_NEAR(plain_closure->d, step, 0.5 * step);
     EXPECT_EQ(plain.lap2[kShort - 1].experience, 0u);
 }
 
