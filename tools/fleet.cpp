@@ -177,6 +177,8 @@ nlohmann::ordered_json robot_json(const FleetRobotSummary& r) {
         jr["odometry_gaps"] = r.odometry_gaps;
         jr["tracks_lost"] = r.tracks_lost;
         jr["rejected_matches"] = r.rejected_matches;
+        jr["closures_gated"] = r.closures_gated;
+        jr["switches_doubted"] = r.switches_doubted;
         char digest[20];
         std::snprintf(digest, sizeof digest, "%016llx", static_cast<unsigned long long>(r.digest));
         jr["digest"] = digest;
@@ -518,6 +520,8 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
         r.merges = p.member->merges();
         r.counters = p.member->counters();
         r.rejected_matches = p.member->rejected_matches();
+        r.closures_gated = p.member->robot().counters().closures_gated;
+        r.switches_doubted = p.member->robot().counters().switches_doubted;
         r.meetings = p.member->meetings();
         r.digest = structure_digest(p.member->map());
         s.robots.push_back(r);

@@ -572,6 +572,29 @@ TEST(ToolsFleet, ARobotLosesTrackAtAGapInItsOdometry) {
     EXPECT_EQ(j.at("robots")[1].at("odometry_gaps").get<int>(), 0);
 }
 
+TEST(ToolsFleet, EachRobotCountsItsGatedClosuresAndDoubtfulSwitchesAsReplayDoes) {
+    // `aliased` seed 1: the robots never merge, so robot A maps as alone and
+    // its gate refuses the same closures. `lab` seed 8: A drops one doubtful
+    // switch (its first lap's closure from 1.1 m short), before any merge.
+    const auto counted = [](const FleetRun& f, const TempDir& t, const char* key) {
+        const nlohmann::json alone = read_json(t / "aloneA" / "summary.json");
+        EXPECT_GT(alone.at(key).get<int>(), 0) << key << ": the case counts none";
+        EXPECT_EQ(f.fleet.at("robots")[0].at(key).get<int>(), alone.at(key).get<int>()) << key;
+    };
+    TempDir gated;
+    const FleetRun aliased = run_fleet(gated, "aliased", {"A", "B"});
+    ASSERT_EQ(aliased.run.code, 0) << aliased.run.err;
+    ASSERT_TRUE(aliased.fleet.at("robots")[0].at("merges").empty());
+    ASSERT_TRUE(replay_alone(gated, aliased, {"A"}));
+    counted(aliased, gated, "closures_gated");
+
+    TempDir doubted;
+    const FleetRun lab = run_fleet(doubted, "lab", {"A", "B"}, 8);
+    ASSERT_EQ(lab.run.code, 0) << lab.run.err;
+    ASSERT_TRUE(replay_alone(doubted, lab, {"A"}));
+    counted(lab, doubted, "switches_doubted");
+}
+
 TEST(ToolsFleet, TheSameRecordingTwiceMergesAtOnceOntoItself) {
     // Two robots driving the same recording see each other's places the
     // moment they are learned: the merge transform is the identity.
