@@ -34,7 +34,7 @@ struct FleetRobotSummary {
     FleetCounters counters;
     std::uint32_t rejected_matches = 0;
     std::uint32_t closures_gated = 0;    // refused by the loop-closure gate (exp_closure_gate_m)
-    std::uint32_t switches_doubted = 0;  // doubtful waiting switches dropped (exp_doubtful_match)
+    std::uint32_t switches_doubted = 0;  // doubtful waiting switches dropped (exp_doubtful_match, _peer_m)
     MeetingCounters meetings;           // joins found after its merges
     std::uint64_t digest = 0;           // structure_digest of its final map
 };

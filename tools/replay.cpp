@@ -101,7 +101,7 @@ std::string summary_text(const ReplaySummary& s) {
     out += fmt("loop closures      %u\n", s.loop_closures);
     if (s.closures_gated > 0) out += fmt("closures gated     %u (refused: beyond odometry's drift)\n", s.closures_gated);
     if (s.switches_doubted > 0)
-        out += fmt("switches doubted   %u (dropped: own view matched from short of its place)\n", s.switches_doubted);
+        out += fmt("switches doubted   %u (dropped: a view matched from short of its place)\n", s.switches_doubted);
     if (s.odometry_gaps > 0)
         out += fmt("odometry gaps      %u (lost track at %u; at the others the view went on)\n", s.odometry_gaps,
                    s.tracks_lost);

@@ -70,7 +70,7 @@ struct ReplaySummary {
     std::uint32_t templates = 0, experiences = 0, links = 0, loop_closures = 0;
     std::uint32_t templates_refused = 0, experiences_refused = 0, links_refused = 0;
     std::uint32_t closures_gated = 0;  // closures refused by the loop-closure gate
-    std::uint32_t switches_doubted = 0;  // doubtful waiting switches dropped (exp_doubtful_match)
+    std::uint32_t switches_doubted = 0;  // doubtful waiting switches dropped (exp_doubtful_match, _peer_m)
     std::uint32_t odometry_gaps = 0;  // frames after a gap in the odometry (odometry_gaps.csv)
     std::uint32_t tracks_lost = 0;    // gaps that left the current experience
     std::vector<StageTiming> stages;  // visual odometry (if used), local view, pose cells, experience map, frame

@@ -223,6 +223,18 @@ bool Robot::pending_doubtful() const {
            map_.templates().info(pending_.templ).id.robot == id_;
 }
 
+bool Robot::short_of_peer_place() const {
+    // A peer's view errors cannot tell where its place is (pending_doubtful),
+    // but its map can: two of its places lie as its own odometry had them.
+    if (!(p_.em.exp_doubtful_peer_m > 0.0) || pending_.at_best.experience == kNone) return false;
+    const ExperienceMap& em = map_.experiences();
+    const Experience& here = em.experience(pending_.at_best.experience);
+    const Experience& there = em.experience(pending_.target);
+    if (there.id.robot == id_ || here.id.robot != there.id.robot) return false;
+    const MapPose at = compose(here, pending_.at_best);
+    return std::hypot(there.x - at.x, there.y - at.y) > p_.em.exp_doubtful_peer_m;
+}
+
 bool Robot::target_leads_to(std::uint32_t templ) const {
     // One of the target's outgoing links ends on an experience of `templ`:
     // the view has moved on the way the map goes on from the target.
@@ -350,6 +362,8 @@ Action Robot::choose_action(std::uint32_t templ, float error, double t, FrameRes
             drop_doubtful(result);
         } else if (still_here(templ)) {
             pending_ = PendingSwitch{};
+        } else if (short_of_peer_place()) {
+            drop_doubtful(result);
         } else {
             settled = settle_switch(result);
         }
@@ -426,7 +440,7 @@ FrameResult Robot::process(const ImageView& image, double t, const Odometry* whe
         // the gap says where the robot went. A doubtful one is dropped: the
         // robot never got to its place.
         if (pending_.target != kNone) {
-            if (pending_doubtful())
+            if (pending_doubtful() || short_of_peer_place())
                 drop_doubtful(result);
             else
                 settle_switch(result);

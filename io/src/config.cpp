@@ -186,6 +186,11 @@ const ConfigKey kKeys[] = {
              "if the view turns novel or moves on to a template the target does not lead to "
              "(0 = off, as OpenRatSLAM; see \"Doubtful matches\")",
              kOurs),
+    real_key("exp_doubtful_peer_m", kRatslam, &em_field<&EM::exp_doubtful_peer_m>, 0, kInf,
+             "a waiting switch onto a peer's experience, made while the robot stands on another of that "
+             "peer's experiences, is dropped when the robot's dead-reckoned pose at its best match lies "
+             "more than this (m) from the target in the map (0 = off; see \"Doubtful matches\")",
+             kOurs),
     int_key("exp_stay_on_same_view", kRatslam, &em_field<&EM::exp_stay_on_same_view>, 0, 1,
             "1: while the view still matches the current experience's template, stay on that "
             "experience however far the pose cells move (0 = make another experience of that "

@@ -635,6 +635,90 @@ TEST(DoubtfulMatch, APeersViewIsNeverDoubtful) {
     EXPECT_TRUE(has_link(peer.map().experiences(), kLastOfLap1, 0));
 }
 
+// exp_doubtful_peer_m: robot 1 goes on from robot 0's first lap, standing on
+// robot 0's last place (49). Robot 0's map has its place 1 two steps
+// (1.0 m) on from there.
+Params peer_params(double peer_m) {
+    Params p = DoubtfulReturn::params(0.0);
+    p.em.exp_doubtful_peer_m = peer_m;
+    return p;
+}
+std::unique_ptr<Engine> peer_on_lap1(const DoubtfulReturn& w, const Params& p) {
+    const DoubtRun lap1 = drive_return(w, p, {});
+    const std::vector<std::uint8_t> file = encode_map(lap1.engine->robot(), w.world.width, w.world.height);
+    auto peer = std::make_unique<Engine>(p, 1, w.world.width, w.world.height);
+    std::string error;
+    EXPECT_TRUE(decode_map(file.data(), file.size(), peer->robot(), w.world.width, w.world.height, error)) << error;
+    return peer;
+}
+// Drives `engine` through `frames`, a quarter step each, after lap 1.
+std::vector<FrameResult> quarter_steps(const DoubtfulReturn& w, Engine& engine, const std::vector<Image>& frames) {
+    const Odometry step{w.world.vtrans() / 4, w.world.vrot() / 4};
+    std::vector<FrameResult> out;
+    int i = w.world.places;
+    for (const Image& frame : frames) out.push_back(engine.process(frame.view(), i++ * w.world.dt, &step));
+    return out;
+}
+
+TEST(DoubtfulPeerSwitch, APeersPlaceMatchedFarShortOfWherePeersMapHasItIsNotSwitchedTo) {
+    // A quarter step on from place 49, the view matches place 1 (0.88 m
+    // further on in robot 0's map), then turns novel: the wait ends there.
+    const DoubtfulReturn w;
+    for (const double peer_m : {0.6, 0.0}) {
+        const std::unique_ptr<Engine> peer = peer_on_lap1(w, peer_params(peer_m));
+        ASSERT_EQ(peer->robot().relative_pose().experience, kLastOfLap1);
+        const std::vector<FrameResult> r = quarter_steps(w, *peer, {w.place(1), w.novel(1)});
+        ASSERT_EQ(r[0].view.index, 1u);
+        ASSERT_EQ(r[0].action, Action::None) << "the switch waits";
+        const bool on = peer_m > 0.0;
+        EXPECT_EQ(r[1].switch_doubted, on) << peer_m;
+        EXPECT_EQ(peer->robot().counters().switches_doubted, on ? 1u : 0u) << peer_m;
+        EXPECT_EQ(has_link(peer->map().experiences(), kLastOfLap1, 1), !on) << peer_m;
+    }
+}
+
+TEST(DoubtfulPeerSwitch, ItIsMadeNearThePlaceAndFromTheRobotsOwnPlaceOrOntoItsOwn) {
+    const DoubtfulReturn w;
+    // Place 49's view for four quarter steps, then place 1's at the fifth
+    // (0.63 m on): robot 1 is 0.38 m short of where robot 0's map has it.
+    std::vector<Image> near(4, w.place(kLastOfLap1));
+    near.push_back(w.place(1));
+    near.push_back(w.place(2));
+    const std::unique_ptr<Engine> arrived = peer_on_lap1(w, peer_params(0.6));
+    const std::vector<FrameResult> a = quarter_steps(w, *arrived, near);
+    ASSERT_EQ(a[4].view.index, 1u);
+    EXPECT_FALSE(a[5].switch_doubted);
+    const Link* arrival = find_link(arrived->map().experiences(), kLastOfLap1, 1);
+    ASSERT_NE(arrival, nullptr);
+    EXPECT_NEAR(arrival->d, 5 * w.world.step_length() / 4, 0.02);
+    // A novel view first: robot 1 stands on a place of its own, so robot 0's
+    // map says nothing of how far place 1 is from it.
+    const std::unique_ptr<Engine> own = peer_on_lap1(w, peer_params(0.6));
+    const std::vector<FrameResult> o = quarter_steps(w, *own, {w.novel(1), w.place(1), w.novel(2)});
+    ASSERT_NE(o[0].experience, kLastOfLap1);
+    EXPECT_FALSE(o[2].switch_doubted);
+    EXPECT_TRUE(has_link(own->map().experiences(), o[0].experience, 1));
+    // Robot 0 itself, on its own places: its views' errors say (exp_doubtful_match).
+    const DoubtRun itself = drive_return(w, peer_params(0.6), {w.place(1), w.novel(1)});
+    EXPECT_FALSE(itself.lap2[1].switch_doubted);
+    EXPECT_TRUE(has_link(itself.engine->map().experiences(), kLastOfLap1, 1));
+}
+
+TEST(DoubtfulPeerSwitch, AnOdometryGapDropsSuchAWaitAndMakesAnOrdinaryOne) {
+    const DoubtfulReturn w;
+    for (const double peer_m : {0.6, 0.0}) {
+        const std::unique_ptr<Engine> peer = peer_on_lap1(w, peer_params(peer_m));
+        quarter_steps(w, *peer, {w.place(1)});
+        ASSERT_NE(peer->robot().state().pending.target, kNone) << peer_m;
+        peer->robot().mark_odometry_gap();
+        const Odometry none{};
+        const FrameResult after = peer->process(w.place(1).view(), 60 * w.world.dt, &none);
+        const bool on = peer_m > 0.0;
+        EXPECT_EQ(after.switch_doubted, on) << peer_m;
+        EXPECT_EQ(has_link(peer->map().experiences(), kLastOfLap1, 1), !on) << peer_m;
+    }
+}
+
 // The loop-closure gate (exp_closure_gate_m, exp_closure_gate_per_m): a
 // closure whose map correction exceeds base + per_m * travel is refused.
 LoopWorld drifting_loop() {

@@ -71,7 +71,7 @@ struct RobotCounters {
     std::uint32_t loop_closures = 0;
     std::uint32_t templates_refused = 0, experiences_refused = 0, links_refused = 0;
     std::uint32_t closures_gated = 0;  // closures refused by the loop-closure gate
-    std::uint32_t switches_doubted = 0;  // doubtful waiting switches dropped (exp_doubtful_match)
+    std::uint32_t switches_doubted = 0;  // doubtful waiting switches dropped (exp_doubtful_match, _peer_m)
 };
 
 // The robot's pose in the experience map: the current experience and the
@@ -183,6 +183,7 @@ private:
     enum class WaitOutcome { Wait, Settle, Drop };
     WaitOutcome pending_outcome(const FrameResult& result);
     bool pending_doubtful() const;
+    bool short_of_peer_place() const;
     bool target_leads_to(std::uint32_t templ) const;
     void drop_doubtful(FrameResult& result);
     bool still_here(std::uint32_t templ) const;

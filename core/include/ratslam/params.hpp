@@ -122,6 +122,15 @@ struct ExperienceMapParams {
     // error. 0 turns it off (OpenRatSLAM). Depends on the environment like
     // vt_match_threshold: see docs/configuration.md.
     double exp_doubtful_match = 0.0;
+    // A waiting switch onto a peer's experience, made while the robot stands
+    // on another experience of that same peer, is dropped (no switch) when
+    // the robot's dead-reckoned pose at its best match lies more than this
+    // (metres) from the target in the map: the peer's own map relates its two
+    // places, so the robot saw the view from short of (or past) the place. A
+    // peer's view errors cannot tell (its lighting raises them all), so its
+    // map does (lab: robot B on A's place, 0.10 m on from it, matched A's
+    // start 1.25 m ahead). 0 turns it off.
+    double exp_doubtful_peer_m = 0.6;
     // While the view still matches the current experience's own template best,
     // the robot stays on that experience however far its pose cells move
     // (1), instead of making another experience of the same template where it
