@@ -520,8 +520,9 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
         r.merges = p.member->merges();
         r.counters = p.member->counters();
         r.rejected_matches = p.member->rejected_matches();
-        r.closures_gated = p.member->robot().counters().closures_gated;
-        r.switches_doubted = p.member->robot().counters().switches_doubted;
+        const RobotCounters& own = p.member->robot().counters();
+        r.closures_gated = own.closures_gated;
+        r.switches_doubted = own.switches_doubted;
         r.meetings = p.member->meetings();
         r.digest = structure_digest(p.member->map());
         s.robots.push_back(r);

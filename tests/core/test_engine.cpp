@@ -497,14 +497,29 @@ struct DoubtRun {
     std::unique_ptr<Engine> engine;
     std::vector<FrameResult> lap2;
 };
+// Drives `engine` through `frames`, a quarter step each, after lap 1.
+std::vector<FrameResult> quarter_steps(const DoubtfulReturn& w, Engine& engine, const std::vector<Image>& frames) {
+    const Odometry step{w.world.vtrans() / 4, w.world.vrot() / 4};
+    std::vector<FrameResult> out;
+    int i = w.world.places;
+    for (const Image& frame : frames) out.push_back(engine.process(frame.view(), i++ * w.world.dt, &step));
+    return out;
+}
 DoubtRun drive_return(const DoubtfulReturn& w, const Params& p, const std::vector<Image>& lap2) {
     DoubtRun run{std::make_unique<Engine>(p, 0, w.world.width, w.world.height), {}};
     const Odometry lap = w.world.odometry();
-    int i = 0;
-    for (; i < w.world.places; ++i) run.engine->process(w.place(i).view(), i * w.world.dt, &lap);
-    const Odometry step{w.world.vtrans() / 4, w.world.vrot() / 4};
-    for (const Image& frame : lap2) run.lap2.push_back(run.engine->process(frame.view(), i++ * w.world.dt, &step));
+    for (int i = 0; i < w.world.places; ++i) run.engine->process(w.place(i).view(), i * w.world.dt, &lap);
+    run.lap2 = quarter_steps(w, *run.engine, lap2);
     return run;
+}
+// Robot 1 holding robot 0's first lap, standing where robot 0 ended it (place 49).
+std::unique_ptr<Engine> peer_on_lap1(const DoubtfulReturn& w, const Params& p) {
+    const DoubtRun lap1 = drive_return(w, p, {});
+    const std::vector<std::uint8_t> file = encode_map(lap1.engine->robot(), w.world.width, w.world.height);
+    auto peer = std::make_unique<Engine>(p, 1, w.world.width, w.world.height);
+    std::string error;
+    EXPECT_TRUE(decode_map(file.data(), file.size(), peer->robot(), w.world.width, w.world.height, error)) << error;
+    return peer;
 }
 
 // The link from `from` to `to` (that direction), or nullptr.
@@ -620,44 +635,21 @@ TEST(DoubtfulMatch, APeersViewIsNeverDoubtful) {
     // whose camera sees the place under other light, so its poor match is no
     // sign of being short of the place.
     const DoubtfulReturn w;
-    const DoubtRun lap1 = drive_return(w, DoubtfulReturn::params(), {});
-    const std::vector<std::uint8_t> file = encode_map(lap1.engine->robot(), w.world.width, w.world.height);
-    Engine peer(DoubtfulReturn::params(), 1, w.world.width, w.world.height);
-    std::string error;
-    ASSERT_TRUE(decode_map(file.data(), file.size(), peer.robot(), w.world.width, w.world.height, error)) << error;
-    const Odometry step{w.world.vtrans() / 4, w.world.vrot() / 4};
-    int i = w.world.places;
-    const FrameResult poor = peer.process(w.short_of_place0(0.14, 1).view(), i++ * w.world.dt, &step);
-    ASSERT_EQ(poor.view.index, 0u);
-    ASSERT_GE(poor.view.error, DoubtfulReturn::kDoubt);
-    const FrameResult novel = peer.process(w.novel(1).view(), i++ * w.world.dt, &step);
-    EXPECT_FALSE(novel.switch_doubted);
-    EXPECT_TRUE(has_link(peer.map().experiences(), kLastOfLap1, 0));
+    const std::unique_ptr<Engine> peer = peer_on_lap1(w, DoubtfulReturn::params());
+    const std::vector<FrameResult> r = quarter_steps(w, *peer, {w.short_of_place0(0.14, 1), w.novel(1)});
+    ASSERT_EQ(r[0].view.index, 0u);
+    ASSERT_GE(r[0].view.error, DoubtfulReturn::kDoubt);
+    EXPECT_FALSE(r[1].switch_doubted);
+    EXPECT_TRUE(has_link(peer->map().experiences(), kLastOfLap1, 0));
 }
 
-// exp_doubtful_peer_m: robot 1 goes on from robot 0's first lap, standing on
-// robot 0's last place (49). Robot 0's map has its place 1 two steps
-// (1.0 m) on from there.
+// exp_doubtful_peer_m: robot 1 goes on from robot 0's first lap
+// (peer_on_lap1). Robot 0's map has its place 1 two steps (1.0 m) on from
+// place 49.
 Params peer_params(double peer_m) {
     Params p = DoubtfulReturn::params(0.0);
     p.em.exp_doubtful_peer_m = peer_m;
     return p;
-}
-std::unique_ptr<Engine> peer_on_lap1(const DoubtfulReturn& w, const Params& p) {
-    const DoubtRun lap1 = drive_return(w, p, {});
-    const std::vector<std::uint8_t> file = encode_map(lap1.engine->robot(), w.world.width, w.world.height);
-    auto peer = std::make_unique<Engine>(p, 1, w.world.width, w.world.height);
-    std::string error;
-    EXPECT_TRUE(decode_map(file.data(), file.size(), peer->robot(), w.world.width, w.world.height, error)) << error;
-    return peer;
-}
-// Drives `engine` through `frames`, a quarter step each, after lap 1.
-std::vector<FrameResult> quarter_steps(const DoubtfulReturn& w, Engine& engine, const std::vector<Image>& frames) {
-    const Odometry step{w.world.vtrans() / 4, w.world.vrot() / 4};
-    std::vector<FrameResult> out;
-    int i = w.world.places;
-    for (const Image& frame : frames) out.push_back(engine.process(frame.view(), i++ * w.world.dt, &step));
-    return out;
 }
 
 TEST(DoubtfulPeerSwitch, APeersPlaceMatchedFarShortOfWherePeersMapHasItIsNotSwitchedTo) {

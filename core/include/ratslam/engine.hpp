@@ -58,7 +58,7 @@ struct FrameResult {
     std::uint32_t experience = kNone;  // current experience after the frame
     bool loop_closure = false;         // a new link between two existing experiences
     bool closure_gated = false;        // a closure refused by the loop-closure gate
-    bool switch_doubted = false;       // a doubtful waiting switch dropped (exp_doubtful_match)
+    bool switch_doubted = false;       // a doubtful waiting switch dropped (exp_doubtful_match, _peer_m)
     bool lost_track = false;           // an odometry gap left the current experience
     std::uint32_t closure_from = kNone;
     std::uint32_t closure_to = kNone;
