@@ -333,7 +333,7 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
     }
     const ViewMatch m = own.local_view().match(theirs.templates());
     const std::uint32_t own_template = r.view.index;
-    const float threshold = static_cast<float>(params_.lv.vt_match_threshold);
+    const float threshold = static_cast<float>(peer_match_threshold(params_.lv));
     const bool matched = m.index != kNone && m.error <= threshold && own_template != kNone;
     // Seen facing another way: a scene that only looks alike.
     const CompassCheck facing =

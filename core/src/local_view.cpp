@@ -209,7 +209,9 @@ float LocalView::error_against(const TemplateStore& store, std::uint32_t index) 
 }
 
 bool LocalView::passes_mean_filter(float view_mean, float stored_mean) const {
-    const float gate = static_cast<float>(p_.vt_match_threshold) + kMeanFilterMargin;
+    // The larger threshold: a peer's template is matched against either.
+    const double threshold = std::max(p_.vt_match_threshold, peer_match_threshold(p_));
+    const float gate = static_cast<float>(threshold) + kMeanFilterMargin;
     return !(std::fabs(stored_mean - view_mean) > gate);
 }
 

@@ -15,6 +15,7 @@ ParamError validate(const Params& p, int image_width, int image_height) {
     if (lv.vt_shift_match < 0) return {"vt_shift_match", "must not be negative"};
     if (lv.vt_step_match < 1) return {"vt_step_match", "must be at least 1"};
     if (lv.vt_match_threshold < 0) return {"vt_match_threshold", "must not be negative"};
+    if (lv.vt_peer_match_threshold < 0) return {"vt_peer_match_threshold", "must not be negative"};
     if (lv.vt_normalisation < 0) return {"vt_normalisation", "must not be negative"};
     if (lv.vt_patch_normalise < 0) return {"vt_patch_normalise", "must not be negative"};
     if (lv.vt_max_templates < 1) return {"vt_max_templates", "must be at least 1"};

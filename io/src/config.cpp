@@ -123,6 +123,10 @@ const ConfigKey kKeys[] = {
             "threads that match a frame against the templates, 0 = one per core; the result "
             "does not depend on it (see \"Matching on several threads\")",
             kOurs),
+    real_key("vt_peer_match_threshold", kRatslam, &lv_field<&LV::vt_peer_match_threshold>, 0, kInf,
+             "vt_match_threshold for a view matched against a peer's templates when merging (0 = "
+             "vt_match_threshold; see \"A peer's views under another light\")",
+             kOurs),
 
     // Pose cells.
     int_key("pc_dim_xy", kRatslam, &pc_field<&PC::pc_dim_xy>, 3, kIntMax,

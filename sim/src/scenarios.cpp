@@ -20,19 +20,22 @@ namespace ratslam::sim {
 // ---------------------------------------------------------------------------
 namespace {
 constexpr RatslamTuning kTuning[] = {
-    // scenario   crop x_min,x_max,y_min,y_max  tmpl x,y  shift step  thresh  pano  norm  patch  dim  cell  dpc  inject  loops  gate m, per m  doubt  vtrans_scaling
-    {"loop",      0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      0.036, 44},
-    {"circle",    0, 120, 0, 24,                60, 12,   4, 1,       0.06,   1,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      0.036, 24},
-    {"lab",       0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      0.036, 44},
+    // scenario   crop x_min,x_max,y_min,y_max  tmpl x,y  shift step  thresh  peer   pano  norm  patch  dim  cell  dpc  inject  loops  gate m, per m  doubt  vtrans_scaling
+    {"loop",      0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,     0,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      0.036, 44},
+    {"circle",    0, 120, 0, 24,                60, 12,   4, 1,       0.06,   0,     1,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      0.036, 24},
+    {"lab",       0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,     0,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      0.036, 44},
     // Outdoors the robot's own views of the very place match at up to the
-    // threshold (0.03): no match of its own is doubtful there.
-    {"roads",     0, 64, 0, 48,                 32, 12,   4, 1,       0.03,   0,    0.4,  0,     30,  0.6,  2.0, 0.15,   20,    0.0, 0.0,      0.0,   39},
+    // threshold (0.03): no match of its own is doubtful there. A peer's views
+    // of it match worse (its lighting): at 0.03 seeds 2, 5 and 7 of 24 never
+    // merged; 0.05 merges all 24, at 0.06 some streets alias (see
+    // docs/configuration.md, vt_peer_match_threshold).
+    {"roads",     0, 64, 0, 48,                 32, 12,   4, 1,       0.03,   0.05,  0,    0.4,  0,     30,  0.6,  2.0, 0.15,   20,    0.0, 0.0,      0.0,   39},
     // The corridors repeat every 3 m: without the gate, views 3 m (or a half
     // ring) away close loops that odometry cannot have drifted into.
     // No doubtful matches: its repeated views make "another template matches
     // best" the rule, not a sign of a wrong match (at 0.036 seed 1's single
     // robot went 0.97 -> 4.35 m).
-    {"aliased",   0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,    0.4,  0,     30,  0.8,  2.0, 0.15,   20,    0.5, 0.15,     0.0,   30},
+    {"aliased",   0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,     0,    0.4,  0,     30,  0.8,  2.0, 0.15,   20,    0.5, 0.15,     0.0,   30},
 };
 // vtrans_scaling: the median of `ratslam calibrate-vo` over robots A and B of
 // seeds 1 to 24 (loop: its robots of seeds 1 to 6) at the default 100; each
@@ -472,6 +475,7 @@ std::string config_ini_text(const RatslamTuning& t, const CameraModel& camera, d
     i("vt_shift_match", t.vt_shift_match);
     i("vt_step_match", t.vt_step_match);
     d("vt_match_threshold", t.vt_match_threshold);
+    if (t.vt_peer_match_threshold > 0.0) d("vt_peer_match_threshold", t.vt_peer_match_threshold);
     i("vt_panoramic", t.vt_panoramic);
     d("vt_normalisation", t.vt_normalisation);
     i("vt_patch_normalise", t.vt_patch_normalise);

@@ -267,6 +267,13 @@ TEST(Deltas, AWrongTemplateSizeIsInvalidAndAFullArenaSaysSo) {
     EXPECT_EQ(m.templates().size(), 1u);
 }
 
+// The image `levels` grey levels brighter (clipped at white).
+Image brighter(const Image& in, int levels) {
+    Image out = in;
+    for (auto& p : out.pixels) p = static_cast<std::uint8_t>(std::min(255, p + levels));
+    return out;
+}
+
 // Robot A drives places 0..(n-1) of the loop, robot B places 20.. at the same
 // time, each in its own frame; they exchange deltas after every frame. A
 // reaches B's start at its frame 20 and sees the places B learned.
@@ -281,11 +288,13 @@ struct Fleet {
     static constexpr int kBStart = 20;
     double b_vrot_bias = 0.0;  // rad/s B's wheel odometry turns too far (its map drifts)
     bool b_hears_a = true;     // false: only A hears the other, so only A's own evidence merges
+    int b_light = 0;           // grey levels B's camera reads brighter than A's (another light)
 
     // b_map_turn_deg: B's map starts turned this much further than A's
     // (exp_initial_em_deg), as robots with their own configurations may.
-    explicit Fleet(double b_map_turn_deg = 0.0, double confirm_m = 2.0, const FleetParams& tuned = FleetParams{})
-        : fleet(tuned) {
+    explicit Fleet(double b_map_turn_deg = 0.0, double confirm_m = 2.0, const FleetParams& tuned = FleetParams{},
+                   const Params& both = LoopWorld::params())
+        : params(both), fleet(tuned) {
         fleet.confirm_m = confirm_m;
         Params params_b = params;
         params_b.em.exp_initial_em_deg += b_map_turn_deg;
@@ -301,7 +310,7 @@ struct Fleet {
     void run(int frames) {
         for (int i = 0; i < frames; ++i) {
             const Odometry odo = world.odometry();
-            const Image fa = world.frame(i), fb = world.frame(kBStart + i);
+            const Image fa = world.frame(i), fb = brighter(world.frame(kBStart + i), b_light);
             a->process(fa.view(), i * world.dt, &odo);
             solo_a->process(fa.view(), i * world.dt, &odo);
             if (merge_frame_a < 0 && !a->merges().empty()) {
@@ -366,6 +375,49 @@ TEST(Fleet, TwoRobotsMappingAtOnceMergeOnTheFlyIntoOneStructure) {
     EXPECT_EQ(a_own, f.a->robot().counters().experiences_created);
     EXPECT_LT(a_own, 45u) << "A made experiences of places B had already learned";
 }
+
+// B's camera reads 15 grey levels brighter: its views of the places A sees
+// match A's templates at about 0.06, above the robots' vt_match_threshold
+// (0.05) but within a vt_peer_match_threshold of 0.09. Each robot's own
+// views match its own templates as before. Live evidence (the look back at
+// rest off), then the look back at rest alone (no live run ever stands).
+class PeerMatchThreshold : public ::testing::TestWithParam<bool> {};
+
+TEST_P(PeerMatchThreshold, APeersViewsUnderAnotherLightMergeWithinItOnly) {
+    const bool at_rest = GetParam();
+    FleetParams tuned;
+    tuned.look_back_per_tick = at_rest ? 1000 : 0;
+    const double confirm_m = at_rest ? 1e6 : 2.0;  // at rest: no live run ever stands
+    tuned.confirm_compass_m = confirm_m;
+    std::uint32_t templates_a = 0, templates_b = 0;  // each robot's own, without the peer threshold
+    for (const double peer_threshold : {0.0, 0.09}) {
+        Params p = LoopWorld::params();
+        p.lv.vt_peer_match_threshold = peer_threshold;
+        Fleet f(0.0, confirm_m, tuned, p);
+        f.b_light = 15;
+        f.run(45);
+        if (peer_threshold == 0.0) {
+            templates_a = f.a->robot().counters().templates_created;
+            templates_b = f.b->robot().counters().templates_created;
+            EXPECT_FALSE(f.a->merged_with(1));
+            EXPECT_FALSE(f.b->merged_with(0));
+            continue;
+        }
+        ASSERT_TRUE(f.a->merged_with(1));
+        ASSERT_TRUE(f.b->merged_with(0));
+        const FleetMerge& m = f.a->merges()[0];
+        const int own_place = static_cast<int>(std::lround(m.own_experience_t / f.world.dt));
+        const int peer_place = Fleet::kBStart + static_cast<int>(std::lround(m.peer_experience_t / f.world.dt));
+        EXPECT_EQ(own_place, peer_place);
+        // Matching its own views is the robot's own threshold still: neither
+        // relocalised on the other's templates, each learned what it did alone.
+        EXPECT_EQ(f.a->robot().counters().templates_created, templates_a);
+        EXPECT_EQ(f.b->robot().counters().templates_created, templates_b);
+    }
+}
+
+INSTANTIATE_TEST_SUITE_P(Fleet, PeerMatchThreshold, ::testing::Values(false, true),
+                         [](const ::testing::TestParamInfo<bool>& i) { return i.param ? "AtRest" : "Live"; });
 
 // A robot mapping a loop of views nobody else sees, heard whole by `to`.
 void hear_robot_elsewhere(FleetMember& to, std::uint16_t robot, int frames) {

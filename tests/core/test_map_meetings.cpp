@@ -5,6 +5,7 @@
 // has robot 0.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <vector>
@@ -32,12 +33,15 @@ Params meeting_params() {
 
 class Meetings : public ::testing::Test {
 protected:
-    Meetings() : map_(meeting_params()), robot_(meeting_params(), kOwn, map_, kImageW, kImageH) {}
+    explicit Meetings(const Params& p = meeting_params()) : map_(p), robot_(p, kOwn, map_, kImageW, kImageH) {}
 
-    // A template learned by `robot` from image `seed` (the robot's local view
-    // then holds that image as its current view).
-    std::uint32_t add_template(std::uint16_t robot, std::uint32_t seq, std::uint64_t seed, float compass = NAN) {
-        const testing::Image img = testing::random_image(kImageW, kImageH, seed);
+    // A template learned by `robot` from image `seed`, `brighter` grey levels
+    // brighter (the robot's local view then holds that image as its current
+    // view).
+    std::uint32_t add_template(std::uint16_t robot, std::uint32_t seq, std::uint64_t seed, float compass = NAN,
+                               int brighter = 0) {
+        testing::Image img = testing::random_image(kImageW, kImageH, seed);
+        for (auto& px : img.pixels) px = static_cast<std::uint8_t>(std::min(255, px + brighter));
         robot_.local_view().make_template(img.view());
         TemplateStore::Info info;
         info.mean = robot_.local_view().current_mean();
@@ -196,6 +200,33 @@ TEST_F(Meetings, APeersViewThatOurOwnTemplateBeatsCountsOnlyTowardsARun) {
     for (std::uint32_t i = 10; i < 15; ++i) added += meet(i, 3.0).first;
     EXPECT_EQ(added, 5u);
 }
+
+// Robot 0's camera reads 12 grey levels brighter than the peer's: the peer's
+// templates match its views at about 0.045, above vt_match_threshold (0.03).
+class MeetingsUnderAnotherLight : public Meetings, public ::testing::WithParamInterface<double> {
+protected:
+    MeetingsUnderAnotherLight() : Meetings(with_peer_threshold(GetParam())) {}
+    static Params with_peer_threshold(double t) {
+        Params p = meeting_params();
+        p.lv.vt_peer_match_threshold = t;
+        return p;
+    }
+};
+
+TEST_P(MeetingsUnderAnotherLight, APeersViewsMeetOursWithinThePeerMatchThresholdOnly) {
+    std::uint32_t added = 0;
+    for (std::uint32_t i = 0; i < 5; ++i) {
+        const std::uint32_t peer_templ = add_template(kPeer, 200 + i, 300 + i);
+        add_experience(kPeer, 200 + i, peer_templ, 0.5 * i, 0.0);
+        const std::uint32_t own_templ = add_template(kOwn, 200 + i, 300 + i, NAN, 12);  // the view, brighter
+        const std::uint32_t own = add_experience(kOwn, 200 + i, own_templ, 0.5 * i, 3.0);
+        added += meetings_->observe(robot_, frame_at(own, own_templ));
+    }
+    EXPECT_EQ(added, GetParam() > 0.0 ? 5u : 0u);  // a closure off the map, or no meeting at all
+}
+
+INSTANTIATE_TEST_SUITE_P(Meetings, MeetingsUnderAnotherLight, ::testing::Values(0.0, 0.06),
+                         [](const ::testing::TestParamInfo<double>& i) { return i.param > 0.0 ? "Within" : "Off"; });
 
 TEST_F(Meetings, ANewRobotMapHasNoMeetings) {
     const std::uint32_t t = add_template(kOwn, 0, 1);

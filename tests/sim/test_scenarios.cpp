@@ -111,6 +111,12 @@ void check_dataset(const std::string& dir, const Scenario& sc, Loaded& out) {
                             "pc_dim_xy", "pc_cell_x_size", "exp_delta_pc_threshold", "pc_vt_inject_energy",
                             "exp_loops", "exp_initial_em_deg"})
         EXPECT_EQ(out.config.count(key), 1u) << key;
+    // A peer's threshold only where the scenario has one (else vt_match_threshold holds).
+    const double peer_threshold = tuning_for(sc.name)->vt_peer_match_threshold;
+    ASSERT_EQ(out.config.count("vt_peer_match_threshold"), peer_threshold > 0.0 ? 1u : 0u);
+    if (peer_threshold > 0.0) {
+        EXPECT_EQ(std::stod(out.config["vt_peer_match_threshold"]), peer_threshold);
+    }
     // [ratslam] last, so that keys added at the end of the file are its own.
     const std::string ini = simtest::read_file(dir + "/config.ini");
     EXPECT_EQ(ini.rfind("[visual_odometry]\ncamera_fov_deg=", 0), 0u);

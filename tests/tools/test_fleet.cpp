@@ -388,15 +388,16 @@ TEST(ToolsFleet, WhereTheRobotsMeetAgainAfterTheMergeThatLoopIsClosedToo) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build";
 #endif
-    // roads seed 18: A and B merge at frames 288 and 289 on their first
-    // meeting, with 8 joins and no closing one. B then drives A's first road,
-    // where its map has drifted 2 m and more off A's: B's views match A's
-    // templates there in a run that agrees among themselves, off the merge's
-    // transform (MapMeetings), and B joins them. Measured: the map 0.107 m
-    // with the joins found after the merge, 0.869 m without.
+    // roads seed 2: A and B merge at frame 283 on their first meeting, with
+    // 22 and 17 joins and no closing one. A then meets B's places again
+    // where its map has drifted off B's: its views match B's templates there
+    // in a run that agrees among themselves, off the merge's transform
+    // (MapMeetings), and A joins them (1 closure, 6 joins). Measured: the map
+    // 0.101 m; the offline merge of the same two maps, which has no meetings
+    // after it, 0.894 m.
     const std::vector<std::string> robots = {"A", "B"};
     TempDir t;
-    const FleetRun f = run_fleet(t, "roads", robots, 18);
+    const FleetRun f = run_fleet(t, "roads", robots, 2);
     ASSERT_EQ(f.run.code, 0) << f.run.err;
     std::uint32_t closures = 0, closing = 0;
     for (const auto& r : f.fleet.at("robots")) {
@@ -416,19 +417,19 @@ TEST(ToolsFleet, AtRestARobotLooksThroughItsUnmergedPeersMapAndMergesThere) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build";
 #endif
-    // roads seed 15: the stretch A and B share is B's first and A's last, so
+    // roads seed 7: the stretch A and B share is B's first and A's last, so
     // B drove it before A had learned it and A reaches it as its recording
     // ends: no run of live evidence stands (none merges with --look-back 0).
     // At rest, B's templates matched against A's experiences are a run of 5
-    // distinct views (the offline merge's rule), and B merges there.
-    // Measured: the map 0.119 m, as the offline merge's of the same maps.
+    // distinct views (the offline merge's rule), and both merge there.
+    // Measured: the map 0.103 m (the offline merge's of the same maps 0.177 m).
     const std::vector<std::string> robots = {"A", "B"};
     TempDir off;
-    const FleetRun never = run_fleet(off, "roads", robots, 15, {"--look-back", "0"});
+    const FleetRun never = run_fleet(off, "roads", robots, 7, {"--look-back", "0"});
     ASSERT_EQ(never.run.code, 0) << never.run.err;
     for (const auto& r : never.fleet.at("robots")) EXPECT_TRUE(r.at("merges").empty()) << r.at("name");
     TempDir t;
-    const FleetRun f = run_fleet(t, "roads", robots, 15);
+    const FleetRun f = run_fleet(t, "roads", robots, 7);
     ASSERT_EQ(f.run.code, 0) << f.run.err;
     std::size_t at_rest = 0;
     for (const auto& r : f.fleet.at("robots")) {
@@ -482,10 +483,11 @@ TEST(ToolsFleet, FivePeersTakingTurnsWithinTheEvidenceBudgetMergeIntoTheSameGrou
 #endif
     // roads A..E, seed 1: each robot has four peers. With room for one peer's
     // templates a frame (--evidence-per-frame 1: one peer a frame, in turn)
-    // the robots group as with no limit (A, B and C; D and E), each merge on
-    // the place both saw. Measured: C merged A at its frame 65 instead of 51.
+    // the robots group as with no limit (all five one structure), each merge
+    // on the place both saw. Measured: A merged C at its frame 59 instead of
+    // 51, D and E each other at 211 instead of 197.
     const std::vector<std::string> robots = {"A", "B", "C", "D", "E"};
-    const std::vector<std::size_t> merges = {2, 2, 2, 1, 1};
+    const std::vector<std::size_t> merges = {4, 4, 4, 4, 4};
     for (const char* per_frame : {"0", "1"}) {
         TempDir t;
         const FleetRun f = run_fleet(t, "roads", robots, 1, {"--evidence-per-frame", per_frame});
@@ -499,8 +501,8 @@ TEST(ToolsFleet, FivePeersTakingTurnsWithinTheEvidenceBudgetMergeIntoTheSameGrou
             if (per_frame[0] == '0') EXPECT_EQ(deferred, 0u) << robots[i];
             else EXPECT_GT(deferred, 0u) << robots[i];
         }
-        EXPECT_EQ(f.fleet.at("robots")[0].at("digest"), f.fleet.at("robots")[2].at("digest"));
-        EXPECT_EQ(f.fleet.at("robots")[3].at("digest"), f.fleet.at("robots")[4].at("digest"));
+        for (std::size_t i = 1; i < robots.size(); ++i)
+            EXPECT_EQ(f.fleet.at("robots")[i].at("digest"), f.fleet.at("robots")[0].at("digest")) << robots[i];
     }
 }
 

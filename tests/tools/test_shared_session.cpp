@@ -31,7 +31,9 @@ struct Session {
 };
 
 // Maps robot A, then robot B from A's map; measures where the merge happened.
-Session run_sequential(const TempDir& t, const std::string& scenario, int seed = 1) {
+// `b_args`: more options for B's session.
+Session run_sequential(const TempDir& t, const std::string& scenario, int seed = 1,
+                       const std::vector<std::string>& b_args = {}) {
     Session s;
     const fs::path logs = t / "logs";
     RunResult r = run_ratslam({"sim", scenario, "--out", (t / "sim").string(), "--seed", std::to_string(seed)}, logs);
@@ -39,9 +41,10 @@ Session run_sequential(const TempDir& t, const std::string& scenario, int seed =
     const fs::path a = t / "sim" / "A", b = t / "sim" / "B";
     r = run_ratslam({"replay", a.string(), "--out", (t / "mapA").string(), "--quiet", "--no-progress"}, logs);
     EXPECT_EQ(r.code, 0) << r.err;
-    r = run_ratslam({"replay", b.string(), "--shared", (t / "mapA" / "map.rsm").string(), "--robot-id", "1", "--out",
-                     (t / "mapAB").string(), "--no-progress"},
-                    logs);
+    std::vector<std::string> b_run = {"replay", b.string(), "--shared", (t / "mapA" / "map.rsm").string(),
+                                      "--robot-id", "1", "--out", (t / "mapAB").string(), "--no-progress"};
+    b_run.insert(b_run.end(), b_args.begin(), b_args.end());
+    r = run_ratslam(b_run, logs);
     s.code = r.code;
     s.err = r.err;
     if (r.code != 0) return s;
@@ -287,6 +290,23 @@ TEST(ToolsSharedSession, RoadsFiveRobotsMergeInTurnWithinTenPercentOfTheSingleRo
     EXPECT_LE(merged_rmse, 1.1 * single_rmse) << "merged " << merged_rmse << " m, single robot " << single_rmse << " m";
     // The later robots' experiences correct A's part of the map.
     EXPECT_LT(part_rmse(merged, 0), 0.8 * map_rmse(alone));
+}
+
+// Another robot's camera and light raise the error of its views of the very
+// place: on `roads` seed 2 B's views of A's streets match A's templates at
+// 0.043 and more, above the iRat's vt_match_threshold of 0.03, so B never
+// merged. The scenario's vt_peer_match_threshold (0.05) merges it, where the
+// paths really meet.
+TEST(ToolsSharedSession, RoadsRobotsUnderOtherLightsMergeWithinThePeerMatchThresholdOnly) {
+    TempDir with, without;
+    const Session s = run_sequential(with, "roads", 2);
+    ASSERT_EQ(s.code, 0) << s.err;
+    ASSERT_TRUE(s.summary.at("merge").at("merged").get<bool>());
+    RecordProperty("merge_place_error_m", std::to_string(s.merge_error_m));
+    EXPECT_LT(s.merge_error_m, 0.5);
+    const Session off = run_sequential(without, "roads", 2, {"--set", "vt_peer_match_threshold=0"});
+    ASSERT_EQ(off.code, 0) << off.err;
+    EXPECT_FALSE(off.summary.at("merge").at("merged").get<bool>());
 }
 
 // The figures of a merge step by step (the thesis's figures 20 to 27, (b) and (c)):

@@ -45,7 +45,21 @@ struct LocalViewParams {
     // 0 = one per core (std::thread::hardware_concurrency). The result is
     // identical to one thread's, bit for bit (see docs/configuration.md).
     int vt_match_threads = 1;
+    // vt_match_threshold for a view matched against a peer's templates when
+    // merging: the evidence for a merge, the joins it adds and the meetings
+    // after it (0 = vt_match_threshold). Another robot's camera and light
+    // raise the error of its views of the very place: under the iRat's 0.03
+    // (simulated `roads`) the robots' views of their shared streets matched
+    // at 0.030 to 0.043 at best on three seeds of 24, which never merged. The
+    // robot's own views are still matched under vt_match_threshold.
+    double vt_peer_match_threshold = 0.0;
 };
+
+// The threshold a view's match against a peer's template is held to when
+// merging (vt_peer_match_threshold, else vt_match_threshold).
+inline double peer_match_threshold(const LocalViewParams& lv) {
+    return lv.vt_peer_match_threshold > 0.0 ? lv.vt_peer_match_threshold : lv.vt_match_threshold;
+}
 
 // Most threads vt_match_threads may ask for.
 inline constexpr int kMaxMatchThreads = 64;

@@ -21,6 +21,9 @@ struct RatslamTuning {
     int template_x_size, template_y_size;
     int vt_shift_match, vt_step_match;
     double vt_match_threshold;
+    // A view against a peer's templates when merging (vt_peer_match_threshold;
+    // 0 = vt_match_threshold, and then not written to config.ini).
+    double vt_peer_match_threshold;
     int vt_panoramic;
     double vt_normalisation;
     int vt_patch_normalise;
