@@ -267,13 +267,6 @@ TEST(Deltas, AWrongTemplateSizeIsInvalidAndAFullArenaSaysSo) {
     EXPECT_EQ(m.templates().size(), 1u);
 }
 
-// The image `levels` grey levels brighter (clipped at white).
-Image brighter(const Image& in, int levels) {
-    Image out = in;
-    for (auto& p : out.pixels) p = static_cast<std::uint8_t>(std::min(255, p + levels));
-    return out;
-}
-
 // Robot A drives places 0..(n-1) of the loop, robot B places 20.. at the same
 // time, each in its own frame; they exchange deltas after every frame. A
 // reaches B's start at its frame 20 and sees the places B learned.
@@ -310,7 +303,7 @@ struct Fleet {
     void run(int frames) {
         for (int i = 0; i < frames; ++i) {
             const Odometry odo = world.odometry();
-            const Image fa = world.frame(i), fb = brighter(world.frame(kBStart + i), b_light);
+            const Image fa = world.frame(i), fb = testing::brighter(world.frame(kBStart + i), b_light);
             a->process(fa.view(), i * world.dt, &odo);
             solo_a->process(fa.view(), i * world.dt, &odo);
             if (merge_frame_a < 0 && !a->merges().empty()) {

@@ -1,6 +1,7 @@
 // Small synthetic inputs for the engine's tests.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -47,6 +48,13 @@ inline Image shift_columns(const Image& in, int k) {
             int src = ((x - k) % in.width + in.width) % in.width;
             out.pixels[static_cast<std::size_t>(y * in.width + x)] = in.pixels[static_cast<std::size_t>(y * in.width + src)];
         }
+    return out;
+}
+
+// The image `levels` grey levels brighter (clipped at white): another camera's light.
+inline Image brighter(const Image& in, int levels) {
+    Image out = in;
+    for (auto& p : out.pixels) p = static_cast<std::uint8_t>(std::min(255, p + levels));
     return out;
 }
 

@@ -5,7 +5,6 @@
 // has robot 0.
 #include <gtest/gtest.h>
 
-#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <vector>
@@ -40,8 +39,7 @@ protected:
     // view).
     std::uint32_t add_template(std::uint16_t robot, std::uint32_t seq, std::uint64_t seed, float compass = NAN,
                                int brighter = 0) {
-        testing::Image img = testing::random_image(kImageW, kImageH, seed);
-        for (auto& px : img.pixels) px = static_cast<std::uint8_t>(std::min(255, px + brighter));
+        const testing::Image img = testing::brighter(testing::random_image(kImageW, kImageH, seed), brighter);
         robot_.local_view().make_template(img.view());
         TemplateStore::Info info;
         info.mean = robot_.local_view().current_mean();
