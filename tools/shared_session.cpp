@@ -61,7 +61,7 @@ bool SharedSession::after_frame(const Robot& own, const FrameResult& r, double t
     // view still holds this frame's template.
     const ViewMatch m = own.local_view().match(peer_->map().templates());
     const std::uint32_t own_template = r.view.index;
-    const bool usable = m.index != kNone && m.error <= static_cast<float>(peer_match_threshold(params_.lv)) &&
+    const bool usable = peer_view_matches(m, params_.lv) &&
                         r.experience != kNone &&
                         own.map().experiences().experience(r.experience).template_index == own_template &&
                         peer_->map().templates().info(m.index).first_experience != kNone &&

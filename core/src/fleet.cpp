@@ -334,7 +334,7 @@ void FleetMember::gather_evidence(Peer& p, const FrameResult& r) {
     const ViewMatch m = own.local_view().match(theirs.templates());
     const std::uint32_t own_template = r.view.index;
     const float threshold = static_cast<float>(peer_match_threshold(params_.lv));
-    const bool matched = m.index != kNone && m.error <= threshold && own_template != kNone;
+    const bool matched = peer_view_matches(m, params_.lv) && own_template != kNone;
     // Seen facing another way: a scene that only looks alike.
     const CompassCheck facing =
         matched ? check_view_compass(r.odometry.compass, theirs.templates().info(m.index).compass, m.relative_heading,

@@ -73,6 +73,8 @@ LocalView::LocalView(const LocalViewParams& params, int image_width, int image_h
       block_w_((x1_ - x0_) / tx_),
       block_h_((y1_ - y0_) / ty_),
       panoramic_(params.vt_panoramic != 0),
+      mean_gate_(static_cast<float>(std::max(params.vt_match_threshold, peer_match_threshold(params))) +
+                 kMeanFilterMargin),
       work_(static_cast<std::size_t>(tx_ * ty_)),
       patch_(static_cast<std::size_t>(tx_ * ty_)),
       current_(static_cast<std::size_t>(tx_ * ty_)),
@@ -209,10 +211,7 @@ float LocalView::error_against(const TemplateStore& store, std::uint32_t index) 
 }
 
 bool LocalView::passes_mean_filter(float view_mean, float stored_mean) const {
-    // The larger threshold: a peer's template is matched against either.
-    const double threshold = std::max(p_.vt_match_threshold, peer_match_threshold(p_));
-    const float gate = static_cast<float>(threshold) + kMeanFilterMargin;
-    return !(std::fabs(stored_mean - view_mean) > gate);
+    return !(std::fabs(stored_mean - view_mean) > mean_gate_);
 }
 
 template <typename Sad>

@@ -63,8 +63,7 @@ MapMeetings::Found MapMeetings::find(const Robot& robot, const FrameResult& r, M
     if (nearest == kNone) {
         peers_view = true;
         view = robot.local_view().match_others(map.templates(), robot.id());
-        if (view.index == kNone || view.error > static_cast<float>(peer_match_threshold(robot.params().lv)))
-            return Found::None;
+        if (!peer_view_matches(view, robot.params().lv)) return Found::None;
         seen = matched_view_pose(robot.map_pose(), view.relative_heading);
         nearest = peer_experience_of(map, view.index, robot.id(), seen, nearest_d);
     }

@@ -87,7 +87,7 @@ bool experience_candidate(const LocalView& matcher, const SharedMap& a, const Sh
     const std::uint32_t b_template = e.template_index;
     const TemplateStore& bt = b.templates();
     const ViewMatch m = matcher.match(bt.pixels(b_template), bt.info(b_template).mean, a.templates());
-    if (m.index == kNone || m.error > static_cast<float>(peer_match_threshold(params.lv))) return false;
+    if (!peer_view_matches(m, params.lv)) return false;
     if (a.templates().info(m.index).first_experience == kNone) return false;
     // A view either robot saw in more than one place is no evidence of where.
     if (template_is_ambiguous(a, m.index, spread) || template_is_ambiguous(b, b_template, spread)) return false;

@@ -195,6 +195,10 @@ private:
     int x0_, x1_, y0_, y1_;  // crop window
     int block_w_, block_h_;
     bool panoramic_;
+    // OpenRatSLAM's pre-filter: a stored template whose mean differs from the
+    // view's by more than this is skipped (the larger threshold, since a
+    // peer's templates are matched against vt_peer_match_threshold).
+    float mean_gate_;
     std::vector<float> work_;          // tx*ty floats
     std::vector<float> patch_;         // patch normalisation output
     std::vector<std::uint8_t> current_;

@@ -31,6 +31,13 @@ struct MergeEvidenceParams {
     double compass_tolerance = 0.785;  // 45 degrees
 };
 
+// Does a view's best match against a peer's templates count when merging?
+// Held to vt_peer_match_threshold (else vt_match_threshold): another camera's
+// light raises every error of the peer's templates.
+inline bool peer_view_matches(const ViewMatch& m, const LocalViewParams& lv) {
+    return m.index != kNone && m.error <= static_cast<float>(peer_match_threshold(lv));
+}
+
 // compass_tolerance from degrees (--compass-deg, [fleet] merge_compass_deg).
 inline double compass_tolerance_from_deg(double deg) { return deg * kPi / 180.0; }
 
