@@ -22,7 +22,13 @@ namespace {
 constexpr RatslamTuning kTuning[] = {
     // scenario   crop x_min,x_max,y_min,y_max  tmpl x,y  shift step  thresh  peer   pano  norm  patch  dim  cell  dpc  inject  loops  gate m, per m  doubt  vtrans_scaling
     {"loop",      0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,     0,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      0.036, 44},
-    {"circle",    0, 120, 0, 24,                60, 12,   4, 1,       0.06,   0,     1,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      0.036, 24},
+    // A peer's panoramic views match a little worse than the robot's own (its
+    // lighting): at 0.06 seed 5's offline merge found no run (B's templates
+    // along A's arc matched A's in order, but at 0.060 to 0.064 between runs
+    // of 3 and 4 within it) and every merge joined fewer places;
+    // 0.066 merges every seed in every mode, 13 of 24 offline and fleet maps
+    // truer, 1 worse (docs/configuration.md, vt_peer_match_threshold).
+    {"circle",    0, 120, 0, 24,                60, 12,   4, 1,       0.06,   0.066, 1,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      0.036, 24},
     {"lab",       0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,     0,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      0.036, 44},
     // Outdoors the robot's own views of the very place match at up to the
     // threshold (0.03): no match of its own is doubtful there. A peer's views

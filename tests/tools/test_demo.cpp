@@ -131,11 +131,15 @@ TEST(ToolsDemo, WhereNoModeMergesTheMapsStayApartAndTheDemoSaysSo) {
 }
 
 // --seeds runs the job per seed and counts, per mode, what each achieved.
-// circle seed 5: the offline merge finds no run (so 1 of 2 merged there).
+// circle seed 5 with a peer's views held to the robot's own threshold: the
+// offline merge finds no run (so 1 of 2 merged there; at the scenario's
+// vt_peer_match_threshold it merges).
 TEST(ToolsDemo, ComparesSeedsAndCountsWhatEachModeAchieved) {
     TempDir t;
     const fs::path out = t / "demo";
-    const RunResult r = run_ratslam({"demo", "--scenario", "circle", "--seeds", "5,6", "--out", out.string()}, t / "logs");
+    const RunResult r = run_ratslam({"demo", "--scenario", "circle", "--seeds", "5,6", "--out", out.string(), "--set",
+                                     "vt_peer_match_threshold=0"},
+                                    t / "logs");
     ASSERT_EQ(r.code, 0) << r.err;
     const nlohmann::json all = read_json(out / "seeds.json");
     ASSERT_TRUE(all.is_object());

@@ -18,10 +18,10 @@ struct TwoMaps {
 };
 
 // Simulates a scenario and maps its robots A (id 0) and B (id 1) apart.
-TwoMaps map_apart(const TempDir& t, const std::string& scenario) {
+TwoMaps map_apart(const TempDir& t, const std::string& scenario, int seed = 1) {
     const fs::path logs = t / "logs";
     TwoMaps m{t / "sim", t / "A", t / "B"};
-    RunResult r = run_ratslam({"sim", scenario, "--out", m.sim.string(), "--seed", "1"}, logs);
+    RunResult r = run_ratslam({"sim", scenario, "--out", m.sim.string(), "--seed", std::to_string(seed)}, logs);
     EXPECT_EQ(r.code, 0) << r.err;
     r = run_ratslam({"replay", (m.sim / "A").string(), "--out", m.a.string(), "--quiet", "--no-progress"}, logs);
     EXPECT_EQ(r.code, 0) << r.err;
@@ -128,6 +128,30 @@ TEST(ToolsMerge, CircleMergedMapIsWithinTenPercentOfTheSingleRobotCorrectsAsPart
         << "A's part: " << map_rmse(f.a_alone) << " m alone, " << part_rmse(f.merged, 0) << " m merged";
     EXPECT_LT(part_rmse(f.merged, 1), 1.05 * map_rmse(f.b_alone))
         << "B's part: " << map_rmse(f.b_alone) << " m alone, " << part_rmse(f.merged, 1) << " m merged";
+}
+
+// circle seed 5: B's templates along A's arc match A's in order, but a peer's
+// views are seen under another light and at the robot's own threshold (0.06)
+// the matches break off every 3 or 4 templates (0.060 to 0.064 between): no
+// run of 5. Within the scenario's vt_peer_match_threshold (0.066) they are one
+// run, and the merge is made where both robots were.
+TEST(ToolsMerge, CircleMapsUnderTheirOwnLightsMergeWithinThePeerMatchThresholdOnly) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
+#endif
+    TempDir t;
+    const TwoMaps m = map_apart(t, "circle", 5);
+    RunResult r = merge_a_and_b(t, m, {"--quiet", "--set", "vt_peer_match_threshold=0"});
+    EXPECT_EQ(r.code, 3) << r.err;  // no shared place
+    EXPECT_THAT(r.err, HasSubstr("no shared place"));
+    EXPECT_FALSE(fs::exists(t / "AB.map"));
+    r = merge_a_and_b(t, m, {"--quiet"});
+    ASSERT_EQ(r.code, 0) << r.err;
+    const nlohmann::json j = read_json(t / "ab.json");
+    ASSERT_TRUE(j.at("merged").get<bool>());
+    const double err = merge_place_error(m, j, "A", "B");
+    RecordProperty("merge_place_error_m", std::to_string(err));
+    EXPECT_LT(err, 0.5) << "the merge is not at a place both robots saw";
 }
 
 // Roads: B starts on A's last two roads (the merge) and ends on A's first,
