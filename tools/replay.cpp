@@ -431,6 +431,7 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
         std::fprintf(stderr, "ratslam replay: %s\n", error.c_str());
         return 1;
     }
+    session.finish();
     const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
 
     const SharedMap& map = robot->map();

@@ -147,4 +147,8 @@ void SharedSession::after_merged_frame(const FrameResult& r) {
     if (merged_ != nullptr && meetings_ != nullptr) meetings_->observe(*merged_, r);
 }
 
+void SharedSession::finish() {
+    if (merged_ != nullptr && meetings_ != nullptr) meetings_->finish(*merged_);
+}
+
 }  // namespace ratslam::tools

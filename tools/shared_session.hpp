@@ -43,6 +43,9 @@ public:
     // After each frame of the merged robot (merged_robot().process): joins
     // where it meets the peer's places again after the merge (MapMeetings).
     void after_merged_frame(const FrameResult& r);
+    // After the recording's last frame: a meeting still waiting for a better
+    // frame is joined on its best one (MapMeetings::finish).
+    void finish();
     MeetingCounters meetings() const { return meetings_ ? meetings_->counters() : MeetingCounters{}; }
 
     bool merged() const { return merged_ != nullptr; }

@@ -201,6 +201,7 @@ bool FleetMember::looking_back() const {
 }
 
 std::uint64_t FleetMember::idle() {
+    meetings_.finish(engine_.robot());
     look_back();
     retry_pending(kRetriesPerFrame);
     ExperienceMap& em = engine_.robot().map().experiences();

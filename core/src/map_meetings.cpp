@@ -16,17 +16,23 @@ bool within(const MergeEvidenceParams& p, const Experience& e, const MapPose& se
 
 MapMeetings::MapMeetings(const MergeEvidenceParams& params) : run_(params) {}
 
-// The experience of template `templ` that robots other than `robot` made
-// nearest `seen` (kNone: none, or the view is ambiguous: a view that either
-// side, this robot or its peers together, saw at two places is no evidence of
-// where). Walks the template's experience list.
-std::uint32_t MapMeetings::peer_experience_of(const SharedMap& map, std::uint32_t templ, std::uint16_t robot,
-                                              const MapPose& seen, double& distance) const {
+// The experience where a peer learned template `templ` (kNone: this robot
+// learned it, its learner has no experience of it, or the view is ambiguous:
+// a view that either side, this robot or its peers together, saw at two
+// places is no evidence of where). Only there is the view's place: any
+// other experience of a template (another robot's, or its learner's on a
+// later visit) was made at the first frame its view matched, and a forward
+// camera sees a place's view from well short of it (lab: B's experience of
+// A's start made 0.7 to 0.9 m short of it). Walks the template's experience
+// list.
+std::uint32_t MapMeetings::learned_at(const SharedMap& map, std::uint32_t templ, std::uint16_t robot) const {
     const ExperienceMap& em = map.experiences();
+    const std::uint16_t learner = map.templates().info(templ).id.robot;
+    if (learner == robot) return kNone;
     const double spread = run_.params().ambiguous_spread;
     const Experience* own_first = nullptr;
     const Experience* peer_first = nullptr;
-    std::uint32_t nearest = kNone;
+    std::uint32_t learned = kNone;
     for (std::uint32_t e = map.templates().info(templ).first_experience; e != kNone;
          e = em.experience(e).next_same_template) {
         const Experience& x = em.experience(e);
@@ -34,14 +40,9 @@ std::uint32_t MapMeetings::peer_experience_of(const SharedMap& map, std::uint32_
         const Experience*& first = own ? own_first : peer_first;
         if (first == nullptr) first = &x;
         else if (spread > 0.0 && std::hypot(x.x - first->x, x.y - first->y) > spread) return kNone;
-        if (own) continue;
-        const double d = std::hypot(x.x - seen.x, x.y - seen.y);
-        if (nearest == kNone || d < distance) {
-            nearest = e;
-            distance = d;
-        }
+        if (learned == kNone && x.id.robot == learner) learned = e;
     }
-    return nearest;
+    return learned;
 }
 
 MapMeetings::Found MapMeetings::find(const Robot& robot, const FrameResult& r, Meeting& m) const {
@@ -56,26 +57,24 @@ MapMeetings::Found MapMeetings::find(const Robot& robot, const FrameResult& r, M
     // one matches best: under another robot's lighting the robot's own fresh
     // template matches its view better than a peer's of the same place does.
     ViewMatch view = r.view;
-    MapPose seen = matched_view_pose(robot.map_pose(), view.relative_heading);
-    double nearest_d = 0.0;
-    std::uint32_t nearest = peer_experience_of(map, view.index, robot.id(), seen, nearest_d);
+    std::uint32_t learned = learned_at(map, view.index, robot.id());
     bool peers_view = false;
-    if (nearest == kNone) {
+    if (learned == kNone) {
         peers_view = true;
         view = robot.local_view().match_others(map.templates(), robot.id());
         if (!peer_view_matches(view, robot.params().lv)) return Found::None;
-        seen = matched_view_pose(robot.map_pose(), view.relative_heading);
-        nearest = peer_experience_of(map, view.index, robot.id(), seen, nearest_d);
+        learned = learned_at(map, view.index, robot.id());
     }
-    if (nearest == kNone) return Found::None;
-    if (em.linked(r.experience, nearest)) return Found::Known;
+    if (learned == kNone) return Found::None;
+    const MapPose seen = matched_view_pose(robot.map_pose(), view.relative_heading);
+    if (em.linked(r.experience, learned)) return Found::Known;
     // Seen facing another way than the view's learner: a scene that only looks alike.
     const float learner_compass = map.templates().info(view.index).compass;
     if (!compass_agrees(learner_compass, r.odometry.compass, view.relative_heading, p.compass_tolerance))
         return Found::None;
 
-    const Experience& theirs = em.experience(nearest);
-    m.peer_experience = nearest;
+    const Experience& theirs = em.experience(learned);
+    m.peer_experience = learned;
     MergeCandidate& c = m.match;
     c = MergeCandidate{};
     c.frame = ours.id.seq;
@@ -138,23 +137,62 @@ std::uint32_t MapMeetings::consider(Robot& robot, const Meeting& m) {
     return added;
 }
 
+bool MapMeetings::same_pair(const Meeting& a, const Meeting& b) {
+    return a.match.own_experience == b.match.own_experience && a.peer_experience == b.peer_experience;
+}
+
+std::uint32_t MapMeetings::settle(Robot& robot) {
+    if (!waiting_.active) return 0;
+    waiting_.active = false;
+    settled_ = waiting_.best;
+    return consider(robot, waiting_.best);
+}
+
+std::uint32_t MapMeetings::wait_or_settle(Robot& robot, Found found, const Meeting& m) {
+    const ExperienceMapParams& em = robot.params().em;
+    const bool meeting = found == Found::Meeting;
+    if (waiting_.active && meeting && same_pair(m, waiting_.best)) {
+        ++waiting_.frames;
+        if (m.match.error < waiting_.best.match.error) {
+            waiting_.best = m;
+            waiting_.frames_since_best = 0;
+        } else {
+            ++waiting_.frames_since_best;
+        }
+        const bool done = waiting_.frames >= static_cast<std::uint32_t>(em.exp_settle_frames) ||
+                          waiting_.frames_since_best >= static_cast<std::uint32_t>(em.exp_settle_patience_frames);
+        return done ? settle(robot) : 0;
+    }
+    // The robot has left the waiting meeting's place or view: its best frame
+    // so far is the one.
+    const std::uint32_t added = settle(robot);
+    if (!meeting) {
+        settled_ = Meeting{};
+        return added;
+    }
+    if (same_pair(m, settled_)) return added;  // the settled meeting's later frames
+    settled_ = Meeting{};
+    if (em.exp_settle_frames <= 0) return added + consider(robot, m);
+    waiting_ = Waiting{m, 0, 0, true};
+    return added;
+}
+
 std::uint32_t MapMeetings::observe(Robot& robot, const FrameResult& r) {
     Meeting m;
-    switch (find(robot, r, m)) {
-        case Found::None:
-            if (r.experience != kNone) run_.miss(robot.map().experiences().experience(r.experience).id.seq);
-            return 0;
-        case Found::Known: return 0;  // no news, and no break in a run
-        case Found::Meeting: break;
-    }
-    return consider(robot, m);
+    const Found found = find(robot, r, m);
+    const std::uint32_t added = wait_or_settle(robot, found, m);
+    if (found == Found::None && r.experience != kNone)
+        run_.miss(robot.map().experiences().experience(r.experience).id.seq);
+    return added;
 }
 
 std::uint32_t MapMeetings::add_merge_match(Robot& robot, std::uint32_t own_experience, std::uint32_t peer_experience) {
+    const std::uint32_t settled = settle(robot);
     const ExperienceMap& em = robot.map().experiences();
-    if (own_experience >= em.size() || peer_experience >= em.size() || own_experience == peer_experience) return 0;
+    if (own_experience >= em.size() || peer_experience >= em.size() || own_experience == peer_experience)
+        return settled;
     const Experience& ours = em.experience(own_experience);
-    if (ours.id.robot != robot.id()) return 0;
+    if (ours.id.robot != robot.id()) return settled;
     Meeting m;
     m.peer_experience = peer_experience;
     MergeCandidate& c = m.match;
@@ -170,7 +208,7 @@ std::uint32_t MapMeetings::add_merge_match(Robot& robot, std::uint32_t own_exper
     m.link = LinkGeometry{0.0, 0.0, 0.0};
     m.agrees_with_map = within(run_.params(), em.experience(peer_experience), pose_of(ours));
     run_.miss(c.frame);
-    return consider(robot, m);
+    return settled + consider(robot, m);
 }
 
 std::uint32_t MapMeetings::add_merge_matches(Robot& robot, std::vector<MergeMatch>& matches) {

@@ -177,8 +177,8 @@ const ConfigKey kKeys[] = {
              "loop-closure gate: metres of correction allowed per metre travelled since known ground",
              kOurs),
     int_key("exp_settle_frames", kRatslam, &em_field<&EM::exp_settle_frames>, 0, kIntMax,
-            "most frames a switch onto a known experience waits for its view to match better "
-            "(0 = switch at the first match, as OpenRatSLAM)",
+            "most frames a switch onto a known experience (and, after a merge, a meeting with a peer's "
+            "place) waits for its view to match better (0 = switch at the first match, as OpenRatSLAM)",
             kOurs),
     int_key("exp_settle_patience_frames", kRatslam, &em_field<&EM::exp_settle_patience_frames>, 1, kIntMax,
             "a waiting switch is made once this many frames in a row have matched no better than its best "

@@ -27,6 +27,9 @@ Params meeting_params() {
     p.lv.vt_max_templates = 128;
     p.em.exp_max_experiences = 256;
     p.em.exp_max_links = 256;
+    // The rules at the first frame that finds a meeting; its wait for the
+    // frame its view matches best is tested on its own (MeetingsThatWait).
+    p.em.exp_settle_frames = 0;
     return p;
 }
 
@@ -56,14 +59,16 @@ protected:
         e.th = th;
         return map_.add_experience(e);
     }
-    // Robot 0 at its experience `own` of view `templ`: the frame's result.
-    FrameResult frame_at(std::uint32_t own, std::uint32_t templ, double compass = NAN) {
+    // Robot 0 at its experience `own` of view `templ` (`ahead` metres on
+    // from it), the view matching at `error`: the frame's result.
+    FrameResult frame_at(std::uint32_t own, std::uint32_t templ, double compass = NAN, double ahead = 0.0,
+                         float error = 0.01f) {
         Robot::State s = robot_.state();
-        s.pose = RelativePose{own, 0.0, 0.0, 0.0};
+        s.pose = RelativePose{own, ahead, 0.0, 0.0};
         robot_.restore(s);
         FrameResult r;
         r.view.index = templ;
-        r.view.error = 0.01f;
+        r.view.error = error;
         r.experience = own;
         r.odometry.compass = compass;
         return r;
@@ -263,6 +268,114 @@ TEST_F(Meetings, AFullLinkArenaRefusesTheJoinAndCountsIt) {
     EXPECT_EQ(m.observe(robot, r), 0u);
     EXPECT_EQ(m.counters().refused, 1u);
     EXPECT_EQ(robot.counters().links_refused, 1u);
+}
+
+// A meeting waits for the frame its view matches best, as a switch onto a
+// known experience does (exp_settle_frames 10, exp_settle_patience_frames 5):
+// a forward camera sees the peer's view from short of its place, and the
+// robot made its experience of the view at the first frame that matched.
+class MeetingsThatWait : public Meetings {
+protected:
+    MeetingsThatWait() : Meetings(waiting_params()) {}
+    static Params waiting_params() {
+        Params p = meeting_params();
+        p.em.exp_settle_frames = 10;
+        p.em.exp_settle_patience_frames = 5;
+        return p;
+    }
+    // The peer learned view 0 at x = 1; robot 0 made its experience of it at
+    // x = 0.2, 0.8 m short.
+    void SetUp() override {
+        templ_ = add_template(kPeer, 0, 100);
+        peer_ = add_experience(kPeer, 0, templ_, 1.0, 0.0);
+        own_ = add_experience(kOwn, 0, templ_, 0.2, 0.0);
+    }
+    // A frame `ahead` metres on from robot 0's experience, the view at `error`.
+    std::uint32_t see(double ahead, float error) {
+        return meetings_->observe(robot_, frame_at(own_, templ_, NAN, ahead, error));
+    }
+    // The link robot 0 joined its experience to the peer's with.
+    const Link* join() const {
+        const ExperienceMap& em = map_.experiences();
+        for (std::uint32_t l = em.experience(own_).first_out; l != kNone; l = em.link(l).next_out)
+            if (em.link(l).to == peer_) return &em.link(l);
+        return nullptr;
+    }
+    std::uint32_t templ_ = kNone, peer_ = kNone, own_ = kNone;
+};
+
+TEST_F(MeetingsThatWait, TheJoinIsMadeFromWhereTheViewMatchedBest) {
+    // Closer and closer to the peer's place, then past it.
+    const double ahead[] = {0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6, 1.8};
+    const float error[] = {0.029f, 0.024f, 0.018f, 0.012f, 0.006f, 0.009f, 0.013f, 0.017f, 0.021f, 0.025f};
+    for (int k = 0; k < 9; ++k) {
+        EXPECT_EQ(see(ahead[k], error[k]), 0u) << "frame " << k << ": still waiting for a better one";
+        EXPECT_EQ(join(), nullptr);
+    }
+    // The fifth frame in a row no better than the best (0.8 m on) settles it.
+    EXPECT_EQ(see(ahead[9], error[9]), 1u);
+    const Link* l = join();
+    ASSERT_NE(l, nullptr);
+    EXPECT_NEAR(l->d, 0.8, 1e-9);  // where the view matched best: the peer's place
+    EXPECT_NEAR(l->heading, 0.0, 1e-9);
+    EXPECT_EQ(meetings_->counters().joins, 1u);
+    // Its later frames are no new meeting.
+    EXPECT_EQ(see(2.0, 0.027f), 0u);
+    EXPECT_EQ(meetings_->counters().joins, 1u);
+}
+
+TEST_F(MeetingsThatWait, AtMostExpSettleFramesAfterItsFirst) {
+    // The view keeps matching better: the wait ends 10 frames on.
+    for (int k = 0; k < 10; ++k) EXPECT_EQ(see(0.05 * k, 0.029f - 0.002f * static_cast<float>(k)), 0u) << k;
+    EXPECT_EQ(see(0.5, 0.005f), 1u);
+    ASSERT_NE(join(), nullptr);
+    EXPECT_NEAR(join()->d, 0.5, 1e-9);
+}
+
+TEST_F(MeetingsThatWait, LeavingTheViewOrTheRecordingsEndSettlesIt) {
+    EXPECT_EQ(see(0.0, 0.029f), 0u);
+    EXPECT_EQ(see(0.3, 0.015f), 0u);
+    // The robot moves on to a view of its own: no meeting this frame, so the
+    // waiting one is joined where its view matched best.
+    const std::uint32_t next_templ = add_template(kOwn, 1, 7);
+    const std::uint32_t next = add_experience(kOwn, 1, next_templ, 0.6, 0.0);
+    EXPECT_EQ(meetings_->observe(robot_, frame_at(next, next_templ)), 1u);
+    ASSERT_NE(join(), nullptr);
+    EXPECT_NEAR(join()->d, 0.3, 1e-9);
+
+    // The same wait when the recording ends instead: finish() joins it.
+    const std::uint32_t t2 = add_template(kPeer, 2, 200);
+    const std::uint32_t peer2 = add_experience(kPeer, 2, t2, 5.0, 0.0);
+    const std::uint32_t own2 = add_experience(kOwn, 2, t2, 4.5, 0.0);
+    EXPECT_EQ(meetings_->observe(robot_, frame_at(own2, t2, NAN, 0.0, 0.02f)), 0u);
+    EXPECT_EQ(meetings_->observe(robot_, frame_at(own2, t2, NAN, 0.4, 0.01f)), 0u);
+    EXPECT_FALSE(map_.experiences().linked(own2, peer2));
+    EXPECT_EQ(meetings_->finish(robot_), 1u);
+    EXPECT_TRUE(map_.experiences().linked(own2, peer2));
+    EXPECT_EQ(meetings_->finish(robot_), 0u);  // nothing waits any more
+}
+
+// Only where a peer learned a view is that view's place: every other
+// experience of a template was made where its view first matched.
+TEST_F(Meetings, OnlyWhereAPeerLearnedAViewIsItsPlace) {
+    // The peer learned view 0 at x = 0 and made a second experience of it at
+    // x = 0.5 (a later visit, its pose cells elsewhere); robot 0 stands at
+    // its experience of it at x = 0.5: it meets the peer's first.
+    const Place p = place(0, 0.0, 0);
+    const std::uint32_t revisit = add_experience(kPeer, 50, p.templ, 0.5, 0.0);
+    const std::uint32_t own = add_experience(kOwn, 50, p.templ, 0.5, 0.0);
+    EXPECT_EQ(meetings_->observe(robot_, frame_at(own, p.templ)), 1u);
+    EXPECT_TRUE(map_.experiences().linked(own, p.peer));
+    EXPECT_FALSE(map_.experiences().linked(own, revisit));
+
+    // A view robot 0 learned itself, which the peer met later (its
+    // experience made where the view first matched): no meeting of robot 0's.
+    // The peer meets robot 0's place from its side.
+    const std::uint32_t mine = add_template(kOwn, 60, 400);
+    const std::uint32_t learned = add_experience(kOwn, 60, mine, 3.0, 0.0);
+    const std::uint32_t theirs = add_experience(kPeer, 60, mine, 2.6, 0.0);
+    EXPECT_EQ(meetings_->observe(robot_, frame_at(learned, mine)), 0u);
+    EXPECT_FALSE(map_.experiences().linked(learned, theirs));
 }
 
 }  // namespace

@@ -8,12 +8,17 @@
 // never joined.
 //
 // MapMeetings finds those meetings frame by frame, by the merge's own rules:
-//   * The robot is at its own experience of the frame's view, and a peer made
-//     an experience of that view too, not linked to ours: a meeting.
+//   * The robot is at its own experience of the frame's view, and a peer
+//     learned that view (its experience where it learned the template), not
+//     linked to ours: a meeting.
+//   * It waits, as a switch onto a known experience does (exp_settle_frames,
+//     exp_settle_patience_frames), for the frame its view matches best: the
+//     robot is at the peer's place then, and the join carries its motion
+//     since its own experience.
 //   * Where the map already has the peer's experience where the robot sees
 //     it (within the evidence's max_translation and max_rotation), the maps
-//     agree: the two experiences are joined at once, as a merge joins the
-//     matches that agree with its transform.
+//     agree: the two experiences are joined, as a merge joins the matches
+//     that agree with its transform.
 //   * Otherwise the peer's place is off where the map has the robot. One
 //     such match is no evidence (it may be an alias); a run of min_matches
 //     distinct views whose transforms agree, as for a merge, is a loop closure
@@ -57,6 +62,9 @@ public:
     // any order; kNone skipped): sorts them. Off the per-frame path.
     using MergeMatch = std::pair<std::uint32_t, std::uint32_t>;
     std::uint32_t add_merge_matches(Robot& robot, std::vector<MergeMatch>& matches);
+    // No frame is coming (the recording is over): a meeting still waiting for
+    // a better frame settles on its best so far. Returns the joins added.
+    std::uint32_t finish(Robot& robot) { return settle(robot); }
     const MeetingCounters& counters() const { return counters_; }
 
 private:
@@ -75,9 +83,19 @@ private:
     // meeting agrees with the map and is no run's news.
     enum class Found { None, Known, Meeting };
     Found find(const Robot& robot, const FrameResult& r, Meeting& m) const;
-    std::uint32_t peer_experience_of(const SharedMap& map, std::uint32_t templ, std::uint16_t robot,
-                                     const MapPose& seen, double& distance) const;
+    std::uint32_t learned_at(const SharedMap& map, std::uint32_t templ, std::uint16_t robot) const;
     std::uint32_t consider(Robot& robot, const Meeting& m);
+    // A meeting waits for the frame its view matches best: a forward camera
+    // sees a place's view from well short of it, and the robot made its
+    // experience of the view at the first frame that matched. The join then
+    // carries the robot's motion since that experience up to the best frame
+    // (lab, fleet: B's experience of A's start, made 0.68 to 0.88 m short of
+    // it, was joined to it at zero length on 3 of 24 seeds). With
+    // exp_settle_frames 0 a meeting is considered at its first frame, as
+    // before. Returns the joins added (by the meeting that stopped waiting).
+    std::uint32_t wait_or_settle(Robot& robot, Found found, const Meeting& m);
+    std::uint32_t settle(Robot& robot);
+    static bool same_pair(const Meeting& a, const Meeting& b);
     bool join(Robot& robot, const Meeting& m, bool closing);
     bool explained(const MergeTransform& g) const;
 
@@ -93,6 +111,15 @@ private:
         }
     };
 
+    struct Waiting {
+        Meeting best;  // at the frame its view matched best so far
+        std::uint32_t frames = 0, frames_since_best = 0;
+        bool active = false;
+    };
+    Waiting waiting_;
+    // The meeting settled last (while the robot's frames still find it, no
+    // new meeting).
+    Meeting settled_;
     MergeEvidence run_;
     // Meetings kept for a run that becomes enough (it may have gaps of
     // max_gap_frames between its min_matches views), and closures kept to
