@@ -25,9 +25,9 @@ constexpr RatslamTuning kTuning[] = {
     // A peer's panoramic views match a little worse than the robot's own (its
     // lighting): at 0.06 seed 5's offline merge found no run (B's templates
     // along A's arc matched A's in order, but at 0.060 to 0.064 between runs
-    // of 3 and 4 within it) and every merge joined fewer places;
-    // 0.066 merges every seed in every mode, 13 of 24 offline and fleet maps
-    // truer, 1 worse (docs/configuration.md, vt_peer_match_threshold).
+    // of 3 and 4 within it). 0.066 merges every seed in every mode; of the
+    // 24 offline maps 13 came out truer and 1 worse, of the fleet's the same
+    // (docs/configuration.md, vt_peer_match_threshold).
     {"circle",    0, 120, 0, 24,                60, 12,   4, 1,       0.06,   0.066, 1,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      0.036, 24},
     {"lab",       0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,     0,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      0.036, 44},
     // Outdoors the robot's own views of the very place match at up to the
