@@ -292,6 +292,34 @@ TEST(ToolsSharedSession, RoadsFiveRobotsMergeInTurnWithinTenPercentOfTheSingleRo
     EXPECT_LT(part_rmse(merged, 0), 0.8 * map_rmse(alone));
 }
 
+// roads seed 24: B's last frames meet A's place again, and that meeting is
+// still waiting for a better frame when the recording ends (MapMeetings::
+// finish joins it on its best one, the map's last link). No frame follows to
+// relax the join, so the session relaxes it before writing the map: measured,
+// its two ends lie 0.019 m off the join's vector, 0.061 m unrelaxed.
+TEST(ToolsSharedSession, AJoinMadeAfterTheLastFrameIsRelaxedBeforeTheMapIsWritten) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
+#endif
+    TempDir t;
+    const Session s = run_sequential(t, "roads", 24);
+    ASSERT_EQ(s.code, 0) << s.err;
+    ASSERT_TRUE(s.summary.at("merge").at("merged").get<bool>());
+    const std::vector<Row> experiences = csv_rows(t / "mapAB" / "experiences.csv");
+    const std::vector<Row> links = csv_rows(t / "mapAB" / "links.csv");
+    ASSERT_FALSE(links.empty());
+    // links.csv: from,to,d,heading,facing,dt; experiences.csv: id,robot,seq,t,x,y,th,...
+    const Row& join = links.back();
+    const Row& from = experiences.at(std::stoul(join.cells[0]));
+    const Row& to = experiences.at(std::stoul(join.cells[1]));
+    ASSERT_NE(from.cells[1], to.cells[1]) << "the last link joins no two robots' experiences";
+    const double direction = from.num(6) + join.num(3);
+    const double off = std::hypot(from.num(4) + join.num(2) * std::cos(direction) - to.num(4),
+                                  from.num(5) + join.num(2) * std::sin(direction) - to.num(5));
+    RecordProperty("last_join_residual_m", std::to_string(off));
+    EXPECT_LT(off, 0.035) << "the join made after the last frame was not relaxed";
+}
+
 // Another robot's camera and light raise the error of its views of the very
 // place: on `roads` seed 2 B's views of A's streets match A's templates at
 // 0.043 and more, above the iRat's vt_match_threshold of 0.03, so B never
