@@ -292,6 +292,36 @@ TEST(ToolsSharedSession, RoadsFiveRobotsMergeInTurnWithinTenPercentOfTheSingleRo
     EXPECT_LT(part_rmse(merged, 0), 0.8 * map_rmse(alone));
 }
 
+// lab's joins are off by 0.12 to 0.15 m against the ground truth (a forward
+// camera sees a view from well short of its place), twice circle's and roads':
+// its tuning row relaxes them at exp_peer_correction 0.15 instead of 0.25.
+// Seed 15's sequential session: measured +24% on the single robot at 0.25,
+// +1% at 0.15.
+TEST(ToolsSharedSession, LabsJoinsRelaxedAtItsTuningRowsRateKeepSeed15WithinTenPercent) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
+#endif
+    TempDir t, at_default;
+    const Session s = run_sequential(t, "lab", 15);
+    ASSERT_EQ(s.code, 0) << s.err;
+    ASSERT_TRUE(s.summary.at("merge").at("merged").get<bool>());
+    const Session d = run_sequential(at_default, "lab", 15, {"--set", "exp_peer_correction=0.25"});
+    ASSERT_EQ(d.code, 0) << d.err;
+    ASSERT_TRUE(d.summary.at("merge").at("merged").get<bool>());
+    const fs::path sim = t / "sim";
+    const RunResult r = run_ratslam(
+        {"replay", (sim / "single").string(), "--out", (t / "single").string(), "--quiet", "--no-progress"}, t / "logs");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const double single = map_rmse(experience_eval(t.path(), {(t / "single").string(), "--truth", (sim / "single").string()}, "single"));
+    const double merged = map_rmse(merged_map_eval(t));
+    const double merged_at_default = map_rmse(merged_map_eval(at_default));
+    RecordProperty("single_rmse", std::to_string(single));
+    RecordProperty("merged_rmse", std::to_string(merged));
+    RecordProperty("merged_rmse_at_0_25", std::to_string(merged_at_default));
+    EXPECT_LE(merged, 1.1 * single) << "merged " << merged << " m, single robot " << single << " m";
+    EXPECT_GT(merged_at_default, 1.1 * single) << "at 0.25 " << merged_at_default << " m, single robot " << single << " m";
+}
+
 // roads seed 24: B's last frames meet A's place again, and that meeting is
 // still waiting for a better frame when the recording ends (MapMeetings::
 // finish joins it on its best one, the map's last link). No frame follows to

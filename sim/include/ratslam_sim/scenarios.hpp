@@ -37,6 +37,10 @@ struct RatslamTuning {
     // Doubtful matches of the robot's own views (exp_doubtful_match; 0 = off,
     // and then not written to config.ini).
     double exp_doubtful_match;
+    // The relaxation rate of a link between two robots' experiences
+    // (exp_peer_correction; 0 = its default, and then not written to
+    // config.ini).
+    double exp_peer_correction;
     // Visual odometry's metres per profile difference ([visual_odometry]):
     // what the simulated camera in these scenes needs, not OpenRatSLAM's
     // default 100 (with which the robots' visual odometry travelled 2.3 to
