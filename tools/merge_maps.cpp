@@ -85,7 +85,8 @@ bool merge_offline(Robot& base, const Robot& other, const Params& params, const 
         r.transform = c.transform;
         report.closures.push_back(r);
     }
-    a.experiences().relax_shared(relax_loops, parallel_link_counts(a.experiences()));
+    report.relax_passes = a.experiences().relax_shared_until_settled(
+        relax_loops, std::max(relax_loops, kMaxRelaxPasses), parallel_link_counts(a.experiences()));
     report.merged = true;
     report.templates = a.templates().size();
     report.experiences = a.experiences().size();
@@ -113,9 +114,10 @@ void usage(std::FILE* f) {
         "            docs/configuration.md, e.g. --set exp_settle_frames=0)\n"
         "  --compass-deg D  a match of templates learned facing more than D degrees apart, by\n"
         "            the robots' compasses, is no evidence (default 45; 0: off)\n"
-        "  --relax   relaxation passes over the joined graph (default 1000); the two links of\n"
-        "            a step both robots drove (between the same two places) share one\n"
-        "            link's correction\n"
+        "  --relax   relaxation passes over the joined graph: at least N (default 1000),\n"
+        "            then on until the map has settled (at most 100000); the two links of a\n"
+        "            step both robots drove (between the same two places) share one link's\n"
+        "            correction\n"
         "  --json    the merge's evidence and transforms as JSON\n"
         "  --out-dir also write DIR/{map.rsm, experiences.csv, links.csv, summary.json,\n"
         "            merge.json, config.toml} for\n"
@@ -204,6 +206,7 @@ std::string report_json(const OfflineMergeOptions& o, const OfflineMergeReport& 
         j["templates"] = r.templates;
         j["experiences"] = r.experiences;
         j["links"] = r.links;
+        j["relax_passes"] = r.relax_passes;
     }
     return j.dump(2) + "\n";
 }
@@ -287,12 +290,14 @@ int run_merge(const OfflineMergeOptions& o) {
             "merged robot %u's map into robot %u's: B's experience %u:%u (t %.2f s) matches A's template %u:%u "
             "(experience %u:%u at %.2f, %.2f), %u consistent matches, %u rejected\n"
             "g = (%.3f m, %.3f m, %.1f deg), f = (%d, %d, %d) cells\n"
-            "added %u templates, %u experiences, %u links: %u templates, %u experiences, %u links in %s\n",
+            "added %u templates, %u experiences, %u links: %u templates, %u experiences, %u links in %s "
+            "(relaxed in %d passes)\n",
             r.other_robot, r.base_robot, r.other_experience.robot, r.other_experience.seq, r.other_t,
             r.base_template.robot, r.base_template.seq, r.base_experience.robot, r.base_experience.seq, r.base_x,
             r.base_y, r.evidence, r.rejected, r.transform.tx, r.transform.ty, r.transform.rot * 180.0 / kPi,
             r.transform.dx, r.transform.dy, r.transform.dth, r.result.templates_added, r.result.experiences_added,
-            r.result.links_added, r.templates, r.experiences, r.links, (o.out_map.empty() ? o.out_dir : o.out_map).c_str());
+            r.result.links_added, r.templates, r.experiences, r.links, (o.out_map.empty() ? o.out_dir : o.out_map).c_str(),
+            r.relax_passes);
     if (!o.quiet)
         for (const OfflineMergeReport::Closure& c : r.closures)
             std::printf("closed a loop: B's experience %u:%u (t %.2f s) meets A's %u:%u again (at %.2f, %.2f), "

@@ -18,6 +18,8 @@ namespace ratslam::tools {
 // merge_main's exit status when the maps share no place (nothing written).
 constexpr int kMergeNoSharedPlace = 3;
 
+constexpr int kMaxRelaxPasses = 100000;
+
 struct OfflineMergeOptions {
     std::string base_map, other_map, out_map;
     std::string config;      // empty: config.toml (or config.ini) beside the base map, else defaults
@@ -25,7 +27,9 @@ struct OfflineMergeOptions {
     std::string json;        // also write a JSON report there
     std::string out_dir;     // also write map.rsm, experiences.csv, links.csv, summary.json there
     MergeEvidenceParams evidence;
-    int relax_loops = 1000;  // relaxation passes over the joined graph
+    // Relaxation passes over the joined graph: at least this many, then on
+    // until the map settles, at most kMaxRelaxPasses (or relax_loops if more).
+    int relax_loops = 1000;
     bool quiet = false;
 };
 
@@ -50,6 +54,7 @@ struct OfflineMergeReport {
     std::vector<Closure> closures;
     MergeResult result;
     std::uint32_t templates = 0, experiences = 0, links = 0;
+    int relax_passes = 0;  // made: at least relax_loops, then until the merged map settled
 };
 
 // Finds the evidence and merges `other` into `base` (whose robot keeps its

@@ -156,6 +156,19 @@ std::uint64_t ExperienceMap::relax_shared(int loops, const std::vector<std::uint
     return static_cast<std::uint64_t>(std::max(loops, 0)) * link_count_;
 }
 
+int ExperienceMap::relax_shared_until_settled(int min_loops, int max_loops,
+                                              const std::vector<std::uint32_t>& parallel) {
+    unsettle();
+    int passes = 0;
+    for (; passes < max_loops && (passes < min_loops || !settled()); ++passes) {
+        double residual = 0.0;
+        for (std::size_t i = 0; i < link_count_; ++i)
+            residual += relax_link<true>(i, i < parallel.size() ? std::max<std::uint32_t>(parallel[i], 1) : 1);
+        end_pass(residual);
+    }
+    return passes;
+}
+
 std::uint64_t ExperienceMap::relax_bounded(int loops) {
     const std::uint64_t budget = p_.exp_relax_max_updates;
     const std::uint64_t wanted = static_cast<std::uint64_t>(std::max(loops, 0)) * link_count_;

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -168,6 +169,66 @@ TEST(ParallelLinks, ALinkWithoutACountOrWithZeroRelaxesAtItsOwnRate) {
     EXPECT_NEAR(shared.experience(s.b0).x, 0.5, 1e-12);
     EXPECT_NEAR(shared.experience(s.b1).x, 1.5, 1e-12);
     EXPECT_TRUE(parallel_link_counts(ExperienceMap(params())).empty());
+}
+
+// A ring of 80 experiences dead-reckoned 0.1 m a step, turning 5% too little
+// each step, and closed by a link from the last to the first that says where
+// the first truly is: the closure's disagreement reaches round the ring only
+// after many passes (the offline merge's long loops, roads).
+void biased_ring(ExperienceMap& em) {
+    constexpr int kSteps = 80;
+    const double turn = 2.0 * kPi / kSteps;
+    double x = 0.0, y = 0.0, th = 0.0;
+    std::uint32_t previous = add(em, x, y, th), first = previous;
+    for (int i = 1; i < kSteps; ++i) {
+        x += 0.1 * std::cos(th);
+        y += 0.1 * std::sin(th);
+        th += 0.95 * turn;
+        const std::uint32_t e = add(em, x, y, th);
+        em.add_link(GlobalId{0, static_cast<std::uint32_t>(i)}, previous, e, LinkGeometry{0.1, 0.0, 0.95 * turn}, 1.0);
+        previous = e;
+    }
+    em.add_link(GlobalId{0, kSteps}, previous, first, LinkGeometry{0.1, 0.0, turn}, 1.0);
+}
+
+// The largest distance between the same experience in two maps.
+double largest_move(const ExperienceMap& a, const ExperienceMap& b) {
+    double most = 0.0;
+    for (std::uint32_t i = 0; i < a.size(); ++i)
+        most = std::max(most, std::hypot(a.experience(i).x - b.experience(i).x, a.experience(i).y - b.experience(i).y));
+    return most;
+}
+
+TEST(ParallelLinks, RelaxingUntilSettledGoesOnPastItsMinimumUntilTheMapStopsChanging) {
+    ExperienceMap settled(params()), ten(params()), further(params());
+    biased_ring(settled);
+    biased_ring(ten);
+    biased_ring(further);
+    const int passes = settled.relax_shared_until_settled(10, 100000, {});
+    RecordProperty("passes", std::to_string(passes));
+    EXPECT_GT(passes, 10);
+    EXPECT_LT(passes, 100000);
+    EXPECT_TRUE(settled.settled());
+    ten.relax_shared(10, {});
+    further.relax_shared(passes + 10000, {});
+    // Settled, the map is where far more passes leave it; ten passes were
+    // far from it.
+    const double settled_off = largest_move(settled, further), ten_off = largest_move(ten, further);
+    RecordProperty("settled_off_m", std::to_string(settled_off));
+    RecordProperty("ten_passes_off_m", std::to_string(ten_off));
+    EXPECT_LT(settled_off, 0.01);
+    EXPECT_GT(ten_off, 10.0 * settled_off);
+    EXPECT_GT(ten_off, 0.05);
+}
+
+TEST(ParallelLinks, RelaxingUntilSettledMakesAtLeastTheMinimumAndAtMostTheMaximum) {
+    ExperienceMap agreeing(params()), ring(params());
+    const std::uint32_t a = add(agreeing, 0, 0, 0), b = add(agreeing, 1, 0, 0);
+    agreeing.add_link(GlobalId{0, 0}, a, b, LinkGeometry{1.0, 0.0, 0.0}, 1.0);
+    EXPECT_EQ(agreeing.relax_shared_until_settled(50, 100000, {}), 50);  // settled after 3, the minimum counts
+    biased_ring(ring);
+    EXPECT_EQ(ring.relax_shared_until_settled(1, 5, {}), 5);
+    EXPECT_FALSE(ring.settled());
 }
 
 TEST(ParallelLinks, AreCountedAcrossEveryJoinedRobotAndNeverInOneRobotsMap) {

@@ -187,6 +187,32 @@ TEST(ToolsMerge, RoadsMapsMeetAgainAfterDriftingAndTheClosureCorrectsBothParts) 
     EXPECT_LT(map_rmse(f.merged), map_rmse(f.single));
 }
 
+// Roads seed 1 (the demo's A and B, 5 matches): the closure where B's end
+// meets A's start corrects the map only once it has reached round the whole
+// loop of 253 experiences. A fixed 1,000 passes left the map 0.275 m (A's part
+// 0.226 m against 0.337 m alone); relaxed on until it settles (5,720 passes)
+// it is 0.110 m, A's part 0.098 m.
+TEST(ToolsMerge, TheJoinedGraphIsRelaxedUntilItSettles) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
+#endif
+    TempDir t;
+    const TwoMaps m = map_apart(t, "roads");
+    const RunResult r = merge_a_and_b(t, m);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const nlohmann::json j = read_json(t / "ab.json");
+    const int passes = j.at("relax_passes").get<int>();
+    RecordProperty("relax_passes", std::to_string(passes));
+    EXPECT_GT(passes, 1000);
+    EXPECT_THAT(r.out, HasSubstr("(relaxed in " + std::to_string(passes) + " passes)"));
+    const nlohmann::json merged = experience_eval(
+        t.path(), {(t / "AB").string(), "--truth", (m.sim / "A").string(), "--truth-of", "1=" + (m.sim / "B").string()},
+        "merged");
+    RecordProperty("merged_map_rmse", std::to_string(map_rmse(merged)));
+    EXPECT_LT(map_rmse(merged), 0.15);
+    EXPECT_LT(part_rmse(merged, 0), 0.15);
+}
+
 TEST(ToolsMerge, EitherOrderFindsTheSamePlace) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";

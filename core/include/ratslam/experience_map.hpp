@@ -76,6 +76,13 @@ public:
     // merge's rule, beyond OpenRatSLAM: see parallel_link_counts in
     // merge.hpp for why). A link without an entry, or with 0, counts 1.
     std::uint64_t relax_shared(int loops, const std::vector<std::uint32_t>& parallel);
+    // relax_shared for `min_loops` passes, then on until the map has settled
+    // (settled(): two passes in a row whose residuals agree to 1e-6), at most
+    // `max_loops` passes in all: a merged map's closures reach round a long
+    // loop only after many passes (roads seed 1: 0.275 m after 1,000 passes,
+    // 0.110 m settled after 5,720). Off the per-frame path. Returns the
+    // passes made.
+    int relax_shared_until_settled(int min_loops, int max_loops, const std::vector<std::uint32_t>& parallel);
     // One frame's relaxation, bounded by exp_relax_max_updates: relax(loops)
     // when loops x links is within it; otherwise exactly that many link
     // updates, continuing the cyclic link-order sweep where the previous
