@@ -148,11 +148,21 @@ std::uint64_t ExperienceMap::relax(int loops) {
     return static_cast<std::uint64_t>(std::max(loops, 0)) * link_count_;
 }
 
+namespace {
+
+// Link i's share of its correction under relax_shared: its count of parallel
+// links, 1 without an entry or with 0.
+std::uint32_t share_of(const std::vector<std::uint32_t>& parallel, std::size_t i) {
+    return i < parallel.size() ? std::max<std::uint32_t>(parallel[i], 1) : 1;
+}
+
+}  // namespace
+
 std::uint64_t ExperienceMap::relax_shared(int loops, const std::vector<std::uint32_t>& parallel) {
     unsettle();
     for (int pass = 0; pass < loops; ++pass)
         for (std::size_t i = 0; i < link_count_; ++i)
-            relax_link<false>(i, i < parallel.size() ? std::max<std::uint32_t>(parallel[i], 1) : 1);
+            relax_link<false>(i, share_of(parallel, i));
     return static_cast<std::uint64_t>(std::max(loops, 0)) * link_count_;
 }
 
@@ -163,7 +173,7 @@ int ExperienceMap::relax_shared_until_settled(int min_loops, int max_loops,
     for (; passes < max_loops && (passes < min_loops || !settled()); ++passes) {
         double residual = 0.0;
         for (std::size_t i = 0; i < link_count_; ++i)
-            residual += relax_link<true>(i, i < parallel.size() ? std::max<std::uint32_t>(parallel[i], 1) : 1);
+            residual += relax_link<true>(i, share_of(parallel, i));
         end_pass(residual);
     }
     return passes;

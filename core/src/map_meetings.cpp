@@ -66,7 +66,6 @@ MapMeetings::Found MapMeetings::find(const Robot& robot, const FrameResult& r, M
         learned = learned_at(map, view.index, robot.id());
     }
     if (learned == kNone) return Found::None;
-    const MapPose seen = matched_view_pose(robot.map_pose(), view.relative_heading);
     if (em.linked(r.experience, learned)) return Found::Known;
     // Seen facing another way than the view's learner: a scene that only looks alike.
     const float learner_compass = map.templates().info(view.index).compass;
@@ -74,6 +73,7 @@ MapMeetings::Found MapMeetings::find(const Robot& robot, const FrameResult& r, M
         return Found::None;
 
     const Experience& theirs = em.experience(learned);
+    const MapPose seen = matched_view_pose(robot.map_pose(), view.relative_heading);
     m.peer_experience = learned;
     MergeCandidate& c = m.match;
     c = MergeCandidate{};
