@@ -35,7 +35,7 @@ bool merge_offline(Robot& base, const Robot& other, const Params& params, const 
     report.other_robot = other.id();
     SharedMap& a = base.map();
     const SharedMap& b = other.map();
-    const LocalView matcher(params.lv, base.local_view().template_width(), base.local_view().template_height());
+    const LocalView matcher(params.lv, base.local_view().image_width(), base.local_view().image_height());
     MergeEvidence run(evidence);
     // B's experiences in the order B made them stand for B's frames: a gap
     // of max_gap_frames is counted in experiences here.

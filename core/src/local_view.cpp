@@ -64,6 +64,8 @@ void TemplateStore::clear() {
 
 LocalView::LocalView(const LocalViewParams& params, int image_width, int image_height)
     : p_(params),
+      image_width_(image_width),
+      image_height_(image_height),
       tx_(params.template_x_size),
       ty_(params.template_y_size),
       x0_(params.image_crop_x_min),
@@ -201,6 +203,25 @@ float LocalView::difference(const std::uint8_t* current, const std::uint8_t* sto
     const int width = panoramic_ ? tx_ : tx_ - 2 * p_.vt_shift_match;
     const std::uint32_t sad = sad_with_kernel(current, stored, offset, 0xFFFFFFFFu);
     return static_cast<float>(sad) / (255.0f * static_cast<float>(width * ty_));
+}
+
+double LocalView::forward_turn(const std::uint8_t* view, const std::uint8_t* stored, const ViewMatch& m,
+                               double camera_fov_deg) const {
+    if (panoramic_ || m.index == kNone || image_width_ <= 0) return 0.0;
+    const int step = std::max(1, p_.vt_step_match);
+    const int offset = p_.vt_shift_match - m.shift;  // the offset match found (shift = S - offset)
+    double shift = m.shift;
+    if (offset - step >= 0 && offset + step <= 2 * p_.vt_shift_match) {
+        const double before = difference(view, stored, offset - step);
+        const double here = difference(view, stored, offset);
+        const double after = difference(view, stored, offset + step);
+        const double curvature = before - 2.0 * here + after;
+        // The vertex lies towards the lower side; a larger offset is a
+        // smaller shift.
+        if (curvature > 0.0) shift -= step * std::clamp((before - after) / (2.0 * curvature), -0.5, 0.5);
+    }
+    // A column averages block_w_ of the image's pixels.
+    return shift * camera_fov_deg * kPi / 180.0 * block_w_ / image_width_;
 }
 
 float LocalView::error_against(const TemplateStore& store, std::uint32_t index) const {

@@ -88,10 +88,14 @@ MapMeetings::Found MapMeetings::find(const Robot& robot, const FrameResult& r, M
     map_transform(pose_of(theirs), seen, c.transform);
     c.seen = c.transform;
     // The join says the same: from our experience, the robot's motion since
-    // it, turned back by the view's heading, is the peer's experience.
+    // it, turned back by the view's heading (a panoramic match's relative
+    // heading, a forward camera's turn), is the peer's experience.
     const RelativePose here = robot.relative_pose();
-    m.link = LinkGeometry{std::hypot(here.dx, here.dy), std::atan2(here.dy, here.dx),
-                          wrap_angle(here.dth - static_cast<double>(view.relative_heading))};
+    double turn = view.relative_heading;
+    if (robot.params().em.exp_join_view_turn != 0)
+        turn += robot.local_view().forward_turn(robot.local_view().current(), map.templates().pixels(view.index), view,
+                                                robot.params().vo.camera_fov_deg);
+    m.link = LinkGeometry{std::hypot(here.dx, here.dy), std::atan2(here.dy, here.dx), wrap_angle(here.dth - turn)};
     m.agrees_with_map = within(p, theirs, seen);
     // A peer's view that matches less well than our own template is evidence
     // enough for a run, but too loose a match to join on by itself where the

@@ -45,6 +45,7 @@ ParamError validate(const Params& p, int image_width, int image_height) {
     if (em.exp_correction < 0 || em.exp_correction > 1) return {"exp_correction", "must be between 0 and 1"};
     if (em.exp_peer_correction < 0 || em.exp_peer_correction > 1)
         return {"exp_peer_correction", "must be between 0 and 1"};
+    if (em.exp_join_view_turn != 0 && em.exp_join_view_turn != 1) return {"exp_join_view_turn", "must be 0 or 1"};
     if (em.exp_loops < 0) return {"exp_loops", "must not be negative"};
     if (em.exp_max_experiences < 1) return {"exp_max_experiences", "must be at least 1"};
     if (em.exp_max_links < 1) return {"exp_max_links", "must be at least 1"};

@@ -207,6 +207,10 @@ const ConfigKey kKeys[] = {
              "exp_correction for a link between two robots' experiences (joins, closures onto a "
              "peer's place; see docs/fleet.md)",
              kOurs),
+    int_key("exp_join_view_turn", kRatslam, &em_field<&EM::exp_join_view_turn>, 0, 1,
+            "1: a join between two robots' experiences faces back by the turn between their views "
+            "(a forward camera's match shift as a heading; 0 = it faces 0, as eq. 3.23; see docs/fleet.md)",
+            kOurs),
 
     // Visual odometry.
     int_key("vtrans_image_x_min", kVo, &vo_field<&VO::vtrans_image_x_min>, 0, kIntMax,

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -56,6 +57,22 @@ inline Image brighter(const Image& in, int levels) {
     Image out = in;
     for (auto& p : out.pixels) p = static_cast<std::uint8_t>(std::min(255, p + levels));
     return out;
+}
+
+// A smooth scene, periodic across the width (so a panoramic view of it
+// wraps), seen turned so that it lies `shift_px` pixels further right:
+// sub-pixel shifts resample it, as a camera turned between two columns would.
+inline Image smooth_scene(int w, int h, double shift_px) {
+    constexpr double kTau = 6.283185307179586;
+    Image img{w, h, std::vector<std::uint8_t>(static_cast<std::size_t>(w * h))};
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const double u = kTau * (x - shift_px) / w;
+            const double v = 128.0 + 55.0 * std::sin(3.0 * u + 0.4 * y) + 35.0 * std::sin(7.0 * u + 1.0) +
+                             20.0 * std::cos(11.0 * u - 0.3 * y);
+            img.at(x, y) = static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0));
+        }
+    return img;
 }
 
 inline Image add_noise(const Image& in, std::uint64_t seed, int amplitude) {

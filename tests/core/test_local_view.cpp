@@ -124,6 +124,81 @@ TEST(LocalView, PanoramicMatchReturnsTheRelativeHeading) {
     }
 }
 
+// forward_turn: the heading between a forward camera's view and the
+// template it matched. Templates of 40 x 6 from 12-row images of `width`
+// pixels, cropped to [crop_min, crop_max): a column averages two pixels.
+class ForwardTurn : public ::testing::Test {
+protected:
+    explicit ForwardTurn(bool panoramic = false, int width = 80, int crop_min = 0, int crop_max = -1)
+        : width_(width), lv_(params(panoramic, crop_min, crop_max), width, 12), store_(4, 40, 6) {
+        lv_.make_template(testing::smooth_scene(width_, 12, 0.0).view());
+        store_current(store_, lv_, 0);
+    }
+    static LocalViewParams params(bool panoramic, int crop_min, int crop_max) {
+        LocalViewParams p = forward_params(40, 6);
+        p.vt_panoramic = panoramic ? 1 : 0;
+        p.image_crop_x_min = crop_min;
+        p.image_crop_x_max = crop_max;
+        return p;
+    }
+    // The scene turned `shift_px` pixels right: its match and turn, camera_fov_deg 80.
+    double turn(double shift_px, ViewMatch* match = nullptr) {
+        lv_.make_template(testing::smooth_scene(width_, 12, shift_px).view());
+        const ViewMatch m = lv_.match(store_);
+        if (match != nullptr) *match = m;
+        return lv_.forward_turn(lv_.current(), store_.pixels(0), m, 80.0);
+    }
+    int width_;
+    LocalView lv_;
+    TemplateStore store_;
+};
+
+constexpr double kDeg = kPi / 180.0;
+
+TEST_F(ForwardTurn, IsTheMatchsShiftTimesTheAngleAColumnSpans) {
+    // 80 degrees across 80 pixels: a column of two pixels spans 2 degrees.
+    for (int k = -4; k <= 4; ++k) {
+        ViewMatch m;
+        const double t = turn(2.0 * k, &m);
+        ASSERT_EQ(m.index, 0u);
+        EXPECT_EQ(m.shift, k);
+        EXPECT_NEAR(t, 2.0 * k * kDeg, 0.25 * 2.0 * kDeg) << k;
+    }
+    EXPECT_EQ(lv_.forward_turn(lv_.current(), store_.pixels(0), ViewMatch{}, 80.0), 0.0);  // no match
+}
+
+TEST_F(ForwardTurn, AViewTurnedBetweenColumnsIsPlacedBetweenThem) {
+    // One pixel is half a column: the shift alone says 0 or 2 degrees.
+    for (double px : {1.0, -1.0, 3.0, 0.5}) EXPECT_NEAR(turn(px), px * kDeg, 0.25 * 2.0 * kDeg) << px;
+}
+
+class CroppedForwardTurn : public ForwardTurn {
+protected:
+    CroppedForwardTurn() : ForwardTurn(false, 120, 20, 100) {}
+};
+
+TEST_F(CroppedForwardTurn, AColumnSpansItsPixelsShareOfTheFieldOfView) {
+    // 80 degrees across 120 pixels; a column averages two of the crop's 80
+    // (x 20 to 100): 4/3 degrees.
+    for (int k : {-3, 2}) {
+        ViewMatch m;
+        const double t = turn(2.0 * k, &m);
+        ASSERT_EQ(m.shift, k);
+        EXPECT_NEAR(t, k * 4.0 / 3.0 * kDeg, 0.25 * kDeg) << k;
+    }
+}
+
+class PanoramicForwardTurn : public ForwardTurn {
+protected:
+    PanoramicForwardTurn() : ForwardTurn(true) {}
+};
+
+TEST_F(PanoramicForwardTurn, IsZeroTheMatchReportsItsRelativeHeading) {
+    ViewMatch m;
+    EXPECT_EQ(turn(6.0, &m), 0.0);
+    EXPECT_NEAR(m.relative_heading, 3.0 * 9.0 * kDeg, 1e-5);  // 40 columns round: 9 degrees each
+}
+
 TEST(LocalView, ErrorIsTheMeanAbsoluteDifference) {
     LocalViewParams p = forward_params(10, 1);
     p.vt_shift_match = 0;

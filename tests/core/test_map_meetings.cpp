@@ -238,6 +238,49 @@ TEST_F(Meetings, ANewRobotMapHasNoMeetings) {
     EXPECT_EQ(map_.experiences().link_count(), 0u);
 }
 
+// A forward camera matching 4 columns either way, 48 degrees across the 16
+// columns: 3 degrees a column.
+// exp_join_view_turn as the test says.
+class MeetingsOfATurnedView : public Meetings, public ::testing::WithParamInterface<int> {
+protected:
+    MeetingsOfATurnedView() : Meetings(turned_params(GetParam())) {}
+    static Params turned_params(int join_view_turn) {
+        Params p = meeting_params();
+        p.lv.vt_shift_match = 4;
+        p.lv.vt_step_match = 1;
+        p.vo.camera_fov_deg = 48.0;
+        p.em.exp_join_view_turn = join_view_turn;
+        return p;
+    }
+};
+
+TEST_P(MeetingsOfATurnedView, TheJoinFacesBackByTheTurnBetweenTheViewsWithExpJoinViewTurn) {
+    const Place p = place(0, 0.0, 0);
+    // Robot 0 sees the peer's view two columns further right: it faces 6
+    // degrees further left than the peer did.
+    robot_.local_view().make_template(
+        testing::shift_columns(testing::random_image(kImageW, kImageH, 100), 2).view());
+    FrameResult r = frame_at(p.own, p.templ);
+    r.view = robot_.local_view().match(map_.templates());
+    ASSERT_EQ(r.view.index, p.templ);
+    ASSERT_EQ(r.view.shift, 2);
+    EXPECT_EQ(meetings_->observe(robot_, r), 1u);
+    const ExperienceMap& em = map_.experiences();
+    const std::uint32_t l = em.experience(p.own).first_out;
+    ASSERT_NE(l, kNone);
+    EXPECT_EQ(em.link(l).to, p.peer);
+    EXPECT_NEAR(em.link(l).d, 0.0, 1e-12);
+    if (GetParam() == 0) {
+        EXPECT_EQ(em.link(l).facing, 0.0);  // off: a forward camera's join faces 0
+        return;
+    }
+    // Between columns by half a column at most on a random view.
+    constexpr double kDeg = 3.14159265358979323846 / 180.0;
+    EXPECT_NEAR(em.link(l).facing, -6.0 * kDeg, 1.5 * kDeg);
+}
+
+INSTANTIATE_TEST_SUITE_P(OffAndOn, MeetingsOfATurnedView, ::testing::Values(0, 1));
+
 TEST_F(Meetings, AFullLinkArenaRefusesTheJoinAndCountsIt) {
     Params p = meeting_params();
     p.em.exp_max_links = 1;

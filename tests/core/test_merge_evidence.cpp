@@ -3,6 +3,7 @@
 #include <vector>
 
 #include "ratslam/merge_evidence.hpp"
+#include "test_helpers.hpp"
 
 namespace ratslam {
 namespace {
@@ -246,6 +247,54 @@ TEST(MapClosures, MatchesThatTheMergesTransformExplainsAreNoClosure) {
     EXPECT_EQ(add_closing_joins(m.map, c, MergeEvidenceParams{}, c[4], m.remap, closures), 0u);
     EXPECT_TRUE(closures.empty());
     EXPECT_EQ(m.map.experiences().link_count(), 0u);
+}
+
+// A forward camera's view of a place B saw turned: with exp_join_view_turn
+// the candidate carries the turn between the two robots' views (80 degrees over 40 columns of two
+// pixels: 2 degrees a column), and the merge's joins face back by it.
+TEST(MergeJoins, AJoinFacesBackByTheTurnBetweenTheTwoRobotsViews) {
+    Params p = small_map(8, 8);
+    p.lv.template_x_size = 40;
+    p.lv.template_y_size = 6;
+    p.lv.vt_shift_match = 4;
+    p.lv.vt_step_match = 1;
+    p.lv.vt_match_threshold = 0.05;
+    p.vo.camera_fov_deg = 80.0;
+    p.em.exp_join_view_turn = 1;
+    LocalView lv(p.lv, 80, 12);
+    const auto learn = [&](SharedMap& m, std::uint16_t robot, double turned_px) {
+        lv.make_template(testing::smooth_scene(80, 12, turned_px).view());
+        TemplateStore::Info info;
+        info.mean = lv.current_mean();
+        Experience e;
+        e.id = GlobalId{robot, 0};
+        e.template_index = m.templates().add(GlobalId{robot, 0}, lv.current(), info);
+        m.add_experience(e);
+    };
+    SharedMap a(p), b(p);
+    learn(a, 0, 0.0);
+    learn(b, 1, 6.0);  // three columns further right: B faced 6 degrees further left
+    MergeCandidate c;
+    ASSERT_TRUE(experience_candidate(lv, a, b, 0, p, MergeEvidenceParams{}, c));
+    constexpr double kDeg = 3.14159265358979323846 / 180.0;
+    EXPECT_NEAR(c.forward_turn, 6.0 * kDeg, 0.5 * kDeg);
+    // Off (the default), the join faces 0 as the thesis's does.
+    Params off = p;
+    off.em.exp_join_view_turn = 0;
+    MergeCandidate c0;
+    ASSERT_TRUE(experience_candidate(lv, a, b, 0, off, MergeEvidenceParams{}, c0));
+    EXPECT_EQ(c0.forward_turn, 0.0);
+
+    MergedForJoins m;
+    std::vector<MergeCandidate> joins{b_match(0, 0, 5.0, 0.3), b_match(1, 1, 5.0, 0.3)};
+    joins[1].forward_turn = 0.1;
+    EXPECT_EQ(add_consistent_joins(m.map, joins, MergeEvidence(MergeEvidenceParams{}), joins[0], m.remap), 1u);
+    const ExperienceMap& em = m.map.experiences();
+    ASSERT_EQ(em.link_count(), 1u);
+    EXPECT_EQ(em.link(0).from, 41u);  // B's experience 1
+    EXPECT_EQ(em.link(0).to, 1u);     // A's experience of the view
+    EXPECT_EQ(em.link(0).d, 0.0);
+    EXPECT_NEAR(em.link(0).facing, -0.1, 1e-12);  // A's heading is B's, turned back
 }
 
 }  // namespace

@@ -297,7 +297,7 @@ TEST(Config, TableCoversEveryParamsField) {
            "exp_delta_pc_threshold=2.6\npc_vt_no_inject_newest=27\n"
            "exp_correction=0.28\nexp_loops=29\nexp_initial_em_deg=30.5\n"
            "exp_max_experiences=31\nexp_max_links=32\nexp_relax_max_updates=45\nexp_peer_correction=0.46\n"
-           "exp_stay_on_same_view=0\n"
+           "exp_stay_on_same_view=0\nexp_join_view_turn=1\n"
            "[visual_odometry]\n"
            "vtrans_image_x_min=33\nvtrans_image_x_max=34\nvtrans_image_y_min=35\n"
            "vtrans_image_y_max=36\nvrot_image_x_min=37\nvrot_image_x_max=38\n"
@@ -342,6 +342,7 @@ TEST(Config, TableCoversEveryParamsField) {
     EXPECT_EQ(p.em.exp_relax_max_updates, 45u);
     EXPECT_DOUBLE_EQ(p.em.exp_peer_correction, 0.46);
     EXPECT_EQ(p.em.exp_stay_on_same_view, 0);
+    EXPECT_EQ(p.em.exp_join_view_turn, 1);
     EXPECT_EQ(p.vo.vtrans_image_x_min, 33);
     EXPECT_EQ(p.vo.vtrans_image_x_max, 34);
     EXPECT_EQ(p.vo.vtrans_image_y_min, 35);
@@ -464,6 +465,8 @@ TEST(ConfigErrors, Ini) {
              "2: key 'exp_correction': expected a number in [0, 1], got '1.5'"},
             {"peer correction", "[ratslam]\nexp_peer_correction = -0.1\n",
              "2: key 'exp_peer_correction': expected a number in [0, 1], got '-0.1'"},
+            {"join view turn", "[ratslam]\nexp_join_view_turn = 2\n",
+             "2: key 'exp_join_view_turn': expected 0 or 1, got '2'"},
             {"crop max 0", "[ratslam]\nimage_crop_x_max = 0\n",
              "2: key 'image_crop_x_max': expected -1 or an integer >= 1, got '0'"},
             {"integer given 1.5", "[ratslam]\ntemplate_x_size = 1.5\n",

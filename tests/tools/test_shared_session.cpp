@@ -322,6 +322,27 @@ TEST(ToolsSharedSession, LabsJoinsRelaxedAtItsTuningRowsRateKeepSeed15WithinTenP
     EXPECT_GT(merged_at_default, 1.1 * single) << "at 0.25 " << merged_at_default << " m, single robot " << single << " m";
 }
 
+// lab's tuning row faces its joins back by the turn between the two robots'
+// views (exp_join_view_turn). Seed 4's sequential session: measured 0.061 m
+// with it, 0.080 m facing 0 (-24%; the single robot 0.085 m).
+TEST(ToolsSharedSession, LabsJoinsFacingBackByTheTurnBetweenTheViewsMakeSeed4Truer) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
+#endif
+    TempDir t, facing_zero;
+    const Session s = run_sequential(t, "lab", 4);
+    ASSERT_EQ(s.code, 0) << s.err;
+    ASSERT_TRUE(s.summary.at("merge").at("merged").get<bool>());
+    const Session z = run_sequential(facing_zero, "lab", 4, {"--set", "exp_join_view_turn=0"});
+    ASSERT_EQ(z.code, 0) << z.err;
+    ASSERT_TRUE(z.summary.at("merge").at("merged").get<bool>());
+    const double turned = map_rmse(merged_map_eval(t));
+    const double zero = map_rmse(merged_map_eval(facing_zero));
+    RecordProperty("merged_rmse", std::to_string(turned));
+    RecordProperty("merged_rmse_facing_zero", std::to_string(zero));
+    EXPECT_LT(turned, 0.85 * zero) << "facing back " << turned << " m, facing 0 " << zero << " m";
+}
+
 // roads seed 24: B's last frames meet A's place again, and that meeting is
 // still waiting for a better frame when the recording ends (MapMeetings::
 // finish joins it on its best one, the map's last link). No frame follows to

@@ -137,6 +137,18 @@ public:
     // The current view's error against one stored template at its best
     // shift (no mean pre-filter): one template's worth of a match.
     float error_against(const TemplateStore& store, std::uint32_t index) const;
+    // How far round a forward camera's `view` was turned from the stored
+    // template it matched (`m`, from match), which OpenRatSLAM leaves out (its
+    // relative_heading is 0 for a forward camera): the view's heading minus
+    // the template learner's, rad, positive to the left. The match's column
+    // shift, refined between columns by a parabola through the differences
+    // one step either side, times the angle a column spans (its share of
+    // camera_fov_deg, which spans the image's width). 0 for a panoramic
+    // camera, whose match reports its relative_heading, and without a match.
+    double forward_turn(const std::uint8_t* view, const std::uint8_t* stored, const ViewMatch& m,
+                        double camera_fov_deg) const;
+    int image_width() const { return image_width_; }
+    int image_height() const { return image_height_; }
     // Mean absolute difference of two templates at a given column offset
     // (forward: stored columns [o, o+X-2S) against current [S, X-S);
     // panoramic: stored column (x+o) mod X against current column x).
@@ -191,6 +203,7 @@ private:
     int offset_value(int k) const;
 
     LocalViewParams p_;
+    int image_width_, image_height_;
     int tx_, ty_;
     int x0_, x1_, y0_, y1_;  // crop window
     int block_w_, block_h_;

@@ -88,6 +88,11 @@ struct MergeCandidate {
     // Both robots' compasses read a heading for this match, and they agreed
     // (compass_agrees with a tolerance; false when either had no compass).
     bool compass_checked = false;
+    // How far round our forward camera's view was from the peer's template
+    // (LocalView::forward_turn, rad, with exp_join_view_turn; else and for a
+    // panoramic camera 0): a join from our experience to the peer's faces
+    // back by it.
+    double forward_turn = 0.0;
 };
 
 // Where this robot's match places the view it matched: the robot's map pose
@@ -141,8 +146,9 @@ bool experience_candidate(const LocalView& matcher, const SharedMap& a, const Sh
 // merge's (`rule`), is as good a join: linking them all holds B's part in
 // place along the whole overlap instead of pivoting it about one point.
 // `candidates` index B's experiences in B's map, `remap` is the merge's.
-// Adds a zero-length link for each (skipping the one `used`, pairs already
-// linked, and stopping if the link arena is full); returns how many.
+// Adds a zero-length link for each, facing back by the match's forward_turn
+// (skipping the one `used`, pairs already linked, and stopping if the link
+// arena is full); returns how many.
 std::uint32_t add_consistent_joins(SharedMap& merged, const std::vector<MergeCandidate>& candidates,
                                    const MergeEvidence& rule, const MergeCandidate& used, const MergeResult& remap);
 

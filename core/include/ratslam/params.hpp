@@ -171,6 +171,16 @@ struct ExperienceMapParams {
     // scenarios (docs/fleet.md); set equal to exp_correction, every link is
     // relaxed at OpenRatSLAM's single rate.
     double exp_peer_correction = 0.25;
+    // 1: a join between two robots' experiences (a merge's, or a meeting's
+    // after it) faces back by the turn between the two views: for a forward
+    // camera its match's column shift as a heading (LocalView::forward_turn).
+    // 0: a forward camera's joins face 0, as the thesis's join (eq. 3.23) and
+    // OpenRatSLAM's forward match have it. A panoramic meeting's join faces
+    // back by the match's relative heading either way. On lab's two robots
+    // the joins' facing is truer and so are the maps; on roads' chains of
+    // five robots the later merges come out worse (docs/fleet.md, "Which way
+    // a join faces"), so it is off by default.
+    int exp_join_view_turn = 0;
 };
 
 // Visual odometry ([visual_odometry] section). Region bounds in input pixels,

@@ -41,6 +41,9 @@ struct RatslamTuning {
     // (exp_peer_correction; 0 = its default, and then not written to
     // config.ini).
     double exp_peer_correction;
+    // Joins facing back by the turn between the robots' views
+    // (exp_join_view_turn; 0 = its default, off, and then not written).
+    int exp_join_view_turn;
     // Visual odometry's metres per profile difference ([visual_odometry]):
     // what the simulated camera in these scenes needs, not OpenRatSLAM's
     // default 100 (with which the robots' visual odometry travelled 2.3 to
