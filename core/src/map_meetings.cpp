@@ -87,6 +87,11 @@ MapMeetings::Found MapMeetings::find(const Robot& robot, const FrameResult& r, M
     c.transform = identity_transform(robot.params().pc.pc_dim_xy, robot.params().pc.pc_dim_th);
     map_transform(pose_of(theirs), seen, c.transform);
     c.seen = c.transform;
+    m.agrees_with_map = within(p, theirs, seen);
+    // A peer's view that matches less well than our own template is evidence
+    // enough for a run, but too loose a match to join on by itself where the
+    // map agrees (lab over 24 seeds: A's part corrected on 3 seeds, not 16).
+    if (peers_view && m.agrees_with_map) return Found::Known;
     // The join says the same: from our experience, the robot's motion since
     // it, turned back by the view's heading (a panoramic match's relative
     // heading, a forward camera's turn), is the peer's experience.
@@ -96,11 +101,6 @@ MapMeetings::Found MapMeetings::find(const Robot& robot, const FrameResult& r, M
         turn += robot.local_view().forward_turn(robot.local_view().current(), map.templates().pixels(view.index), view,
                                                 robot.params().vo.camera_fov_deg);
     m.link = LinkGeometry{std::hypot(here.dx, here.dy), std::atan2(here.dy, here.dx), wrap_angle(here.dth - turn)};
-    m.agrees_with_map = within(p, theirs, seen);
-    // A peer's view that matches less well than our own template is evidence
-    // enough for a run, but too loose a match to join on by itself where the
-    // map agrees (lab over 24 seeds: A's part corrected on 3 seeds, not 16).
-    if (peers_view && m.agrees_with_map) return Found::Known;
     return Found::Meeting;
 }
 

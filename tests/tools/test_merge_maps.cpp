@@ -48,6 +48,14 @@ RunResult merge_a_and_b(const TempDir& t, const TwoMaps& m, const std::vector<st
     return run_ratslam(args, t / "logs");
 }
 
+// The merged map left in T/AB by `--out-dir`, each robot against its own
+// ground truth.
+nlohmann::json merged_map_eval(const TempDir& t, const TwoMaps& m) {
+    return experience_eval(
+        t.path(), {(t / "AB").string(), "--truth", (m.sim / "A").string(), "--truth-of", "1=" + (m.sim / "B").string()},
+        "merged");
+}
+
 // The figures of an offline merge left in T/AB by `--out-dir`: the merged
 // map (each robot against its own ground truth), the single robot's map of
 // the whole route, and A's and B's maps alone.
@@ -60,9 +68,7 @@ OfflineFigures offline_figures(const TempDir& t, const TwoMaps& m) {
         {"replay", (m.sim / "single").string(), "--out", (t / "S").string(), "--quiet", "--no-progress"}, t / "logs");
     EXPECT_EQ(r.code, 0) << r.err;
     OfflineFigures f;
-    f.merged = experience_eval(
-        t.path(), {(t / "AB").string(), "--truth", (m.sim / "A").string(), "--truth-of", "1=" + (m.sim / "B").string()},
-        "merged");
+    f.merged = merged_map_eval(t, m);
     f.single = experience_eval(t.path(), {(t / "S").string(), "--truth", (m.sim / "single").string()}, "single");
     f.a_alone = experience_eval(t.path(), {m.a.string(), "--truth", (m.sim / "A").string()}, "a_alone");
     f.b_alone = experience_eval(t.path(), {m.b.string(), "--truth", (m.sim / "B").string()}, "b_alone");
@@ -205,9 +211,7 @@ TEST(ToolsMerge, TheJoinedGraphIsRelaxedUntilItSettles) {
     RecordProperty("relax_passes", std::to_string(passes));
     EXPECT_GT(passes, 1000);
     EXPECT_THAT(r.out, HasSubstr("(relaxed in " + std::to_string(passes) + " passes)"));
-    const nlohmann::json merged = experience_eval(
-        t.path(), {(t / "AB").string(), "--truth", (m.sim / "A").string(), "--truth-of", "1=" + (m.sim / "B").string()},
-        "merged");
+    const nlohmann::json merged = merged_map_eval(t, m);
     RecordProperty("merged_map_rmse", std::to_string(map_rmse(merged)));
     EXPECT_LT(map_rmse(merged), 0.15);
     EXPECT_LT(part_rmse(merged, 0), 0.15);

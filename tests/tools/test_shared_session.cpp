@@ -292,6 +292,27 @@ TEST(ToolsSharedSession, RoadsFiveRobotsMergeInTurnWithinTenPercentOfTheSingleRo
     EXPECT_LT(part_rmse(merged, 0), 0.8 * map_rmse(alone));
 }
 
+// lab's sequential session of `seed` with its tuning row (in `row`) and with
+// `set` (KEY=VALUE) over it (in `over`): both merged maps' RMSE, -1 for a
+// session that failed or did not merge.
+struct TuningRowFigures {
+    double with_row = -1.0, with_set = -1.0;
+};
+TuningRowFigures lab_tuning_row_against(const TempDir& row, const TempDir& over, int seed, const std::string& set) {
+    TuningRowFigures f;
+    const auto merged_rmse = [](const TempDir& t, const Session& s) {
+        EXPECT_EQ(s.code, 0) << s.err;
+        const bool merged = s.code == 0 && s.summary.at("merge").at("merged").get<bool>();
+        EXPECT_TRUE(merged) << t.path();
+        return merged ? map_rmse(merged_map_eval(t)) : -1.0;
+    };
+    f.with_row = merged_rmse(row, run_sequential(row, "lab", seed));
+    f.with_set = merged_rmse(over, run_sequential(over, "lab", seed, {"--set", set}));
+    ::testing::Test::RecordProperty("merged_rmse", std::to_string(f.with_row));
+    ::testing::Test::RecordProperty("merged_rmse_with_" + set, std::to_string(f.with_set));
+    return f;
+}
+
 // lab's joins are off by 0.12 to 0.15 m against the ground truth (a forward
 // camera sees a view from well short of its place), twice circle's and roads':
 // its tuning row relaxes them at exp_peer_correction 0.15 instead of 0.25.
@@ -302,24 +323,17 @@ TEST(ToolsSharedSession, LabsJoinsRelaxedAtItsTuningRowsRateKeepSeed15WithinTenP
     GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
 #endif
     TempDir t, at_default;
-    const Session s = run_sequential(t, "lab", 15);
-    ASSERT_EQ(s.code, 0) << s.err;
-    ASSERT_TRUE(s.summary.at("merge").at("merged").get<bool>());
-    const Session d = run_sequential(at_default, "lab", 15, {"--set", "exp_peer_correction=0.25"});
-    ASSERT_EQ(d.code, 0) << d.err;
-    ASSERT_TRUE(d.summary.at("merge").at("merged").get<bool>());
+    const TuningRowFigures f = lab_tuning_row_against(t, at_default, 15, "exp_peer_correction=0.25");
+    ASSERT_GT(f.with_row, 0.0);
+    ASSERT_GT(f.with_set, 0.0);
     const fs::path sim = t / "sim";
     const RunResult r = run_ratslam(
         {"replay", (sim / "single").string(), "--out", (t / "single").string(), "--quiet", "--no-progress"}, t / "logs");
     ASSERT_EQ(r.code, 0) << r.err;
     const double single = map_rmse(experience_eval(t.path(), {(t / "single").string(), "--truth", (sim / "single").string()}, "single"));
-    const double merged = map_rmse(merged_map_eval(t));
-    const double merged_at_default = map_rmse(merged_map_eval(at_default));
     RecordProperty("single_rmse", std::to_string(single));
-    RecordProperty("merged_rmse", std::to_string(merged));
-    RecordProperty("merged_rmse_at_0_25", std::to_string(merged_at_default));
-    EXPECT_LE(merged, 1.1 * single) << "merged " << merged << " m, single robot " << single << " m";
-    EXPECT_GT(merged_at_default, 1.1 * single) << "at 0.25 " << merged_at_default << " m, single robot " << single << " m";
+    EXPECT_LE(f.with_row, 1.1 * single) << "merged " << f.with_row << " m, single robot " << single << " m";
+    EXPECT_GT(f.with_set, 1.1 * single) << "at 0.25 " << f.with_set << " m, single robot " << single << " m";
 }
 
 // lab's tuning row faces its joins back by the turn between the two robots'
@@ -330,17 +344,10 @@ TEST(ToolsSharedSession, LabsJoinsFacingBackByTheTurnBetweenTheViewsMakeSeed4Tru
     GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
 #endif
     TempDir t, facing_zero;
-    const Session s = run_sequential(t, "lab", 4);
-    ASSERT_EQ(s.code, 0) << s.err;
-    ASSERT_TRUE(s.summary.at("merge").at("merged").get<bool>());
-    const Session z = run_sequential(facing_zero, "lab", 4, {"--set", "exp_join_view_turn=0"});
-    ASSERT_EQ(z.code, 0) << z.err;
-    ASSERT_TRUE(z.summary.at("merge").at("merged").get<bool>());
-    const double turned = map_rmse(merged_map_eval(t));
-    const double zero = map_rmse(merged_map_eval(facing_zero));
-    RecordProperty("merged_rmse", std::to_string(turned));
-    RecordProperty("merged_rmse_facing_zero", std::to_string(zero));
-    EXPECT_LT(turned, 0.85 * zero) << "facing back " << turned << " m, facing 0 " << zero << " m";
+    const TuningRowFigures f = lab_tuning_row_against(t, facing_zero, 4, "exp_join_view_turn=0");
+    ASSERT_GT(f.with_row, 0.0);
+    ASSERT_GT(f.with_set, 0.0);
+    EXPECT_LT(f.with_row, 0.85 * f.with_set) << "facing back " << f.with_row << " m, facing 0 " << f.with_set << " m";
 }
 
 // roads seed 24: B's last frames meet A's place again, and that meeting is
