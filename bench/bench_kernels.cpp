@@ -4,7 +4,9 @@
 //   - the pose cells' attractor step with each convolution method, on a
 //     settled packet and on activity spread over the whole grid;
 //   - one frame of experience-map relaxation (exp_loops 20) on maps of 1k, 10k
-//     and 100k experiences, unbounded (OpenRatSLAM) and with the default budget.
+//     and 100k experiences, unbounded (OpenRatSLAM) and with the default budget;
+//   - beside it, off the per-frame path, the same maps solved at rest by least
+//     squares (1k and 10k experiences).
 // Template matching against 1k, 10k and 100k stored templates with either SAD
 // kernel is BM_Match_Store (bench_matching.cpp).
 #include <benchmark/benchmark.h>
@@ -16,6 +18,7 @@
 
 #include "bench_world.hpp"
 #include "ratslam/engine.hpp"
+#include "ratslam/pose_graph.hpp"
 #include "ratslam/sad.hpp"
 
 namespace ratslam::bench {
@@ -154,6 +157,30 @@ BENCHMARK(BM_ExperienceMap_RelaxFrame)
     ->ArgsProduct({{1000, 10000, 100000}, {0, 100000}})
     ->ArgNames({"experiences", "budget"})
     ->Unit(benchmark::kMicrosecond);
+
+// The map solved at rest (solve_pose_graph, exp_solve_at_rest) on the same
+// drifted chains: a fresh copy each iteration, so every solve starts from the
+// drifted map. Off the per-frame path; compare with RelaxFrame's frame.
+void BM_ExperienceMap_SolveAtRest(benchmark::State& state) {
+    const auto n = static_cast<std::uint32_t>(state.range(0));
+    const auto drifted = chain_map(n, 0);
+    const PoseGraphSigmas sigmas = pose_graph_sigmas(ExperienceMapParams{});
+    int steps = 0;
+    for (auto _ : state) {
+        state.PauseTiming();
+        ExperienceMap map = *drifted;
+        state.ResumeTiming();
+        steps = solve_pose_graph(map, sigmas).iterations;
+        benchmark::ClobberMemory();
+    }
+    state.counters["links"] = drifted->link_count();
+    state.counters["steps"] = steps;
+}
+BENCHMARK(BM_ExperienceMap_SolveAtRest)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->ArgNames({"experiences"})
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace ratslam::bench

@@ -17,6 +17,7 @@
 #include "replay.hpp"
 #include "ratslam/map_file.hpp"
 #include "ratslam_io/config.hpp"
+#include "format.hpp"
 #include "ratslam_io/files.hpp"
 
 namespace ratslam::tools {
@@ -87,6 +88,8 @@ bool merge_offline(Robot& base, const Robot& other, const Params& params, const 
     }
     report.relax_passes = a.experiences().relax_shared_until_settled(
         relax_loops, std::max(relax_loops, kMaxRelaxPasses), parallel_link_counts(a.experiences()));
+    // The merged map is at rest: solved as a robot's at rest is.
+    report.solve = solve_at_rest(a.experiences(), params.em);
     report.merged = true;
     report.templates = a.templates().size();
     report.experiences = a.experiences().size();
@@ -207,6 +210,10 @@ std::string report_json(const OfflineMergeOptions& o, const OfflineMergeReport& 
         j["experiences"] = r.experiences;
         j["links"] = r.links;
         j["relax_passes"] = r.relax_passes;
+        j["solve"] = {{"solved", r.solve.solved},
+                      {"iterations", r.solve.iterations},
+                      {"cost_before", r.solve.cost_before},
+                      {"cost_after", r.solve.cost_after}};
     }
     return j.dump(2) + "\n";
 }
@@ -291,13 +298,13 @@ int run_merge(const OfflineMergeOptions& o) {
             "(experience %u:%u at %.2f, %.2f), %u consistent matches, %u rejected\n"
             "g = (%.3f m, %.3f m, %.1f deg), f = (%d, %d, %d) cells\n"
             "added %u templates, %u experiences, %u links: %u templates, %u experiences, %u links in %s "
-            "(relaxed in %d passes)\n",
+            "(relaxed in %d passes%s)\n",
             r.other_robot, r.base_robot, r.other_experience.robot, r.other_experience.seq, r.other_t,
             r.base_template.robot, r.base_template.seq, r.base_experience.robot, r.base_experience.seq, r.base_x,
             r.base_y, r.evidence, r.rejected, r.transform.tx, r.transform.ty, r.transform.rot * 180.0 / kPi,
             r.transform.dx, r.transform.dy, r.transform.dth, r.result.templates_added, r.result.experiences_added,
             r.result.links_added, r.templates, r.experiences, r.links, (o.out_map.empty() ? o.out_dir : o.out_map).c_str(),
-            r.relax_passes);
+            r.relax_passes, r.solve.solved ? fmt(", solved in %d steps", r.solve.iterations).c_str() : "");
     if (!o.quiet)
         for (const OfflineMergeReport::Closure& c : r.closures)
             std::printf("closed a loop: B's experience %u:%u (t %.2f s) meets A's %u:%u again (at %.2f, %.2f), "

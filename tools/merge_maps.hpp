@@ -12,6 +12,7 @@
 #include "ratslam/engine.hpp"
 #include "ratslam/merge.hpp"
 #include "ratslam/merge_evidence.hpp"
+#include "ratslam/pose_graph.hpp"
 
 namespace ratslam::tools {
 
@@ -55,6 +56,7 @@ struct OfflineMergeReport {
     MergeResult result;
     std::uint32_t templates = 0, experiences = 0, links = 0;
     int relax_passes = 0;  // made: at least relax_loops, then until the merged map settled
+    PoseGraphResult solve;  // then solved by least squares (exp_solve_at_rest)
 };
 
 // Finds the evidence and merges `other` into `base` (whose robot keeps its

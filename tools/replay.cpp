@@ -118,6 +118,9 @@ std::string summary_text(const ReplaySummary& s) {
     else if (s.shared && !s.merged)
         out += fmt("merge              none: no consistent run of matches (%u rejected); the map is this robot's alone\n",
                    s.merge_rejected);
+    if (s.solve.solved)
+        out += fmt("solved at rest     %d Gauss-Newton steps, cost %.1f -> %.1f (exp_solve_at_rest)\n",
+                   s.solve.iterations, s.solve.cost_before, s.solve.cost_after);
     out += fmt("time per frame     %-16s %10s %10s\n", "stage", "median ms", "p95 ms");
     for (const StageTiming& t : s.stages)
         out += fmt("                   %-16s %10.4f %10.4f\n", t.name, t.median_ms, t.p95_ms);
@@ -165,6 +168,10 @@ std::string summary_json(const ReplaySummary& s) {
         }
         j["merge"] = m;
     }
+    j["solve"] = {{"solved", s.solve.solved},
+                  {"iterations", s.solve.iterations},
+                  {"cost_before", s.solve.cost_before},
+                  {"cost_after", s.solve.cost_after}};
     j["wall_s"] = s.wall_s;
     return j.dump(2) + "\n";
 }
@@ -432,6 +439,9 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
         return 1;
     }
     session.finish();
+    // The recording is over and the robot at rest, where the daemon solves its
+    // map (FleetMember::idle, exp_solve_at_rest): so does the replay.
+    const PoseGraphResult solve = solve_at_rest(robot->map().experiences(), params.em);
     const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
 
     const SharedMap& map = robot->map();
@@ -458,6 +468,7 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     if (s.merged) s.merge = session.event();
     s.merge_rejected = session.rejected();
     s.meetings = session.meetings();
+    s.solve = solve;
 
     if (!o.out_dir.empty()) {
         if (!io::make_directories(o.out_dir, error)) {

@@ -7,6 +7,7 @@
 
 #include "ratslam/engine.hpp"
 #include "ratslam/merge_evidence.hpp"
+#include "ratslam/pose_graph.hpp"
 #include "shared_session.hpp"
 #include "ratslam/params.hpp"
 #include "ratslam_io/config.hpp"
@@ -79,6 +80,7 @@ struct ReplaySummary {
     MergeEvent merge;
     std::uint32_t merge_rejected = 0;
     MeetingCounters meetings;  // joins found after the merge
+    PoseGraphResult solve;     // the map solved at rest, after the last frame
 };
 
 // Runs a replay; returns the process exit code (0 ok, 1 bad input, 2 bad use)

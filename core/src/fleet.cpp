@@ -4,6 +4,8 @@
 #include <cmath>
 #include <string>
 
+#include "ratslam/pose_graph.hpp"
+
 namespace ratslam {
 
 struct FleetMember::Peer {
@@ -205,7 +207,18 @@ std::uint64_t FleetMember::idle() {
     look_back();
     retry_pending(kRetriesPerFrame);
     ExperienceMap& em = engine_.robot().map().experiences();
-    if (em.settled()) return 0;
+    if (em.settled()) {
+        // Relaxation has done what it can: the map is solved once, until
+        // something changes it (solve_at_rest; exp_solve_at_rest). Its work
+        // counts as a pass over the links a step.
+        if (solved_at_rest_) return 0;
+        solved_at_rest_ = true;
+        const PoseGraphResult r = solve_at_rest(em, params_.em);
+        if (!r.solved) return 0;
+        ++counters_.solves_at_rest;
+        return static_cast<std::uint64_t>(r.iterations) * em.link_count();
+    }
+    solved_at_rest_ = false;
     // At rest, a tick may spend what a frame may (exp_relax_max_updates; with
     // no limit, exp_loops passes): the map settles in seconds, then costs
     // nothing until something new arrives.

@@ -46,6 +46,11 @@ ParamError validate(const Params& p, int image_width, int image_height) {
     if (em.exp_peer_correction < 0 || em.exp_peer_correction > 1)
         return {"exp_peer_correction", "must be between 0 and 1"};
     if (em.exp_join_view_turn != 0 && em.exp_join_view_turn != 1) return {"exp_join_view_turn", "must be 0 or 1"};
+    if (em.exp_solve_at_rest != 0 && em.exp_solve_at_rest != 1) return {"exp_solve_at_rest", "must be 0 or 1"};
+    if (!(em.exp_solve_sigma_m > 0)) return {"exp_solve_sigma_m", "must be positive"};
+    if (!(em.exp_solve_sigma_deg > 0)) return {"exp_solve_sigma_deg", "must be positive"};
+    if (!(em.exp_solve_peer_sigma_m > 0)) return {"exp_solve_peer_sigma_m", "must be positive"};
+    if (!(em.exp_solve_peer_sigma_deg > 0)) return {"exp_solve_peer_sigma_deg", "must be positive"};
     if (em.exp_loops < 0) return {"exp_loops", "must not be negative"};
     if (em.exp_max_experiences < 1) return {"exp_max_experiences", "must be at least 1"};
     if (em.exp_max_links < 1) return {"exp_max_links", "must be at least 1"};

@@ -211,6 +211,25 @@ const ConfigKey kKeys[] = {
             "1: a join between two robots' experiences faces back by the turn between their views "
             "(a forward camera's match shift as a heading; 0 = it faces 0, as eq. 3.23; see docs/fleet.md)",
             kOurs),
+    int_key("exp_solve_at_rest", kRatslam, &em_field<&EM::exp_solve_at_rest>, 0, 1,
+            "1: a map at rest (a recording over, the offline merge, a settled fleet robot) is solved "
+            "by least squares after relaxation (0 = relaxation only, as OpenRatSLAM; see "
+            "\"Solving the map at rest\")",
+            kOurs),
+    real_key("exp_solve_sigma_m", kRatslam, &em_field<&EM::exp_solve_sigma_m>, 0, kInf,
+             "least-squares solve: how far a robot's own link can be trusted in position (m)",
+             kOurs | kExclusive),
+    real_key("exp_solve_sigma_deg", kRatslam, &em_field<&EM::exp_solve_sigma_deg>, 0, kInf,
+             "least-squares solve: how far a robot's own link can be trusted in facing (degrees)",
+             kOurs | kExclusive),
+    real_key("exp_solve_peer_sigma_m", kRatslam, &em_field<&EM::exp_solve_peer_sigma_m>, 0, kInf,
+             "least-squares solve: how far a link between two robots' experiences can be trusted "
+             "in position (m)",
+             kOurs | kExclusive),
+    real_key("exp_solve_peer_sigma_deg", kRatslam, &em_field<&EM::exp_solve_peer_sigma_deg>, 0, kInf,
+             "least-squares solve: how far a link between two robots' experiences can be trusted "
+             "in facing (degrees)",
+             kOurs | kExclusive),
 
     // Visual odometry.
     int_key("vtrans_image_x_min", kVo, &vo_field<&VO::vtrans_image_x_min>, 0, kIntMax,

@@ -2,6 +2,7 @@ ratslam_add_test(core_tests
   test_pose_cells.cpp
   test_local_view.cpp
   test_experience_map.cpp
+  test_pose_graph.cpp
   test_id_index.cpp
   test_engine.cpp
   test_merge.cpp

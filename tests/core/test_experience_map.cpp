@@ -6,18 +6,14 @@
 
 #include "ratslam/experience_map.hpp"
 #include "ratslam/merge.hpp"
+#include "test_helpers.hpp"
 
 namespace ratslam {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-ExperienceMapParams params() {
-    ExperienceMapParams p;
-    p.exp_max_experiences = 100;
-    p.exp_max_links = 200;
-    return p;
-}
+ExperienceMapParams params() { return testing::small_map_params(); }
 
 std::uint32_t add(ExperienceMap& em, double x, double y, double th) {
     Experience e;

@@ -15,6 +15,7 @@
 #include "ratslam/fleet.hpp"
 #include "ratslam/map_file.hpp"
 #include "ratslam/merge.hpp"
+#include "ratslam/pose_graph.hpp"
 
 namespace ratslam {
 namespace {
@@ -641,6 +642,45 @@ TEST(Fleet, AtRestTheMapSettlesThenIdleCostsNothingUntilAPeerSendsMore) {
     ASSERT_GT(em.link_count(), links);
     EXPECT_FALSE(f.a->settled());
     EXPECT_GT(f.a->idle(), 0u);
+}
+
+// Once relaxation has settled, idle() solves the map by least squares, once:
+// the map is then at the solve's optimum (solving again moves nothing), which
+// relaxation alone does not reach, and settled() waits for it.
+TEST(Fleet, AtRestASettledMapIsSolvedOnce) {
+    auto settle = [](Fleet& f) {
+        for (int t = 0; !f.a->settled() && t < 10000; ++t) f.a->idle();
+        return f.a->settled();
+    };
+    auto moved_by_solving = [](const FleetMember& m, const ExperienceMapParams& p) {
+        ExperienceMap copy = m.map().experiences();
+        solve_pose_graph(copy, pose_graph_sigmas(p));
+        double most = 0.0;
+        for (std::uint32_t e = 0; e < copy.size(); ++e)
+            most = std::max({most, std::abs(copy.experience(e).x - m.map().experiences().experience(e).x),
+                             std::abs(copy.experience(e).y - m.map().experiences().experience(e).y)});
+        return most;
+    };
+    // B's odometry turns too far, so its map and A's disagree.
+    Fleet on;
+    on.b_vrot_bias = 0.1;
+    on.run(45);
+    ASSERT_TRUE(on.a->merged_with(1));
+    ASSERT_TRUE(settle(on));
+    EXPECT_EQ(on.a->counters().solves_at_rest, 1u);
+    EXPECT_LT(moved_by_solving(*on.a, on.params.em), 1e-6);
+    EXPECT_EQ(on.a->idle(), 0u);
+    EXPECT_EQ(on.a->counters().solves_at_rest, 1u) << "solved once until something changes";
+
+    Params relax_only = LoopWorld::params();
+    relax_only.em.exp_solve_at_rest = 0;
+    Fleet off(0.0, 2.0, FleetParams{}, relax_only);
+    off.b_vrot_bias = 0.1;
+    off.run(45);
+    ASSERT_TRUE(off.a->merged_with(1));
+    ASSERT_TRUE(settle(off));
+    EXPECT_EQ(off.a->counters().solves_at_rest, 0u);
+    EXPECT_GT(moved_by_solving(*off.a, on.params.em), 1e-4) << "relaxation alone stops short of the optimum";
 }
 
 // A robot restarted from its map file (a daemon's snapshot) keeps its merges:

@@ -7,8 +7,17 @@
 #include <vector>
 
 #include "ratslam/image.hpp"
+#include "ratslam/params.hpp"
 
 namespace ratslam::testing {
+
+// An experience map of 100 experiences and 200 links: room for any small test.
+inline ExperienceMapParams small_map_params() {
+    ExperienceMapParams p;
+    p.exp_max_experiences = 100;
+    p.exp_max_links = 200;
+    return p;
+}
 
 // Deterministic 64-bit generator (splitmix64).
 class Rng {

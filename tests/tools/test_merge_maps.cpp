@@ -210,7 +210,14 @@ TEST(ToolsMerge, TheJoinedGraphIsRelaxedUntilItSettles) {
     const int passes = j.at("relax_passes").get<int>();
     RecordProperty("relax_passes", std::to_string(passes));
     EXPECT_GT(passes, 1000);
-    EXPECT_THAT(r.out, HasSubstr("(relaxed in " + std::to_string(passes) + " passes)"));
+    // Then solved at rest (exp_solve_at_rest): a few steps, each lowering the
+    // links' weighted disagreement.
+    const nlohmann::json& solve = j.at("solve");
+    ASSERT_TRUE(solve.at("solved").get<bool>());
+    const int steps = solve.at("iterations").get<int>();
+    EXPECT_LT(solve.at("cost_after").get<double>(), solve.at("cost_before").get<double>());
+    EXPECT_THAT(r.out, HasSubstr("(relaxed in " + std::to_string(passes) + " passes, solved in " +
+                                 std::to_string(steps) + " steps)"));
     const nlohmann::json merged = merged_map_eval(t, m);
     RecordProperty("merged_map_rmse", std::to_string(map_rmse(merged)));
     EXPECT_LT(map_rmse(merged), 0.15);

@@ -40,7 +40,10 @@ TEST(ToolsResume, SplitReplayEqualsUninterruptedReplay) {
     RunResult r = run_ratslam(
         {"replay", dataset.string(), "--out", (t / "whole").string(), "--no-progress", "--quiet"}, logs);
     ASSERT_EQ(r.code, 0) << r.err;
-    r = run_ratslam({"replay", (t / "first").string(), "--out", (t / "half").string(), "--no-progress", "--quiet"},
+    // The first half stops mid-run, not at rest: its map is not solved
+    // (exp_solve_at_rest), which would move it off the uninterrupted run's.
+    r = run_ratslam({"replay", (t / "first").string(), "--out", (t / "half").string(), "--no-progress", "--quiet",
+                     "--set", "exp_solve_at_rest=0"},
                     logs);
     ASSERT_EQ(r.code, 0) << r.err;
     r = run_ratslam({"replay", (t / "second").string(), "--resume", (t / "half" / "map.rsm").string(), "--out",
@@ -48,6 +51,9 @@ TEST(ToolsResume, SplitReplayEqualsUninterruptedReplay) {
                     logs);
     ASSERT_EQ(r.code, 0) << r.err;
 
+    // At rest after its last frame the whole run's map was solved; the half's not.
+    EXPECT_TRUE(read_json(t / "whole" / "summary.json").at("solve").at("solved").get<bool>());
+    EXPECT_FALSE(read_json(t / "half" / "summary.json").at("solve").at("solved").get<bool>());
     // The first half alone is a smaller map, so the comparison below is not vacuous.
     EXPECT_LT(read_lines(t / "half" / "experiences.csv").size(), read_lines(t / "whole" / "experiences.csv").size());
     for (const char* name : {"experiences.csv", "links.csv", "map.rsm"}) {

@@ -221,20 +221,22 @@ TEST(ToolsSharedSession, WhereBMeetsAsPlacesAgainAfterTheMergeThatLoopIsClosedTo
     EXPECT_LT(map_rmse(merged_map_eval(t)), 0.3);
 }
 
-TEST(ToolsSharedSession, LabMergedMapBeatsTheSingleRobotWithoutBendingAsPart) {
+TEST(ToolsSharedSession, LabMergedMapBeatsTheSingleRobotAndBCorrectsAsPart) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
 #endif
     // Under OpenRatSLAM's experience rule (exp_stay_on_same_view = 0) B made
     // a second experience of one of A's views 0.5 m past A's place and later
     // closed onto it 0.79 m off: A's part 0.086 m alone -> 0.174 m merged.
+    // Relaxed only (exp_solve_at_rest = 0), A's part came out 0.060 m against
+    // 0.055 m alone; solved at rest, where a join weighs less than a robot's
+    // own odometry, 0.054 m against 0.056 m (the merged map 0.073 m, the
+    // single robot 0.079 m).
     TempDir t;
     const SessionFigures f = merged_session_figures(t, "lab");
     ASSERT_TRUE(f.ok);
-    EXPECT_LE(f.merged_rmse, 0.9 * f.single_rmse) << "merged " << f.merged_rmse << " m, single robot " << f.single_rmse << " m";
-    // Measured 0.100 m against 0.086 m: not yet corrected by B (README), but
-    // no longer bent (0.174 m).
-    EXPECT_LT(f.a_after, 1.25 * f.a_before) << "A's part " << f.a_before << " m alone, " << f.a_after << " m merged";
+    EXPECT_LE(f.merged_rmse, f.single_rmse) << "merged " << f.merged_rmse << " m, single robot " << f.single_rmse << " m";
+    EXPECT_LT(f.a_after, f.a_before) << "A's part " << f.a_before << " m alone, " << f.a_after << " m merged";
 }
 
 TEST(ToolsSharedSession, CircleMergedMapIsWithinTenPercentOfTheSingleRobotAndBCorrectsA) {
@@ -316,9 +318,12 @@ TuningRowFigures lab_tuning_row_against(const TempDir& row, const TempDir& over,
 // lab's joins are off by 0.12 to 0.15 m against the ground truth (a forward
 // camera sees a view from well short of its place), twice circle's and roads':
 // its tuning row relaxes them at exp_peer_correction 0.15 instead of 0.25.
-// Seed 15's sequential session: measured +24% on the single robot at 0.25,
-// +1% at 0.15.
-TEST(ToolsSharedSession, LabsJoinsRelaxedAtItsTuningRowsRateKeepSeed15WithinTenPercent) {
+// Relaxed only, seed 15's sequential session measured +24% on the single
+// robot at 0.25 and +1% at 0.15. Solved at rest (exp_solve_at_rest), the
+// final map is the least-squares one whatever rate relaxed it on the way
+// (the rate still shapes the map while the robot drives): the two agree to a
+// micrometre, within 10% of the single robot.
+TEST(ToolsSharedSession, LabsSolvedMapDoesNotDependOnTheRateItsJoinsWereRelaxedAt) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
 #endif
@@ -333,12 +338,18 @@ TEST(ToolsSharedSession, LabsJoinsRelaxedAtItsTuningRowsRateKeepSeed15WithinTenP
     const double single = map_rmse(experience_eval(t.path(), {(t / "single").string(), "--truth", (sim / "single").string()}, "single"));
     RecordProperty("single_rmse", std::to_string(single));
     EXPECT_LE(f.with_row, 1.1 * single) << "merged " << f.with_row << " m, single robot " << single << " m";
-    EXPECT_GT(f.with_set, 1.1 * single) << "at 0.25 " << f.with_set << " m, single robot " << single << " m";
+    EXPECT_NEAR(f.with_set, f.with_row, 1e-6) << "at 0.25 " << f.with_set << " m, at 0.15 " << f.with_row << " m";
+    // Relaxed only, the rate decides again.
+    TempDir relaxed_row, relaxed_default;
+    const TuningRowFigures g = lab_tuning_row_against(relaxed_row, relaxed_default, 15, "exp_solve_at_rest=0");
+    ASSERT_GT(g.with_set, 0.0);
+    EXPECT_GT(std::abs(g.with_set - f.with_row), 1e-3) << "relaxed only " << g.with_set << " m, solved " << f.with_row << " m";
 }
 
 // lab's tuning row faces its joins back by the turn between the two robots'
 // views (exp_join_view_turn). Seed 4's sequential session: measured 0.061 m
-// with it, 0.080 m facing 0 (-24%; the single robot 0.085 m).
+// with it, 0.080 m facing 0 (-24%; the single robot 0.085 m) relaxed only;
+// solved at rest 0.059 m against 0.068 m (-13%).
 TEST(ToolsSharedSession, LabsJoinsFacingBackByTheTurnBetweenTheViewsMakeSeed4Truer) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
@@ -347,7 +358,7 @@ TEST(ToolsSharedSession, LabsJoinsFacingBackByTheTurnBetweenTheViewsMakeSeed4Tru
     const TuningRowFigures f = lab_tuning_row_against(t, facing_zero, 4, "exp_join_view_turn=0");
     ASSERT_GT(f.with_row, 0.0);
     ASSERT_GT(f.with_set, 0.0);
-    EXPECT_LT(f.with_row, 0.85 * f.with_set) << "facing back " << f.with_row << " m, facing 0 " << f.with_set << " m";
+    EXPECT_LT(f.with_row, 0.9 * f.with_set) << "facing back " << f.with_row << " m, facing 0 " << f.with_set << " m";
 }
 
 // roads seed 24: B's last frames meet A's place again, and that meeting is

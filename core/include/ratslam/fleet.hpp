@@ -150,6 +150,7 @@ struct FleetCounters {
     std::uint64_t cancelled_rival = 0;        // confirm_rival_views agreed on another place
     std::uint64_t cancelled_unseen = 0;       // confirm_gap_m without an agreeing match
     std::uint64_t cancelled_ambiguous = 0;    // the peer's map showed a view of the run at a second place
+    std::uint64_t solves_at_rest = 0;         // the settled map solved by least squares (idle)
     std::uint64_t merges_cancelled() const {
         return cancelled_disagreeing + cancelled_rival + cancelled_unseen + cancelled_ambiguous;
     }
@@ -190,12 +191,19 @@ public:
     // recording is over): the map still relaxes, so what peers sent settles
     // in: whole passes up to a frame's budget (exp_relax_max_updates; at
     // least exp_loops passes), until the map is settled
-    // (ExperienceMap::settled), then nothing. Meanwhile it looks for
-    // unmerged peers in their maps (FleetParams::look_back_per_tick), and
-    // merges one found there. Returns the link updates.
+    // (ExperienceMap::settled); then, with exp_solve_at_rest, the map is
+    // solved by least squares on the next call (solve_at_rest: it allocates,
+    // off the per-frame path), then nothing until something changes the map.
+    // Meanwhile it looks for unmerged peers in their maps
+    // (FleetParams::look_back_per_tick), and merges one found there. Returns
+    // the link updates (a solve: its steps x links).
     std::uint64_t idle();
-    // The map is settled and no peer's map is left to look through.
-    bool settled() const { return map().experiences().settled() && !looking_back(); }
+    // The map is settled (and solved, with exp_solve_at_rest) and no peer's
+    // map is left to look through.
+    bool settled() const {
+        return map().experiences().settled() && (solved_at_rest_ || params_.em.exp_solve_at_rest == 0) &&
+               !looking_back();
+    }
     // An unmerged peer's map is still to be looked through (or again: the
     // robot learned a template since).
     bool looking_back() const;
@@ -284,6 +292,7 @@ private:
     std::uint64_t frame_ = 0;
     std::size_t evidence_turn_ = 0;  // the peer the next frame's evidence starts with
     double still_s_ = 0.0;  // how long the robot has stood still, by its odometry
+    bool solved_at_rest_ = false;  // idle() solved the map since it last changed
     double t_ = 0.0;
     FleetCounters counters_;
     MergeObserver* observer_ = nullptr;

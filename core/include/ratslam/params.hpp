@@ -181,6 +181,25 @@ struct ExperienceMapParams {
     // five robots the later merges come out worse (docs/fleet.md, "Which way
     // a join faces"), so it is off by default.
     int exp_join_view_turn = 0;
+    // 1: a map at rest (a recording over, the offline merge, a fleet robot
+    // whose map has settled) is solved by least squares (solve_pose_graph:
+    // every link weighed by the sigmas below, all at once) after
+    // relaxation, which moves every link by a fixed share of its
+    // disagreement and weighs a robot's odometry and a join between robots
+    // alike but for exp_peer_correction. 0: relaxation only (OpenRatSLAM).
+    // The per-frame path always relaxes.
+    int exp_solve_at_rest = 1;
+    // How far a robot's own link (odometry) can be trusted, in position (m)
+    // and facing (degrees), and a link between two robots' experiences (a
+    // join: two views matched). Only their ratios matter. The robots' own
+    // links on lab are off by 0.012 m RMS; the joins by 0.09 m, 4 degrees,
+    // but their errors run together along a stretch (the same offset for a
+    // whole overlap), so weighing them by that spread leaves each robot's
+    // part on its own drift: the peer sigmas are tuned (docs/configuration.md).
+    double exp_solve_sigma_m = 0.012;
+    double exp_solve_sigma_deg = 0.6;
+    double exp_solve_peer_sigma_m = 0.02;
+    double exp_solve_peer_sigma_deg = 1.7;
 };
 
 // Visual odometry ([visual_odometry] section). Region bounds in input pixels,
