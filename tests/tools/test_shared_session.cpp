@@ -339,11 +339,17 @@ TEST(ToolsSharedSession, LabsSolvedMapDoesNotDependOnTheRateItsJoinsWereRelaxedA
     RecordProperty("single_rmse", std::to_string(single));
     EXPECT_LE(f.with_row, 1.1 * single) << "merged " << f.with_row << " m, single robot " << single << " m";
     EXPECT_NEAR(f.with_set, f.with_row, 1e-6) << "at 0.25 " << f.with_set << " m, at 0.15 " << f.with_row << " m";
-    // Relaxed only, the rate decides again.
+    // Relaxed only, the rate decides again: 0.15 and 0.25 give two maps.
     TempDir relaxed_row, relaxed_default;
-    const TuningRowFigures g = lab_tuning_row_against(relaxed_row, relaxed_default, 15, "exp_solve_at_rest=0");
-    ASSERT_GT(g.with_set, 0.0);
-    EXPECT_GT(std::abs(g.with_set - f.with_row), 1e-3) << "relaxed only " << g.with_set << " m, solved " << f.with_row << " m";
+    const Session at_row = run_sequential(relaxed_row, "lab", 15, {"--set", "exp_solve_at_rest=0"});
+    const Session at_025 = run_sequential(relaxed_default, "lab", 15,
+                                          {"--set", "exp_solve_at_rest=0", "--set", "exp_peer_correction=0.25"});
+    ASSERT_EQ(at_row.code, 0) << at_row.err;
+    ASSERT_EQ(at_025.code, 0) << at_025.err;
+    const double relaxed_at_row = map_rmse(merged_map_eval(relaxed_row));
+    const double relaxed_at_025 = map_rmse(merged_map_eval(relaxed_default));
+    EXPECT_GT(std::abs(relaxed_at_025 - relaxed_at_row), 1e-3)
+        << "relaxed only: at 0.25 " << relaxed_at_025 << " m, at 0.15 " << relaxed_at_row << " m";
 }
 
 // lab's tuning row faces its joins back by the turn between the two robots'
