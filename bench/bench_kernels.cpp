@@ -179,6 +179,7 @@ void BM_ExperienceMap_SolveAtRest(benchmark::State& state) {
 BENCHMARK(BM_ExperienceMap_SolveAtRest)
     ->Arg(1000)
     ->Arg(10000)
+    ->Arg(40000)  // the daemon's default exp_max_experiences
     ->ArgNames({"experiences"})
     ->Unit(benchmark::kMillisecond);
 

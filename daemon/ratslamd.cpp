@@ -174,6 +174,8 @@ private:
     bool on_frame_ready();
     void drain_odometry();
     void report_full_arenas();
+    void solve_if_at_rest();
+    void log_solve(const char* when, const PoseGraphResult& r, double ms);
     void on_tick();
     void send_status();
     bool snapshot(const char* why);
@@ -201,6 +203,7 @@ private:
     double tick_s_ = 1.0;
     double last_snapshot_s_ = 0.0;
     std::uint64_t frames_at_snapshot_ = 0, frames_at_ping_ = 0;
+    std::uint64_t frames_at_start_ = 0;  // the restored snapshot's
     int exit_code_ = 0;
     bool disconnected_ = false;
     bool odometry_failing_ = false;
@@ -375,7 +378,7 @@ bool Daemon::restore(std::string& error) {
     log_line(kInfo, "restored %s: %" PRIu64 " frames, %u templates, %u experiences, %zu peer(s) merged",
              loaded.name.c_str(), loaded.frames, engine().map().templates().size(),
              engine().map().experiences().size(), fleet.merged.size());
-    frames_at_snapshot_ = frames_at_ping_ = loaded.frames;
+    frames_at_snapshot_ = frames_at_ping_ = frames_at_start_ = loaded.frames;
     if (source_.camera != nullptr) {
         forget_last_frame_time();
         // Since the snapshot the robot may have driven on (up to
@@ -473,6 +476,7 @@ bool Daemon::on_frame_ready() {
             log_line(kWarning, "compass: no reading (not ready, saturated or a bus error): %s",
                      c_.visual_odometry ? "the templates go without a heading" : "the wheels alone turn the robot");
         report_full_arenas();
+        solve_if_at_rest();
         return true;
     }
     if (r == StepResult::kNone) return true;
@@ -488,6 +492,14 @@ bool Daemon::on_frame_ready() {
     }
     if (r == StepResult::kEnd) {
         log_line(kInfo, "end of the recording after %" PRIu64 " frames", frames());
+        // At rest for good: solved as `ratslam replay` solves at the end (a
+        // fleet robot's idle() solves once what its peers send has settled),
+        // unless solved standing, or restored from the end of the recording.
+        const double t0 = monotonic_s();
+        ExperienceMap& em = engine().map().experiences();
+        const bool changed = frames() > frames_at_start_ && !em.solved();
+        const PoseGraphResult solve = changed ? solve_at_rest(em, c_.engine.params.em) : PoseGraphResult{};
+        if (solve.solved) log_solve("at the end of the recording", solve, (monotonic_s() - t0) * 1e3);
         exit_code_ = snapshot("end") ? 0 : 1;
     } else {
         // Save what was mapped, then fail: Restart=on-failure starts over from the snapshot.
@@ -520,6 +532,24 @@ void Daemon::report_full_arenas() {
         links_full_ = true;
         log_line(kWarning, "link arena full (exp_max_links = %u): no new links", p.em.exp_max_links);
     }
+}
+
+// Standing still, the robot's map is solved between frames (at most once a
+// second of standing, and only if it changed: Robot::solve_if_at_rest). The
+// frame that follows waits for it: the robot is not moving.
+void Daemon::solve_if_at_rest() {
+    const double t0 = monotonic_s();
+    const PoseGraphResult r = member_->solve_if_at_rest();
+    if (!r.solved) return;
+    char when[64];
+    std::snprintf(when, sizeof when, "at rest (standing still %.1f s)", engine().robot().still_s());
+    log_solve(when, r, (monotonic_s() - t0) * 1e3);
+}
+
+void Daemon::log_solve(const char* when, const PoseGraphResult& r, double ms) {
+    const ExperienceMap& em = engine().map().experiences();
+    log_line(kInfo, "map solved %s: %u experiences, %u links, %d Gauss-Newton steps, cost %.1f -> %.1f, %.1f ms",
+             when, em.size(), em.link_count(), r.iterations, r.cost_before, r.cost_after, ms);
 }
 
 // A failing encoder source is reported once per run of failures; the frames go

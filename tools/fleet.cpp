@@ -183,6 +183,7 @@ nlohmann::ordered_json robot_json(const FleetRobotSummary& r) {
         std::snprintf(digest, sizeof digest, "%016llx", static_cast<unsigned long long>(r.digest));
         jr["digest"] = digest;
         jr["meetings"] = meetings_json(r.meetings);
+        jr["solves_at_rest"] = r.counters.solves_at_rest;
         jr["deltas"] = {{"applied", r.counters.applied},       {"duplicates", r.counters.duplicates},
                         {"pending", r.counters.pending},       {"pending_dropped", r.counters.pending_dropped},
                         {"full", r.counters.full},             {"invalid", r.counters.invalid},
@@ -470,6 +471,7 @@ int run_fleet(const FleetOptions& o, FleetSummary* summary_out) {
             ++next->odometry_gaps;
         }
         const FrameResult r = next->member->process(view, f.t, &odometry);
+        next->member->solve_if_at_rest();  // between frames, as the daemon does
         if (r.lost_track) ++next->tracks_lost;
         next->times.push_back(f.t);
         next->poses.push_back(next->member->robot().relative_pose());

@@ -118,6 +118,9 @@ std::string summary_text(const ReplaySummary& s) {
     else if (s.shared && !s.merged)
         out += fmt("merge              none: no consistent run of matches (%u rejected); the map is this robot's alone\n",
                    s.merge_rejected);
+    if (s.solves_standing_still > 0)
+        out += fmt("solved standing    %u times, the robot at rest between frames (exp_solve_at_rest)\n",
+                   s.solves_standing_still);
     if (s.solve.solved)
         out += fmt("solved at rest     %d Gauss-Newton steps, cost %.1f -> %.1f (exp_solve_at_rest)\n",
                    s.solve.iterations, s.solve.cost_before, s.solve.cost_after);
@@ -172,6 +175,7 @@ std::string summary_json(const ReplaySummary& s) {
                   {"iterations", s.solve.iterations},
                   {"cost_before", s.solve.cost_before},
                   {"cost_after", s.solve.cost_after}};
+    j["solves_standing_still"] = s.solves_standing_still;
     j["wall_s"] = s.wall_s;
     return j.dump(2) + "\n";
 }
@@ -383,7 +387,7 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     StageTimer timer(n);
     ProgressBar progress(n, o.progress);
     io::Frame frame;
-    std::uint32_t odometry_gaps = 0, tracks_lost = 0;
+    std::uint32_t odometry_gaps = 0, tracks_lost = 0, solves_standing_still = 0;
     // A sequential session's two maps at the frame it merged, for the figures of
     // a merge step by step (the thesis's figures 20 to 27 (b) and (c)).
     std::vector<std::uint8_t> own_at_merge, shared_at_merge;
@@ -405,6 +409,8 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
         poses.push_back(robot->relative_pose());
         if (r.loop_closure) closures.push_back(ClosureRecord{frame.t, frame.index, r.closure_from, r.closure_to});
         if (r.lost_track) ++tracks_lost;
+        // Between frames, as the daemon does: a robot standing still has its map solved.
+        if (robot->solve_if_at_rest().solved) ++solves_standing_still;
         if (session.merged()) session.after_merged_frame(r);
         if (!o.shared_map.empty() && !session.merged()) {
             if (session.after_frame(*robot, r, frame.t, error)) {
@@ -440,8 +446,10 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     }
     session.finish();
     // The recording is over and the robot at rest, where the daemon solves its
-    // map (FleetMember::idle, exp_solve_at_rest): so does the replay.
-    const PoseGraphResult solve = solve_at_rest(robot->map().experiences(), params.em);
+    // map (at the end of its recording, or FleetMember::idle): so does the
+    // replay, unless it was solved standing still and is unchanged since.
+    ExperienceMap& em = robot->map().experiences();
+    const PoseGraphResult solve = em.solved() ? PoseGraphResult{} : solve_at_rest(em, params.em);
     const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
 
     const SharedMap& map = robot->map();
@@ -469,6 +477,7 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     s.merge_rejected = session.rejected();
     s.meetings = session.meetings();
     s.solve = solve;
+    s.solves_standing_still = solves_standing_still;
 
     if (!o.out_dir.empty()) {
         if (!io::make_directories(o.out_dir, error)) {

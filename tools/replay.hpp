@@ -81,6 +81,7 @@ struct ReplaySummary {
     std::uint32_t merge_rejected = 0;
     MeetingCounters meetings;  // joins found after the merge
     PoseGraphResult solve;     // the map solved at rest, after the last frame
+    std::uint32_t solves_standing_still = 0;  // before it: Robot::solve_if_at_rest
 };
 
 // Runs a replay; returns the process exit code (0 ok, 1 bad input, 2 bad use)

@@ -458,6 +458,9 @@ FrameResult Robot::process(const ImageView& image, double t, const Odometry* whe
     notify(observer, Stage::PoseCells);
 
     dead_reckon(result.odometry, result.dt);
+    // Across a gap the robot may have been carried: it has not stood still.
+    still_s_ = !gap && standing_still(result.odometry) ? still_s_ + result.dt : 0.0;
+    if (still_s_ == 0.0) next_solve_s_ = solve_gap_s_ = kAtRestAfterS;
     result.action = choose_action(templ, result.view.error, t, result);
     result.link_updates = map_.experiences().relax_bounded(p_.em.exp_loops);
     result.experience = pose_.experience;
@@ -467,6 +470,19 @@ FrameResult Robot::process(const ImageView& image, double t, const Odometry* whe
     ++frame_;
     ++counters_.frames;
     return result;
+}
+
+bool Robot::solve_due() const {
+    const ExperienceMap& em = map_.experiences();
+    return p_.em.exp_solve_at_rest != 0 && still_s_ >= next_solve_s_ && !em.solved() && em.link_count() > 0;
+}
+
+PoseGraphResult Robot::solve_if_at_rest() {
+    if (!solve_due()) return {};
+    // A solve that fails (a singular system) waits its turn as well.
+    next_solve_s_ = still_s_ + solve_gap_s_;
+    solve_gap_s_ *= 2.0;
+    return solve_at_rest(map_.experiences(), p_.em);
 }
 
 Robot::State Robot::state() const {

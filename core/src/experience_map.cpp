@@ -40,6 +40,7 @@ void ExperienceMap::clear() {
 }
 
 void ExperienceMap::unsettle() {
+    solved_ = false;
     pass_residual_ = 0.0;
     last_pass_residual_ = -1.0;
     stable_passes_ = 0;
@@ -180,6 +181,7 @@ int ExperienceMap::relax_shared_until_settled(int min_loops, int max_loops,
 }
 
 std::uint64_t ExperienceMap::relax_bounded(int loops) {
+    if (solved_) return 0;
     const std::uint64_t budget = p_.exp_relax_max_updates;
     const std::uint64_t wanted = static_cast<std::uint64_t>(std::max(loops, 0)) * link_count_;
     if (budget == 0 || wanted <= budget) {
@@ -202,6 +204,7 @@ std::uint64_t ExperienceMap::relax_at_rest(std::uint64_t updates) {
     // A frame's bounded sweep may have left the cursor at the end (its
     // unsettle() already dropped the partial pass).
     if (relax_cursor_ >= link_count_) relax_cursor_ = 0;
+    if (updates > 0) solved_ = false;
     for (std::uint64_t n = 0; n < updates; ++n) {
         pass_residual_ += relax_link<true>(relax_cursor_++);
         if (relax_cursor_ == link_count_) {  // a whole pass: it counts now

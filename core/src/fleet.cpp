@@ -56,17 +56,6 @@ namespace {
 // Pending deltas retried per frame (the rest wait for the next frame): a
 // retry looks its references up, linear in the map, so this bounds the work.
 constexpr std::size_t kRetriesPerFrame = 64;
-// A robot whose wheels (or visual odometry) have not moved it for this long
-// is at rest though its camera keeps sending frames: it looks back at its
-// unmerged peers' maps as idle() does. Below these speeds it stands still.
-constexpr double kStillBeforeLookingBackS = 1.0;
-constexpr double kStillSpeed = 0.01;      // m/s
-constexpr double kStillTurnRate = 0.01;   // rad/s
-
-bool standing_still(const Odometry& o) {
-    return std::fabs(o.vtrans) < kStillSpeed && std::fabs(o.vrot) < kStillTurnRate;
-}
-
 // A view that matches more templates than this is ambiguous by itself.
 constexpr std::size_t kMaxSimilarViews = 32;
 
@@ -124,8 +113,9 @@ void FleetMember::observe(const FrameResult& r) {
     gather_evidence_in_turn(r);
     // Before any merge the map holds no peer's experience to meet.
     if (!merges_.empty()) meetings_.observe(engine_.robot(), r);
-    still_s_ = standing_still(r.odometry) ? still_s_ + r.dt : 0.0;
-    if (still_s_ >= kStillBeforeLookingBackS) look_back();
+    // At rest though its camera keeps sending frames (Robot::at_rest): it
+    // looks back at its unmerged peers' maps as idle() does.
+    if (engine_.robot().at_rest()) look_back();
     retry_pending(kRetriesPerFrame);
 }
 
@@ -207,6 +197,9 @@ std::uint64_t FleetMember::idle() {
     look_back();
     retry_pending(kRetriesPerFrame);
     ExperienceMap& em = engine_.robot().map().experiences();
+    // Solved (here, or standing still before its recording ended): relaxing
+    // would only move it off its optimum.
+    if (em.solved()) return 0;
     if (em.settled()) {
         // Relaxation has done what it can: the map is solved once, until
         // something changes it (solve_at_rest; exp_solve_at_rest). Its work
@@ -226,6 +219,12 @@ std::uint64_t FleetMember::idle() {
     return em.relax_at_rest(budget > 0 ? budget
                                        : static_cast<std::uint64_t>(std::max(params_.em.exp_loops, 1)) *
                                              em.link_count());
+}
+
+PoseGraphResult FleetMember::solve_if_at_rest() {
+    const PoseGraphResult r = engine_.robot().solve_if_at_rest();
+    if (r.solved) ++counters_.solves_at_rest;
+    return r;
 }
 
 void FleetMember::publish(std::vector<Delta>& out) {

@@ -132,6 +132,7 @@ PoseGraphResult solve_pose_graph(ExperienceMap& em, const PoseGraphSigmas& sigma
         if (largest < kPoseGraphStepTolerance) break;
     }
     out.cost_after = out.solved ? cost_of(em, sigmas) : out.cost_before;
+    if (out.solved) em.mark_solved();
     return out;
 }
 

@@ -212,8 +212,8 @@ const ConfigKey kKeys[] = {
             "(a forward camera's match shift as a heading; 0 = it faces 0, as eq. 3.23; see docs/fleet.md)",
             kOurs),
     int_key("exp_solve_at_rest", kRatslam, &em_field<&EM::exp_solve_at_rest>, 0, 1,
-            "1: a map at rest (a recording over, the offline merge, a settled fleet robot) is solved "
-            "by least squares after relaxation (0 = relaxation only, as OpenRatSLAM; see "
+            "1: a map at rest (a recording over, the offline merge, a settled fleet robot, a robot "
+            "standing still a second) is solved by least squares after relaxation (0 = relaxation only, as OpenRatSLAM; see "
             "\"Solving the map at rest\")",
             kOurs),
     real_key("exp_solve_sigma_m", kRatslam, &em_field<&EM::exp_solve_sigma_m>, 0, kInf,

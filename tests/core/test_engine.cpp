@@ -812,6 +812,156 @@ std::vector<std::uint8_t> run_and_encode(const LoopWorld& world, int frames, int
     return encode_map(engine->robot(), world.width, world.height);
 }
 
+// A robot driven twice round a loop with biased odometry (its closures
+// disagree, so a solve moves the map), then standing at the place it stopped.
+struct StandingRobot {
+    LoopWorld world;
+    std::unique_ptr<Engine> engine;
+    int frame = 0;
+    int stop = 0;  // the frame it stopped at
+    explicit StandingRobot(const Params& params = LoopWorld::params()) {
+        world.odo_scale = 1.08;
+        world.vrot_bias = 0.06;
+        engine = std::make_unique<Engine>(params, 0, world.width, world.height);
+        stop = 2 * world.places;
+        while (frame <= stop) drive();
+    }
+    FrameResult drive() {
+        const Odometry odo = world.odometry();
+        const Image img = world.frame(frame);
+        return engine->process(img.view(), frame++ * world.dt, &odo);
+    }
+    // The stopping place's view (fresh noise each frame), no motion.
+    FrameResult stand() {
+        const Odometry still{0.0, 0.0};
+        const Image img = world.frame(stop + world.places * (frame - stop));
+        return engine->process(img.view(), frame++ * world.dt, &still);
+    }
+    Robot& robot() { return engine->robot(); }
+    ExperienceMap& map() { return engine->map().experiences(); }
+    std::vector<MapPose> poses() {
+        std::vector<MapPose> out;
+        for (std::uint32_t i = 0; i < map().size(); ++i) out.push_back(pose_of(map().experience(i)));
+        return out;
+    }
+};
+
+void expect_same_poses(const std::vector<MapPose>& a, const std::vector<MapPose>& b) {
+    ASSERT_EQ(a.size(), b.size());
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        EXPECT_EQ(a[i].x, b[i].x) << i;
+        EXPECT_EQ(a[i].y, b[i].y) << i;
+        EXPECT_EQ(a[i].th, b[i].th) << i;
+    }
+}
+
+// Stands until the robot's map is due a solve; returns the frames stood.
+int stand_until_due(StandingRobot& r) {
+    int frames = 0;
+    while (!r.robot().solve_due() && frames < 100) {
+        r.stand();
+        ++frames;
+    }
+    return frames;
+}
+
+TEST(AtRest, ARobotStandingStillASecondHasItsMapSolvedOnceThenLeftAsItIs) {
+    StandingRobot r;
+    EXPECT_FALSE(r.robot().at_rest());
+    EXPECT_FALSE(r.map().solved());
+    const std::uint32_t experiences = r.map().size(), links = r.map().link_count();
+    const int stood = stand_until_due(r);
+    ASSERT_LT(stood, 100) << "never due";
+    // Due at the first frame of a second's standing, not before.
+    EXPECT_TRUE(r.robot().at_rest());
+    EXPECT_GE(r.robot().still_s(), kAtRestAfterS);
+    EXPECT_LT(r.robot().still_s() - r.world.dt, kAtRestAfterS);
+    EXPECT_EQ(r.map().size(), experiences) << "standing made no experience";
+    EXPECT_EQ(r.map().link_count(), links);
+    // The solve is solve_at_rest's: a twin, driven and stood alike, solved so.
+    StandingRobot twin;
+    for (int k = 0; k < stood; ++k) twin.stand();
+    expect_same_poses(twin.poses(), r.poses());
+    ASSERT_TRUE(solve_at_rest(twin.map(), LoopWorld::params().em).solved);
+    const PoseGraphResult solve = r.robot().solve_if_at_rest();
+    ASSERT_TRUE(solve.solved);
+    EXPECT_LT(solve.cost_after, solve.cost_before);
+    EXPECT_TRUE(r.map().solved());
+    expect_same_poses(twin.poses(), r.poses());
+    // Standing on, its frames leave the solved map as it is (no relaxation
+    // pulls it off its optimum), and nothing is due again.
+    const std::vector<MapPose> solved = r.poses();
+    for (int k = 0; k < 30; ++k) {
+        EXPECT_EQ(r.stand().link_updates, 0u) << k;
+        EXPECT_FALSE(r.robot().solve_due()) << k;
+        EXPECT_FALSE(r.robot().solve_if_at_rest().solved) << k;
+    }
+    expect_same_poses(solved, r.poses());
+    // Driving on, a new experience changes the map and frames relax it again.
+    std::uint64_t updates = 0;
+    for (int k = 0; k < 5; ++k) updates += r.drive().link_updates;
+    EXPECT_FALSE(r.robot().at_rest());
+    EXPECT_FALSE(r.map().solved());
+    EXPECT_GT(updates, 0u);
+}
+
+// A peer's join while the robot stands (here one of its own, as MapMeetings
+// adds them) changes the map: it is solved again, but no sooner than a
+// second of standing after the first solve, two after the second, four
+// after the third.
+TEST(AtRest, AMapThatChangesWhileTheRobotStandsIsSolvedAgainEachTimeTwiceAsLongAfter) {
+    StandingRobot r;
+    stand_until_due(r);
+    ASSERT_TRUE(r.robot().solve_if_at_rest().solved);
+    double gap = kAtRestAfterS;
+    for (int k = 0; k < 3; ++k, gap *= 2.0) {
+        const double solved_at = r.robot().still_s();
+        r.stand();
+        ASSERT_TRUE(r.robot().add_join(k, r.map().size() / 2, LinkGeometry{0.3, 0.0, 0.0}));
+        EXPECT_FALSE(r.map().solved());
+        EXPECT_GT(r.stand().link_updates, 0u) << "a changed map relaxes with the frames";
+        const int stood = stand_until_due(r);
+        ASSERT_LT(stood, 100);
+        EXPECT_GE(r.robot().still_s(), solved_at + gap) << k;
+        EXPECT_LT(r.robot().still_s() - r.world.dt, solved_at + gap) << k;
+        EXPECT_TRUE(r.robot().solve_if_at_rest().solved);
+        EXPECT_TRUE(r.map().solved());
+    }
+    // Driving on and stopping again, the first solve is due after a second.
+    r.drive();
+    r.drive();
+    stand_until_due(r);
+    EXPECT_GE(r.robot().still_s(), kAtRestAfterS);
+    EXPECT_LT(r.robot().still_s() - r.world.dt, kAtRestAfterS);
+}
+
+TEST(AtRest, MovingOrAnOdometryGapEndsTheStandAndTheKeyTurnsTheSolveOff) {
+    StandingRobot r;
+    for (int k = 0; k < 5; ++k) r.stand();
+    EXPECT_GT(r.robot().still_s(), 0.0);
+    r.drive();
+    EXPECT_EQ(r.robot().still_s(), 0.0);
+    stand_until_due(r);
+    EXPECT_TRUE(r.robot().at_rest());
+    // Across a gap the robot may have been carried: it stands anew.
+    r.robot().mark_odometry_gap();
+    r.stand();
+    EXPECT_EQ(r.robot().still_s(), 0.0);
+    EXPECT_FALSE(r.robot().solve_due());
+
+    Params off = LoopWorld::params();
+    off.em.exp_solve_at_rest = 0;
+    StandingRobot o(off);
+    std::uint64_t updates = 0;
+    for (int k = 0; k < 30; ++k) {
+        updates += o.stand().link_updates;
+        EXPECT_FALSE(o.robot().solve_due());
+        EXPECT_FALSE(o.robot().solve_if_at_rest().solved);
+    }
+    EXPECT_TRUE(o.robot().at_rest());
+    EXPECT_EQ(updates, 30u * LoopWorld::params().em.exp_loops * o.map().link_count()) << "it relaxes as it stands";
+}
+
 TEST(Engine, IsDeterministic) {
     LoopWorld world;
     world.odo_scale = 1.05;

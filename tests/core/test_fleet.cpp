@@ -683,6 +683,46 @@ TEST(Fleet, AtRestASettledMapIsSolvedOnce) {
     EXPECT_GT(moved_by_solving(*off.a, on.params.em), 1e-4) << "relaxation alone stops short of the optimum";
 }
 
+// A robot standing still, its camera running, has its map solved between
+// frames (solve_if_at_rest, counted) while a merged peer's deltas go on
+// changing it: after 1 s of standing, then 1 s and 2 s later; once solved it
+// is settled though its frames kept relaxation from settling, and idle()
+// leaves it so.
+TEST(Fleet, StandingStillAMergedMapIsSolvedBetweenFramesAsPeersChangeIt) {
+    Fleet f;
+    f.b_vrot_bias = 0.1;
+    f.run(45);
+    ASSERT_TRUE(f.a->merged_with(1));
+    const std::uint64_t before = f.a->counters().solves_at_rest;
+    const Odometry still{0.0, 0.0}, odo = f.world.odometry();
+    std::uint64_t solves = 0;
+    int frame = 45;
+    auto stand_a = [&](int k) {
+        const Image view = f.world.frame(44 + f.world.places * k);
+        f.a->process(view.view(), frame * f.world.dt, &still);
+        if (f.a->solve_if_at_rest().solved) ++solves;
+    };
+    const std::uint32_t links = f.a->map().experiences().link_count();
+    for (int k = 1; k <= 30; ++k, ++frame) {  // 3 s: B drives on
+        stand_a(k);
+        const Odometry odo_b{odo.vtrans, odo.vrot + f.b_vrot_bias};
+        const Image fb = f.world.frame(Fleet::kBStart + frame);
+        Fleet::exchange(*f.a, *f.b);
+        f.b->process(fb.view(), frame * f.world.dt, &odo_b);
+        Fleet::exchange(*f.b, *f.a);
+    }
+    EXPECT_GT(f.a->map().experiences().link_count(), links) << "B's deltas changed A's map";
+    EXPECT_EQ(solves, 2u) << "at 1 s and 2 s of standing; the next no sooner than 4 s";
+    EXPECT_EQ(f.a->counters().solves_at_rest, before + solves);
+    for (int k = 31; k <= 45; ++k, ++frame) stand_a(k);  // B is quiet now
+    EXPECT_LE(solves, 3u);
+    EXPECT_TRUE(f.a->map().experiences().solved());
+    EXPECT_FALSE(f.a->map().experiences().settled()) << "frames relaxed it until the solve";
+    EXPECT_TRUE(f.a->settled());
+    EXPECT_EQ(f.a->idle(), 0u);
+    EXPECT_TRUE(f.a->map().experiences().solved());
+}
+
 // A robot restarted from its map file (a daemon's snapshot) keeps its merges:
 // its fleet state comes back with the map, so a merged peer's deltas go
 // straight into its map again, as if it had never stopped; and it publishes

@@ -175,6 +175,41 @@ TEST(PoseGraph, AtRestOnlyWhenTheKeySaysSo) {
     EXPECT_NE(on.em.experience(4).x, on.truth[4].x);
 }
 
+// A solved map is at its least-squares optimum: a frame's relaxation leaves
+// it as it is, until something is added (or relaxation proper runs) again.
+TEST(PoseGraph, ASolvedMapIsLeftAsItIsByFramesUntilSomethingChangesIt) {
+    SquareLoop loop;
+    loop.em.link(7).d += 0.5;  // the closure disagrees: relaxation would move the map
+    EXPECT_FALSE(loop.em.solved());
+    ASSERT_TRUE(solve_pose_graph(loop.em, sigmas()).solved);
+    EXPECT_TRUE(loop.em.solved());
+    std::vector<Pose> solved;
+    for (std::uint32_t i = 0; i < 8; ++i) solved.push_back({loop.em.experience(i).x, loop.em.experience(i).y, loop.em.experience(i).th});
+    EXPECT_EQ(loop.em.relax_bounded(20), 0u);
+    for (std::uint32_t i = 0; i < 8; ++i) {
+        EXPECT_EQ(loop.em.experience(i).x, solved[i].x) << i;
+        EXPECT_EQ(loop.em.experience(i).th, solved[i].th) << i;
+    }
+    // A new experience (and its link) changes the map: frames relax it again.
+    const std::uint32_t e = add(loop.em, 0, 8, {3, 0, 0});
+    EXPECT_FALSE(loop.em.solved());
+    link(loop.em, 8, 1, e, {2, 0, 0}, {3.2, 0, 0});
+    EXPECT_EQ(loop.em.relax_bounded(20), 20u * loop.em.link_count());
+    EXPECT_NE(loop.em.experience(4).x, solved[4].x);
+    // Relaxation at rest, or a whole relaxation, unsolves it too.
+    ASSERT_TRUE(solve_pose_graph(loop.em, sigmas()).solved);
+    loop.em.relax_at_rest(3);
+    EXPECT_FALSE(loop.em.solved());
+    ASSERT_TRUE(solve_pose_graph(loop.em, sigmas()).solved);
+    loop.em.relax(1);
+    EXPECT_FALSE(loop.em.solved());
+    // A solve that does not happen marks nothing.
+    ExperienceMap lone(params());
+    add(lone, 0, 0, {0, 0, 0});
+    EXPECT_FALSE(solve_pose_graph(lone, sigmas()).solved);
+    EXPECT_FALSE(lone.solved());
+}
+
 TEST(PoseGraph, SigmasComeFromTheKeysInDegrees) {
     ExperienceMapParams p;
     p.exp_solve_sigma_m = 0.1;

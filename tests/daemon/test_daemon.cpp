@@ -6,6 +6,7 @@
 
 #include <signal.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -194,6 +195,65 @@ TEST(Daemon, ARecordingOnVisualOdometryKeepsItsCompassInTheTemplates) {
     const Snapshot w = newest_snapshot(dir / "wheels.toml", dir / "wheels");
     ASSERT_FALSE(w.name.empty());
     EXPECT_NE(read_text(dir / "wheels" / w.name), read_text(dir / "state" / s.name));
+}
+
+// A recording of a robot that drives `moving` frames (a texture that changes
+// with every frame: a template, an experience and a link each), then stands
+// `standing` frames (the last image again, no motion), ten frames a second.
+void write_standing_recording(const fs::path& dir, int moving, int standing) {
+    constexpr int kW = 64, kH = 48;
+    fs::create_directories(dir / "frames");
+    std::string odometry = "t,vtrans,vrot\n";
+    std::vector<char> px(kW * kH);
+    for (int i = 0; i < moving + standing; ++i) {
+        const int shown = std::min(i, moving - 1);
+        for (int r = 0; r < kH; ++r)
+            for (int c = 0; c < kW; ++c)
+                px[static_cast<std::size_t>(r * kW + c)] =
+                    static_cast<char>((c * 7 + r * 13 + shown * 5 + ((c * r) % 17) * 3) & 0xff);
+        char name[32];
+        std::snprintf(name, sizeof name, "%06d.pgm", i);
+        write_text(dir / "frames" / name, "P5\n64 48\n255\n" + std::string(px.data(), px.size()));
+        const bool moves = i > 0 && i < moving;
+        char row[64];
+        std::snprintf(row, sizeof row, "%.1f,%s\n", 0.1 * i, moves ? "0.5,0.1" : "0,0");
+        odometry += row;
+    }
+    write_text(dir / "odometry.csv", odometry);
+}
+
+std::string dataset_config(const fs::path& state, const fs::path& dataset) {
+    return "[daemon]\nstate_directory = \"" + state.string() + "\"\nsnapshot_interval_s = 3600\nsource = \"dataset\"\n" +
+           "dataset = \"" + dataset.string() + "\"\nrate = 0\n\n[ratslam]\ntemplate_x_size = 32\n" +
+           "template_y_size = 12\nvt_shift_match = 4\nvt_step_match = 1\nvt_match_threshold = 0.06\npc_dim_xy = 30\n";
+}
+
+std::size_t occurrences(const std::string& text, const std::string& what) {
+    std::size_t n = 0;
+    for (std::size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+    return n;
+}
+
+// Standing still, the robot's map is solved between frames, once (nothing
+// changes it while it stands), and logged; the end of the recording then
+// has nothing to solve. A recording that ends moving is solved at its end,
+// as `ratslam replay` solves it.
+TEST(Daemon, StandingStillItSolvesItsMapOnceAndAtTheEndOfARecordingIfNotSolvedThere) {
+    TempDir dir;
+    write_standing_recording(dir / "standing", 40, 30);
+    write_text(dir / "s.toml", dataset_config(dir / "s", dir / "standing"));
+    ASSERT_EQ(daemon_test::run_daemon(dir / "s.toml", dir / "s.txt"), 0) << read_text(dir / "s.txt");
+    const std::string standing = read_text(dir / "s.txt");
+    EXPECT_EQ(occurrences(standing, "map solved at rest (standing still 1."), 1u) << standing;
+    EXPECT_EQ(occurrences(standing, "map solved"), 1u) << standing;
+    EXPECT_NE(standing.find("Gauss-Newton steps"), std::string::npos) << standing;
+
+    write_standing_recording(dir / "moving", 40, 0);
+    write_text(dir / "m.toml", dataset_config(dir / "m", dir / "moving"));
+    ASSERT_EQ(daemon_test::run_daemon(dir / "m.toml", dir / "m.txt"), 0) << read_text(dir / "m.txt");
+    const std::string moving = read_text(dir / "m.txt");
+    EXPECT_EQ(occurrences(moving, "map solved at the end of the recording"), 1u) << moving;
+    EXPECT_EQ(occurrences(moving, "map solved"), 1u) << moving;
 }
 
 // Runs the whole recording without interruption; the final snapshot's bytes.

@@ -102,6 +102,65 @@ TEST(ToolsEndToEnd, EvalOfTheMapFileMatchesEvalOfTheReplayDirectory) {
     EXPECT_THAT(r.err, HasSubstr((t / "missing.rsm").string() + ": no such file or directory"));
 }
 
+// x,y of every row of a replay's experiences.csv.
+std::vector<std::pair<double, double>> experience_positions(const fs::path& csv) {
+    std::vector<std::pair<double, double>> out;
+    const std::vector<std::string> lines = read_lines(csv);
+    for (std::size_t i = 1; i < lines.size(); ++i) {
+        std::stringstream row(lines[i]);
+        std::string field;
+        std::vector<std::string> f;
+        while (std::getline(row, field, ',')) f.push_back(field);
+        if (f.size() >= 6) out.emplace_back(std::stod(f[4]), std::stod(f[5]));
+    }
+    return out;
+}
+
+// A robot that stops and stands, its camera running, has its map solved
+// there (once: nothing changes while it stands), to the poses the end of its
+// recording would have solved it to; the end does not solve it again.
+TEST(ToolsEndToEnd, ARobotStandingStillHasItsMapSolvedThereOnceAsTheEndOfItsRecordingWould) {
+    TempDir t;
+    const fs::path logs = t / "logs";
+    const fs::path loop = simulate_loop(t / "sim", 1);
+    ASSERT_FALSE(loop.empty());
+    const std::vector<std::string> odometry = read_lines(loop / "odometry.csv");
+    const double dt = std::stod(odometry[2]) - std::stod(odometry[1]);
+    copy_dataset_range(loop, t / "moving", 0, 800);
+    copy_dataset_range(loop, t / "standing", 0, 800);
+    append_standing(t / "standing", static_cast<std::size_t>(std::ceil(3.0 / dt)), dt);
+    ASSERT_GT(dataset_frames(t / "standing"), 800u);
+    for (const char* name : {"moving", "standing"}) {
+        const RunResult r = run_ratslam({"replay", (t / name).string(), "--out", (t / name).string() + "-map",
+                                         "--no-progress"},
+                                        logs);
+        ASSERT_EQ(r.code, 0) << r.err;
+    }
+    const nlohmann::json moving = read_json(t / "moving-map" / "summary.json");
+    const nlohmann::json standing = read_json(t / "standing-map" / "summary.json");
+    EXPECT_EQ(moving.at("solves_standing_still").get<int>(), 0);
+    EXPECT_TRUE(moving.at("solve").at("solved").get<bool>());
+    EXPECT_EQ(standing.at("solves_standing_still").get<int>(), 1);
+    EXPECT_FALSE(standing.at("solve").at("solved").get<bool>()) << "already solved where it stood";
+    EXPECT_THAT(read_text(t / "standing-map" / "summary.txt"), HasSubstr("solved standing    1 times"));
+    const auto a = experience_positions(t / "moving-map" / "experiences.csv");
+    const auto b = experience_positions(t / "standing-map" / "experiences.csv");
+    ASSERT_EQ(a.size(), b.size()) << "standing made no experience";
+    ASSERT_GT(a.size(), 20u);
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        EXPECT_NEAR(a[i].first, b[i].first, 1e-4) << i;
+        EXPECT_NEAR(a[i].second, b[i].second, 1e-4) << i;
+    }
+    // With exp_solve_at_rest = 0 the robot stands and relaxes.
+    const RunResult r = run_ratslam({"replay", (t / "standing").string(), "--out", (t / "off").string(),
+                                     "--set", "exp_solve_at_rest=0", "--no-progress"},
+                                    logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const nlohmann::json off = read_json(t / "off" / "summary.json");
+    EXPECT_EQ(off.at("solves_standing_still").get<int>(), 0);
+    EXPECT_FALSE(off.at("solve").at("solved").get<bool>());
+}
+
 TEST(ToolsEndToEnd, ReplayIsDeterministic) {
     TempDir t;
     const fs::path logs = t / "logs";

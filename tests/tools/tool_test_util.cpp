@@ -175,6 +175,41 @@ void copy_dataset_range(const fs::path& src, const fs::path& dst, std::size_t fi
     if (fs::exists(src / "config.ini")) fs::copy_file(src / "config.ini", dst / "config.ini");
 }
 
+void append_standing(const fs::path& dataset, std::size_t frames, double dt) {
+    const std::size_t last = dataset_frames(dataset) - 1;
+    const fs::path image = dataset / "frames" / frame_name(last, ".pgm");
+    ASSERT_TRUE(fs::exists(image)) << image;
+    // The last row of a CSV file, split into its first field (t) and the rest.
+    auto last_row = [](const fs::path& csv, double& t, std::string& rest) {
+        const std::vector<std::string> lines = read_lines(csv);
+        const std::string& row = lines.back();
+        t = std::stod(row.substr(0, row.find(',')));
+        rest = row.substr(row.find(','));
+    };
+    double t0 = 0.0;
+    std::string rest;
+    last_row(dataset / "odometry.csv", t0, rest);
+    std::string odometry = read_text(dataset / "odometry.csv");
+    char buf[64];
+    for (std::size_t k = 1; k <= frames; ++k) {
+        fs::copy_file(image, dataset / "frames" / frame_name(last + k, ".pgm"));
+        std::snprintf(buf, sizeof buf, "%.17g,0,0\n", t0 + dt * static_cast<double>(k));
+        odometry += buf;
+    }
+    write_text(dataset / "odometry.csv", odometry);
+    for (const char* name : {"groundtruth.csv", "compass.csv"}) {
+        if (!fs::exists(dataset / name)) continue;
+        double t = 0.0;
+        last_row(dataset / name, t, rest);
+        std::string text = read_text(dataset / name);
+        for (std::size_t k = 1; k <= frames; ++k) {
+            std::snprintf(buf, sizeof buf, "%.17g", t0 + dt * static_cast<double>(k));
+            text += buf + rest + "\n";
+        }
+        write_text(dataset / name, text);
+    }
+}
+
 void write_pgm(const fs::path& file, int width, int height, const std::vector<unsigned char>& pixels) {
     std::string text = "P5\n" + std::to_string(width) + " " + std::to_string(height) + "\n255\n";
     text.append(reinterpret_cast<const char*>(pixels.data()), pixels.size());

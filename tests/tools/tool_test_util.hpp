@@ -83,6 +83,11 @@ std::size_t dataset_frames(const fs::path& dataset);
 // config.ini (if present).
 void copy_dataset_range(const fs::path& src, const fs::path& dst, std::size_t first, std::size_t count);
 
+// Appends `frames` frames to a dataset directory in which the robot stands
+// still where its last frame was: that frame's image again, `dt` s apart, no
+// motion, its ground truth and compass unchanged (as present).
+void append_standing(const fs::path& dataset, std::size_t frames, double dt);
+
 // Writes a small synthetic dataset (64x48 PGM frames with a texture that changes
 // from frame to frame, odometry, ground truth and a config.ini suited to it).
 void write_tiny_dataset(const fs::path& dst, std::size_t frames);

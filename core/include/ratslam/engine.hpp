@@ -3,6 +3,7 @@
 // pose-cell links, the experience map), as in thesis section 3.3.2.2.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -11,6 +12,7 @@
 #include "ratslam/local_view.hpp"
 #include "ratslam/params.hpp"
 #include "ratslam/pose_cells.hpp"
+#include "ratslam/pose_graph.hpp"
 #include "ratslam/visual_odometry.hpp"
 
 namespace ratslam {
@@ -102,6 +104,17 @@ MapPose compose(const Experience& e, const RelativePose& r);
 // An experience's own map pose.
 inline MapPose pose_of(const Experience& e) { return MapPose{e.x, e.y, e.th}; }
 
+// A robot whose odometry (wheels or visual) moves it slower than this stands
+// still, though its camera keeps sending frames; after kAtRestAfterS of it
+// (frame time) it is at rest: it looks back at its unmerged peers' maps
+// (FleetMember) and has its map solved (Robot::solve_if_at_rest).
+inline constexpr double kStillSpeed = 0.01;     // m/s
+inline constexpr double kStillTurnRate = 0.01;  // rad/s
+inline constexpr double kAtRestAfterS = 1.0;
+inline bool standing_still(const Odometry& o) {
+    return std::fabs(o.vtrans) < kStillSpeed && std::fabs(o.vrot) < kStillTurnRate;
+}
+
 class Robot {
 public:
     Robot(const Params& params, std::uint16_t robot_id, SharedMap& map, int image_width, int image_height);
@@ -145,6 +158,25 @@ public:
     bool add_join(std::uint32_t from, std::uint32_t to, const LinkGeometry& g);
     CellPose best_cell() const { return best_; }
     std::uint32_t previous_template() const { return prev_template_; }
+
+    // How long the robot has stood still (standing_still), in frame time,
+    // up to its last frame; 0 once it moves.
+    double still_s() const { return still_s_; }
+    bool at_rest() const { return still_s_ >= kAtRestAfterS; }
+    // A robot at rest has its map solved by least squares (exp_solve_at_rest;
+    // pose_graph.hpp), as a recording's end does: its map is at its best
+    // while it stands, and a peer's that merged with it gets the solved
+    // places. Due once it has stood still kAtRestAfterS, and again if the
+    // map changed since (a peer's deltas), but each time only after twice
+    // the standing of the time before (1, 2, 4, 8 s ... after the last
+    // solve): a long stand beside a busy peer spends a shrinking share of
+    // its time solving (docs/benchmarks.md: 0.3 s for 40,000 experiences on
+    // the host). Until something changes the map, its frames leave it as
+    // solved (ExperienceMap::solved). Call between frames: the solve
+    // allocates and its time grows with the map, so it is never part of
+    // process(). Returns what the solve did (not solved: not due).
+    bool solve_due() const;
+    PoseGraphResult solve_if_at_rest();
 
     // Everything below is the robot's private state, exposed for map files.
     struct State {
@@ -224,6 +256,10 @@ private:
     std::uint32_t next_template_seq_ = 0, next_experience_seq_ = 0, next_link_seq_ = 0;
     PendingSwitch pending_;
     bool gap_next_ = false;  // set by mark_odometry_gap(), for the next frame only
+    double still_s_ = 0.0;           // standing still for this long (frame time)
+    // The stand's next solve is due at still_s_ = next_solve_s_; the one
+    // after, solve_gap_s_ after that one.
+    double next_solve_s_ = kAtRestAfterS, solve_gap_s_ = kAtRestAfterS;
     double compass_ = kNoCompass;  // this frame's Odometry::compass, for the templates it learns
 };
 

@@ -86,7 +86,8 @@ public:
     // One frame's relaxation, bounded by exp_relax_max_updates: relax(loops)
     // when loops x links is within it; otherwise exactly that many link
     // updates, continuing the cyclic link-order sweep where the previous
-    // bounded call stopped. Returns the link updates made.
+    // bounded call stopped. Nothing on a solved() map. Returns the link
+    // updates made.
     std::uint64_t relax_bounded(int loops);
     // Where the next budgeted sweep starts (a link index), for map files: a
     // resumed run continues the sweep exactly. Values past the links wrap to 0.
@@ -104,6 +105,12 @@ public:
     // (FleetMember::idle). A map whose links disagree grossly (a false
     // closure) may never settle: its sweep wanders instead of converging.
     bool settled() const { return stable_passes_ >= kSettledPasses; }
+    // True once solve_pose_graph has moved every experience to its
+    // least-squares pose and nothing was added, and nothing relaxed, since.
+    // Relaxation would only move a solved map off its optimum, so a frame's
+    // relax_bounded leaves it as it is.
+    bool solved() const { return solved_; }
+    void mark_solved() { solved_ = true; }
 
     // Shortest path by link time (Dijkstra), links usable both ways. Writes
     // the experience indices from `from` to `to` into `path` (cleared first;
@@ -133,6 +140,7 @@ private:
     double pass_residual_ = 0.0;       // of the measured sweep's pass so far
     double last_pass_residual_ = -1.0; // of the last whole pass (< 0: none yet)
     int stable_passes_ = 0;            // passes in a row whose residual did not change
+    bool solved_ = false;              // see solved()
     // Dijkstra work arrays, sized with the arena.
     std::vector<double> dist_;
     std::vector<std::uint32_t> prev_, heap_, heap_pos_;

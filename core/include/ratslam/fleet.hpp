@@ -150,7 +150,7 @@ struct FleetCounters {
     std::uint64_t cancelled_rival = 0;        // confirm_rival_views agreed on another place
     std::uint64_t cancelled_unseen = 0;       // confirm_gap_m without an agreeing match
     std::uint64_t cancelled_ambiguous = 0;    // the peer's map showed a view of the run at a second place
-    std::uint64_t solves_at_rest = 0;         // the settled map solved by least squares (idle)
+    std::uint64_t solves_at_rest = 0;         // the map solved by least squares (idle, solve_if_at_rest)
     std::uint64_t merges_cancelled() const {
         return cancelled_disagreeing + cancelled_rival + cancelled_unseen + cancelled_ambiguous;
     }
@@ -198,11 +198,15 @@ public:
     // (FleetParams::look_back_per_tick), and merges one found there. Returns
     // the link updates (a solve: its steps x links).
     std::uint64_t idle();
-    // The map is settled (and solved, with exp_solve_at_rest) and no peer's
-    // map is left to look through.
+    // Between frames: the robot's Robot::solve_if_at_rest (the daemon and the
+    // fleet tool call it after each frame), counted in solves_at_rest.
+    PoseGraphResult solve_if_at_rest();
+    // The map is solved (with exp_solve_at_rest; without, settled) and no
+    // peer's map is left to look through.
     bool settled() const {
-        return map().experiences().settled() && (solved_at_rest_ || params_.em.exp_solve_at_rest == 0) &&
-               !looking_back();
+        const ExperienceMap& em = map().experiences();
+        const bool done = em.solved() || (em.settled() && (solved_at_rest_ || params_.em.exp_solve_at_rest == 0));
+        return done && !looking_back();
     }
     // An unmerged peer's map is still to be looked through (or again: the
     // robot learned a template since).
@@ -291,8 +295,7 @@ private:
     std::uint32_t next_merge_seq_ = 0;
     std::uint64_t frame_ = 0;
     std::size_t evidence_turn_ = 0;  // the peer the next frame's evidence starts with
-    double still_s_ = 0.0;  // how long the robot has stood still, by its odometry
-    bool solved_at_rest_ = false;  // idle() solved the map since it last changed
+    bool solved_at_rest_ = false;  // idle() tried to solve the settled map since it last changed
     double t_ = 0.0;
     FleetCounters counters_;
     MergeObserver* observer_ = nullptr;
