@@ -56,10 +56,25 @@ double cost_of(const ExperienceMap& em, const PoseGraphSigmas& s) {
     return cost;
 }
 
-// One link's share of the normal equations H dx = -g: J^T W J and J^T W e
+// Which entries of a link's Jacobian (below) can be other than 0: the facing
+// residual depends on the two facings only, so of a link's 36 entries of
+// J^T W J 28 can be other than 0, whatever the poses.
+constexpr bool kJacobianEntry[3][6] = {{true, true, true, true, true, false},
+                                       {true, true, true, true, true, false},
+                                       {false, false, true, false, false, true}};
+
+constexpr bool hessian_entry(int p, int q) {
+    for (int k = 0; k < 3; ++k)
+        if (kJacobianEntry[k][p] && kJacobianEntry[k][q]) return true;
+    return false;
+}
+
+// One link's share of the normal equations H dx = -g: J^T W J (each entry
+// that can be other than 0 given to `add(row, column, value)`) and J^T W e
 // over its two ends' poses (x, y, th of `from`, then of `to`).
-void add_link_terms(const ExperienceMap& em, const Link& l, const PoseGraphSigmas& sigmas,
-                    std::vector<Eigen::Triplet<double>>& h, Eigen::VectorXd& g) {
+template <typename Add>
+void add_link_terms(const ExperienceMap& em, const Link& l, const PoseGraphSigmas& sigmas, Add&& add,
+                    Eigen::VectorXd& g) {
     const Experience& a = em.experience(l.from);
     const Experience& b = em.experience(l.to);
     const Residual r = residual_of(a, b, l);
@@ -82,11 +97,41 @@ void add_link_terms(const ExperienceMap& em, const Link& l, const PoseGraphSigma
         for (int k = 0; k < 3; ++k) gp += J[k][p] * weight[k] * e[k];
         g[index[p]] += gp;
         for (int q = 0; q < 6; ++q) {
+            if (!hessian_entry(p, q)) continue;
             double hpq = 0.0;
             for (int k = 0; k < 3; ++k) hpq += J[k][p] * weight[k] * J[k][q];
-            if (hpq != 0.0) h.emplace_back(index[p], index[q], hpq);
+            add(index[p], index[q], hpq);
         }
     }
+}
+
+double diagonal_weight(int k, std::uint32_t anchor) {
+    return static_cast<std::uint32_t>(k / 3) == anchor ? kAnchorWeight : kFreeWeight;
+}
+
+// The normal equations' pattern, the same at every step (the links do not
+// change): assembled once from triplets, which are freed before the
+// factorisation needs its memory.
+void assemble_first(const ExperienceMap& em, const PoseGraphSigmas& sigmas, std::uint32_t anchor,
+                    Eigen::SparseMatrix<double>& H, Eigen::VectorXd& g) {
+    const int dim = static_cast<int>(g.size());
+    std::vector<Eigen::Triplet<double>> h;
+    h.reserve(static_cast<std::size_t>(em.link_count()) * 28 + static_cast<std::size_t>(dim));
+    auto add = [&h](int row, int column, double value) { h.emplace_back(row, column, value); };
+    g.setZero();
+    for (std::uint32_t i = 0; i < em.link_count(); ++i) add_link_terms(em, em.link(i), sigmas, add, g);
+    for (int k = 0; k < dim; ++k) h.emplace_back(k, k, diagonal_weight(k, anchor));
+    H.setFromTriplets(h.begin(), h.end());
+}
+
+// The same equations at the next step's poses, into H's pattern in place.
+void assemble_again(const ExperienceMap& em, const PoseGraphSigmas& sigmas, std::uint32_t anchor,
+                    Eigen::SparseMatrix<double>& H, Eigen::VectorXd& g) {
+    H.coeffs().setZero();
+    g.setZero();
+    auto add = [&H](int row, int column, double value) { H.coeffRef(row, column) += value; };
+    for (std::uint32_t i = 0; i < em.link_count(); ++i) add_link_terms(em, em.link(i), sigmas, add, g);
+    for (int k = 0; k < static_cast<int>(g.size()); ++k) H.coeffRef(k, k) += diagonal_weight(k, anchor);
 }
 
 }  // namespace
@@ -103,19 +148,18 @@ PoseGraphResult solve_pose_graph(ExperienceMap& em, const PoseGraphSigmas& sigma
     if (n == 0 || anchor >= n || em.link_count() == 0) return out;
     out.cost_before = cost_of(em, sigmas);
     const int dim = static_cast<int>(3 * n);
-    std::vector<Eigen::Triplet<double>> h;
-    h.reserve(static_cast<std::size_t>(em.link_count()) * 36 + static_cast<std::size_t>(dim));
     Eigen::VectorXd g(dim);
     Eigen::SparseMatrix<double> H(dim, dim);
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver;
     for (int it = 0; it < max_iterations; ++it) {
-        h.clear();
-        g.setZero();
-        for (std::uint32_t i = 0; i < em.link_count(); ++i) add_link_terms(em, em.link(i), sigmas, h, g);
-        for (int k = 0; k < dim; ++k)
-            h.emplace_back(k, k, static_cast<std::uint32_t>(k / 3) == anchor ? kAnchorWeight : kFreeWeight);
-        H.setFromTriplets(h.begin(), h.end());
-        solver.compute(H);
+        // The fill-reducing ordering depends on the pattern only: once.
+        if (it == 0) {
+            assemble_first(em, sigmas, anchor, H, g);
+            solver.analyzePattern(H);
+        } else {
+            assemble_again(em, sigmas, anchor, H, g);
+        }
+        solver.factorize(H);
         if (solver.info() != Eigen::Success) break;
         const Eigen::VectorXd step = solver.solve(-g);
         if (solver.info() != Eigen::Success || !step.allFinite()) break;

@@ -170,7 +170,7 @@ public:
     // map changed since (a peer's deltas), but each time only after twice
     // the standing of the time before (1, 2, 4, 8 s ... after the last
     // solve): a long stand beside a busy peer spends a shrinking share of
-    // its time solving (docs/benchmarks.md: 0.3 s for 40,000 experiences on
+    // its time solving (docs/benchmarks.md: 0.22 s for 40,000 experiences on
     // the host). Until something changes the map, its frames leave it as
     // solved (ExperienceMap::solved). Call between frames: the solve
     // allocates and its time grows with the map, so it is never part of
