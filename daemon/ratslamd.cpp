@@ -534,9 +534,10 @@ void Daemon::report_full_arenas() {
     }
 }
 
-// Standing still, the robot's map is solved between frames (at most once a
-// second of standing, and only if it changed: Robot::solve_if_at_rest). The
-// frame that follows waits for it: the robot is not moving.
+// Standing still, the robot's map is solved between frames (after a second
+// of standing, then only if it changed, each wait twice the last:
+// Robot::solve_if_at_rest). The frame that follows waits for it: the robot
+// is not moving.
 void Daemon::solve_if_at_rest() {
     const double t0 = monotonic_s();
     const PoseGraphResult r = member_->solve_if_at_rest();
