@@ -86,14 +86,15 @@ void ate_row(std::ostringstream& o, const char* name, const AteResult& a, bool s
 void experience_section(std::ostringstream& o, const ExperienceEval& e) {
   char buf[256];
   o << "\nMap over its experiences (each against its robot's ground truth when it was made;"
-       " one SE(2) alignment)\n";
-  std::snprintf(buf, sizeof buf, "  %-16s %11s %9s %9s %12s\n", "robot", "experiences", "matched", "rmse",
-                "rmse alone");
+       " one SE(2) alignment; the Sim(2) columns with a scale too)\n";
+  std::snprintf(buf, sizeof buf, "  %-16s %11s %9s %9s %12s %14s %7s\n", "robot", "experiences", "matched", "rmse",
+                "rmse alone", "alone Sim(2)", "scale");
   o << buf;
   for (const auto& r : e.robots) {
     if (r.has_truth) {
-      std::snprintf(buf, sizeof buf, "  %-16lld %11zu %9zu %9.4f %12.4f\n", static_cast<long long>(r.robot),
-                    r.experiences, r.matched, r.rmse, r.rmse_own);
+      std::snprintf(buf, sizeof buf, "  %-16lld %11zu %9zu %9.4f %12.4f %14.4f %7.4f\n",
+                    static_cast<long long>(r.robot), r.experiences, r.matched, r.rmse, r.rmse_own, r.rmse_own_sim2,
+                    r.scale_own);
     } else {
       std::snprintf(buf, sizeof buf, "  %-16lld %11zu %9s %9s  (no truth: --truth-of %lld=DATASET)\n",
                     static_cast<long long>(r.robot), r.experiences, "-", "-", static_cast<long long>(r.robot));
@@ -102,6 +103,11 @@ void experience_section(std::ostringstream& o, const ExperienceEval& e) {
   }
   std::snprintf(buf, sizeof buf, "  %-16s %11zu %9zu %9.4f\n", "all", e.experiences, e.matched,
                 e.ate_se2.position.rmse);
+  o << buf;
+  // With a scale too: what is left once a scale error shared by every
+  // robot's odometry (which no merge can see) is taken out.
+  std::snprintf(buf, sizeof buf, "  %-16s %11s %9zu %9.4f  (scale %.4f)\n", "all, Sim(2)", "", e.matched,
+                e.ate_sim2.position.rmse, e.ate_sim2.transform.scale);
   o << buf;
 }
 
@@ -112,10 +118,13 @@ json experience_json(const ExperienceEval& e) {
                           {"experiences", r.experiences},
                           {"matched", r.matched},
                           {"rmse", r.has_truth && r.matched > 0 ? json(r.rmse) : json(nullptr)},
-                          {"rmse_own_alignment", r.has_truth && r.matched > 0 ? json(r.rmse_own) : json(nullptr)}});
+                          {"rmse_own_alignment", r.has_truth && r.matched > 0 ? json(r.rmse_own) : json(nullptr)},
+                          {"rmse_own_alignment_sim2",
+                           r.has_truth && r.matched > 0 ? json(r.rmse_own_sim2) : json(nullptr)},
+                          {"scale_own_alignment", r.has_truth && r.matched > 0 ? json(r.scale_own) : json(nullptr)}});
   }
   return json{{"experiences", e.experiences}, {"matched", e.matched}, {"ate_se2", stats_json(e.ate_se2)},
-              {"robots", robots}};
+              {"ate_sim2", stats_json(e.ate_sim2)}, {"robots", robots}};
 }
 
 }  // namespace
@@ -164,7 +173,10 @@ ExperienceEval evaluate_experiences(const std::vector<Experience>& experiences,
     ++pr.matched;
   }
   r.matched = est.size();
-  if (r.matched > 0) r.ate_se2 = ate(est, truth, Alignment::SE2);
+  if (r.matched > 0) {
+    r.ate_se2 = ate(est, truth, Alignment::SE2);
+    r.ate_sim2 = ate(est, truth, Alignment::Sim2);
+  }
   // Each robot's share of the error under the one alignment of the whole map.
   std::map<std::int64_t, double> sum_sq;
   for (std::size_t i = 0; i < est.size(); ++i) {
@@ -181,6 +193,9 @@ ExperienceEval evaluate_experiences(const std::vector<Experience>& experiences,
         own_truth.push_back(truth[i]);
       }
       pr.rmse_own = ate(own_est, own_truth, Alignment::SE2).position.rmse;
+      const AteResult sim2 = ate(own_est, own_truth, Alignment::Sim2);
+      pr.rmse_own_sim2 = sim2.position.rmse;
+      pr.scale_own = sim2.transform.scale;
     }
     r.robots.push_back(pr);
   }

@@ -60,6 +60,31 @@ TEST(EvalExperiences, OneAlignmentForTheWholeMapExposesARobotInTheWrongFrame) {
   EXPECT_LT(e.robots[1].rmse_own, 1e-9);
 }
 
+// Both robots' odometry over-reads alike (the simulator's +3%): the map is
+// right in shape but 3% too large. The rigid alignment shows that as error,
+// the one with a scale takes it out and names the scale.
+TEST(EvalExperiences, AMapTooLargeByOneScaleHasItsShapeRightUnderTheSim2Alignment) {
+  const auto ta = line_truth(0.0, 20), tb = line_truth(3.0, 15);
+  std::vector<Experience> exps;
+  add_moved(exps, 0, ta, 0.3, 1.0, 2.0);
+  add_moved(exps, 1, tb, 0.3, 1.0, 2.0);
+  for (Experience& e : exps) e.x *= 1.03, e.y *= 1.03;
+  const ExperienceEval e = evaluate_experiences(exps, {{0, ta}, {1, tb}}, 1e-3);
+  EXPECT_GT(e.ate_se2.position.rmse, 0.05);
+  EXPECT_LT(e.ate_sim2.position.rmse, 1e-9);
+  EXPECT_NEAR(e.ate_sim2.transform.scale, 1.0 / 1.03, 1e-9);
+  for (const ExperienceEval::Robot& r : e.robots) {
+    EXPECT_GT(r.rmse_own, 0.01) << r.robot;
+    EXPECT_LT(r.rmse_own_sim2, 1e-9) << r.robot;
+    EXPECT_NEAR(r.scale_own, 1.0 / 1.03, 1e-9) << r.robot;
+  }
+  // A part bent out of shape is not put right by a scale.
+  exps.back().y += 0.5;
+  const ExperienceEval bent = evaluate_experiences(exps, {{0, ta}, {1, tb}}, 1e-3);
+  EXPECT_GT(bent.robots[1].rmse_own_sim2, 0.05);
+  EXPECT_LT(bent.robots[0].rmse_own_sim2, 1e-9);
+}
+
 TEST(EvalExperiences, RobotsWithoutTruthAreCountedNotEvaluated) {
   const auto ta = line_truth(0.0, 10), tb = line_truth(3.0, 10);
   std::vector<Experience> exps;

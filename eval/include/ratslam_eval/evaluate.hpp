@@ -33,10 +33,15 @@ struct ExperienceEval {
     std::size_t experiences = 0, matched = 0;
     double rmse = 0.0;      ///< after the whole map's alignment
     double rmse_own = 0.0;  ///< after an alignment of this robot's experiences alone (its part's shape)
+    /// The same with a scale too (Sim(2)): the part's shape whatever its size,
+    /// and the scale that fits it (odometry that over-reads every robot's
+    /// travel alike shows here, not as shape).
+    double rmse_own_sim2 = 0.0, scale_own = 1.0;
     bool has_truth = false;
   };
   std::size_t experiences = 0, matched = 0;
   AteResult ate_se2;
+  AteResult ate_sim2;  ///< the whole map aligned with a scale too
   std::vector<Robot> robots;  ///< by robot id
 };
 
