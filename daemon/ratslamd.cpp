@@ -496,9 +496,9 @@ bool Daemon::on_frame_ready() {
         // fleet robot's idle() solves once what its peers send has settled),
         // unless solved standing, or restored from the end of the recording.
         const double t0 = monotonic_s();
-        ExperienceMap& em = engine().map().experiences();
-        const bool changed = frames() > frames_at_start_ && !em.solved();
-        const PoseGraphResult solve = changed ? solve_at_rest(em, c_.engine.params.em) : PoseGraphResult{};
+        const PoseGraphResult solve = frames() > frames_at_start_
+                                          ? solve_at_rest(engine().map().experiences(), c_.engine.params.em)
+                                          : PoseGraphResult{};
         if (solve.solved) log_solve("at the end of the recording", solve, (monotonic_s() - t0) * 1e3);
         exit_code_ = snapshot("end") ? 0 : 1;
     } else {

@@ -447,9 +447,8 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     session.finish();
     // The recording is over and the robot at rest, where the daemon solves its
     // map (at the end of its recording, or FleetMember::idle): so does the
-    // replay, unless it was solved standing still and is unchanged since.
-    ExperienceMap& em = robot->map().experiences();
-    const PoseGraphResult solve = em.solved() ? PoseGraphResult{} : solve_at_rest(em, params.em);
+    // replay (nothing if it was solved standing still and is unchanged since).
+    const PoseGraphResult solve = solve_at_rest(robot->map().experiences(), params.em);
     const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
 
     const SharedMap& map = robot->map();

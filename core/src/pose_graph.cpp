@@ -181,7 +181,7 @@ PoseGraphResult solve_pose_graph(ExperienceMap& em, const PoseGraphSigmas& sigma
 }
 
 PoseGraphResult solve_at_rest(ExperienceMap& em, const ExperienceMapParams& p) {
-    if (p.exp_solve_at_rest == 0) return {};
+    if (p.exp_solve_at_rest == 0 || em.solved()) return {};
     return solve_pose_graph(em, pose_graph_sigmas(p));
 }
 

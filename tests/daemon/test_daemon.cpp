@@ -234,24 +234,28 @@ std::size_t occurrences(const std::string& text, const std::string& what) {
     return n;
 }
 
+// The daemon's log of a recording that drives `moving` frames and stands
+// `standing` (write_standing_recording), replayed start to end.
+std::string log_of_recording(const TempDir& dir, const std::string& name, int moving, int standing) {
+    write_standing_recording(dir / name, moving, standing);
+    write_text(dir / (name + ".toml"), dataset_config(dir / (name + "-state"), dir / name));
+    const fs::path log = dir / (name + ".txt");
+    EXPECT_EQ(daemon_test::run_daemon(dir / (name + ".toml"), log), 0) << read_text(log);
+    return read_text(log);
+}
+
 // Standing still, the robot's map is solved between frames, once (nothing
 // changes it while it stands), and logged; the end of the recording then
 // has nothing to solve. A recording that ends moving is solved at its end,
 // as `ratslam replay` solves it.
 TEST(Daemon, StandingStillItSolvesItsMapOnceAndAtTheEndOfARecordingIfNotSolvedThere) {
     TempDir dir;
-    write_standing_recording(dir / "standing", 40, 30);
-    write_text(dir / "s.toml", dataset_config(dir / "s", dir / "standing"));
-    ASSERT_EQ(daemon_test::run_daemon(dir / "s.toml", dir / "s.txt"), 0) << read_text(dir / "s.txt");
-    const std::string standing = read_text(dir / "s.txt");
+    const std::string standing = log_of_recording(dir, "standing", 40, 30);
     EXPECT_EQ(occurrences(standing, "map solved at rest (standing still 1."), 1u) << standing;
     EXPECT_EQ(occurrences(standing, "map solved"), 1u) << standing;
     EXPECT_NE(standing.find("Gauss-Newton steps"), std::string::npos) << standing;
 
-    write_standing_recording(dir / "moving", 40, 0);
-    write_text(dir / "m.toml", dataset_config(dir / "m", dir / "moving"));
-    ASSERT_EQ(daemon_test::run_daemon(dir / "m.toml", dir / "m.txt"), 0) << read_text(dir / "m.txt");
-    const std::string moving = read_text(dir / "m.txt");
+    const std::string moving = log_of_recording(dir, "moving", 40, 0);
     EXPECT_EQ(occurrences(moving, "map solved at the end of the recording"), 1u) << moving;
     EXPECT_EQ(occurrences(moving, "map solved"), 1u) << moving;
 }

@@ -105,14 +105,7 @@ TEST(ToolsEndToEnd, EvalOfTheMapFileMatchesEvalOfTheReplayDirectory) {
 // x,y of every row of a replay's experiences.csv.
 std::vector<std::pair<double, double>> experience_positions(const fs::path& csv) {
     std::vector<std::pair<double, double>> out;
-    const std::vector<std::string> lines = read_lines(csv);
-    for (std::size_t i = 1; i < lines.size(); ++i) {
-        std::stringstream row(lines[i]);
-        std::string field;
-        std::vector<std::string> f;
-        while (std::getline(row, field, ',')) f.push_back(field);
-        if (f.size() >= 6) out.emplace_back(std::stod(f[4]), std::stod(f[5]));
-    }
+    for (const Row& r : csv_rows(csv)) out.emplace_back(r.num(4), r.num(5));
     return out;
 }
 

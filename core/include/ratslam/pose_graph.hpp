@@ -47,8 +47,9 @@ inline constexpr int kPoseGraphMaxIterations = 20;
 PoseGraphResult solve_pose_graph(ExperienceMap& em, const PoseGraphSigmas& sigmas,
                                  int max_iterations = kPoseGraphMaxIterations, std::uint32_t anchor = 0);
 
-// solve_pose_graph with the map's own sigmas when exp_solve_at_rest is 1;
-// otherwise nothing (not solved).
+// solve_pose_graph with the map's own sigmas when exp_solve_at_rest is 1 and
+// the map is not solved already (ExperienceMap::solved: nothing changed it
+// since its last solve); otherwise nothing (not solved).
 PoseGraphResult solve_at_rest(ExperienceMap& em, const ExperienceMapParams& p);
 
 }  // namespace ratslam
