@@ -225,9 +225,12 @@ double LocalView::forward_turn(const std::uint8_t* view, const std::uint8_t* sto
 }
 
 float LocalView::error_against(const TemplateStore& store, std::uint32_t index) const {
+    return error_between(current_.data(), store.pixels(index));
+}
+
+float LocalView::error_between(const std::uint8_t* view, const std::uint8_t* stored) const {
     float best = 2.0f;
-    for (int k = 0; k < offset_count(); ++k)
-        best = std::min(best, difference(current_.data(), store.pixels(index), offset_value(k)));
+    for (int k = 0; k < offset_count(); ++k) best = std::min(best, difference(view, stored, offset_value(k)));
     return best;
 }
 

@@ -453,7 +453,7 @@ bool move_robot(const Robot& from, Robot& to, const MergeTransform& t, const Mer
 }
 
 bool is_join(const ExperienceMap& map, const Link& l) {
-    return l.d == 0.0 && l.dt == 0.0 && map.experience(l.from).id.robot != map.experience(l.to).id.robot;
+    return l.dt == 0.0 && map.experience(l.from).id.robot != map.experience(l.to).id.robot;
 }
 
 std::vector<std::uint32_t> parallel_link_counts(const ExperienceMap& map) {

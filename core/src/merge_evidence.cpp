@@ -106,10 +106,107 @@ bool experience_candidate(const LocalView& matcher, const SharedMap& a, const Sh
     if (params.em.exp_join_view_turn != 0)
         c.forward_turn =
             matcher.forward_turn(bt.pixels(b_template), a.templates().pixels(m.index), m, params.vo.camera_fov_deg);
+    if (params.em.exp_join_along_track != 0)
+        c.along = along_track_offset(matcher, a, a.templates().info(m.index).first_experience, b, b_experience);
+    return true;
+}
+
+bool view_error_minimum(double s_behind, double e_behind, double e_here, double s_ahead, double e_ahead,
+                        double& at) {
+    if (!(s_behind < 0.0 && s_ahead > 0.0)) return false;
+    // The V's slope is the steeper side's: the least lies on the other side.
+    const double slope_behind = (e_behind - e_here) / -s_behind, slope_ahead = (e_ahead - e_here) / s_ahead;
+    if (e_behind >= e_ahead) {
+        if (!(slope_behind > 0.0)) return false;
+        at = (s_ahead - (e_ahead - e_here) / slope_behind) / 2.0;
+    } else {
+        if (!(slope_ahead > 0.0)) return false;
+        at = (s_behind + (e_behind - e_here) / slope_ahead) / 2.0;
+    }
+    at = std::clamp(at, s_behind / 2.0, s_ahead / 2.0);
     return true;
 }
 
 namespace {
+
+// An experience's nearest neighbours behind and ahead on its robot's own
+// track (kNone: none), and how far along its heading they lie.
+struct TrackNeighbours {
+    std::uint32_t behind = kNone, ahead = kNone;
+    double s_behind = 0.0, s_ahead = 0.0;
+};
+
+TrackNeighbours track_neighbours(const ExperienceMap& em, std::uint32_t e) {
+    const Experience& x = em.experience(e);
+    const double c = std::cos(x.th), s = std::sin(x.th);
+    TrackNeighbours n;
+    auto consider = [&](std::uint32_t other) {
+        const Experience& y = em.experience(other);
+        // The robot's own track only, not a join to another robot's place.
+        if (y.id.robot != x.id.robot) return;
+        const double dx = y.x - x.x, dy = y.y - x.y;
+        const double along = c * dx + s * dy, across = -s * dx + c * dy;
+        if (std::fabs(across) >= std::fabs(along)) return;
+        if (along < 0.0 && (n.behind == kNone || along > n.s_behind)) {
+            n.behind = other;
+            n.s_behind = along;
+        } else if (along > 0.0 && (n.ahead == kNone || along < n.s_ahead)) {
+            n.ahead = other;
+            n.s_ahead = along;
+        }
+    };
+    for (std::uint32_t l = x.first_out; l != kNone; l = em.link(l).next_out) consider(em.link(l).to);
+    for (std::uint32_t l = x.first_in; l != kNone; l = em.link(l).next_in) consider(em.link(l).from);
+    return n;
+}
+
+// Where `view` (a template's pixels) was seen along the track of `track`'s
+// experience `e` from it, by view_error_minimum; false without a neighbour
+// either side or a V.
+bool seen_along(const LocalView& matcher, const std::uint8_t* view, const SharedMap& track, std::uint32_t e,
+                double& at) {
+    const ExperienceMap& em = track.experiences();
+    const TrackNeighbours n = track_neighbours(em, e);
+    if (n.behind == kNone || n.ahead == kNone) return false;
+    const TemplateStore& ts = track.templates();
+    auto error_at = [&](std::uint32_t x) {
+        return static_cast<double>(matcher.error_between(view, ts.pixels(em.experience(x).template_index)));
+    };
+    return view_error_minimum(n.s_behind, error_at(n.behind), error_at(e), n.s_ahead, error_at(n.ahead), at);
+}
+
+}  // namespace
+
+double along_track_offset(const LocalView& matcher, const SharedMap& a, std::uint32_t a_experience,
+                          const SharedMap& b, std::uint32_t b_experience) {
+    if (a_experience >= a.experiences().size() || b_experience >= b.experiences().size()) return 0.0;
+    const std::uint8_t* a_view = a.templates().pixels(a.experiences().experience(a_experience).template_index);
+    const std::uint8_t* b_view = b.templates().pixels(b.experiences().experience(b_experience).template_index);
+    double sum = 0.0, at = 0.0;
+    int estimates = 0;
+    // B's view along A's track places B's experience; A's view along B's
+    // track places A's, so B's lies as far the other way.
+    if (seen_along(matcher, b_view, a, a_experience, at)) {
+        sum += at;
+        ++estimates;
+    }
+    if (seen_along(matcher, a_view, b, b_experience, at)) {
+        sum -= at;
+        ++estimates;
+    }
+    return estimates == 0 ? 0.0 : sum / estimates;
+}
+
+namespace {
+
+// The join from B's experience to A's for candidate `c`: A's lies c.along
+// behind B's (ahead, if negative) along its heading, facing back by the
+// view's turn.
+LinkGeometry join_geometry(const MergeCandidate& c) {
+    const double facing = -c.forward_turn;
+    if (c.along == 0.0) return LinkGeometry{0.0, 0.0, facing};
+    return LinkGeometry{std::fabs(c.along), wrap_angle(facing + (c.along > 0.0 ? kPi : 0.0)), facing};
+}
 
 // Joins B's experience of every candidate whose g agrees with `g` to A's
 // experience of the matched template, but `skip` (B's, in B's map), pairs
@@ -129,9 +226,9 @@ std::uint32_t join_agreeing(SharedMap& merged, const std::vector<MergeCandidate>
         if (from == kNone || to == kNone || from == to || em.linked(from, to)) continue;
         // One place, B's forward view turned forward_turn further round
         // than A's (0 unless exp_join_view_turn; lab, 24 seeds: the offline
-        // joins' facing 3.8 -> 0.8 degrees RMS off the ground truth's).
-        if (em.add_link(GlobalId{kMergeRobot, next_seq}, from, to, LinkGeometry{0.0, 0.0, -c.forward_turn}, 0.0) ==
-            kNone)
+        // joins' facing 3.8 -> 0.8 degrees RMS off the ground truth's), the
+        // two experiences c.along apart (0 unless exp_join_along_track).
+        if (em.add_link(GlobalId{kMergeRobot, next_seq}, from, to, join_geometry(c), 0.0) == kNone)
             break;
         ++next_seq;
         ++added;

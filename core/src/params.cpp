@@ -46,6 +46,8 @@ ParamError validate(const Params& p, int image_width, int image_height) {
     if (em.exp_peer_correction < 0 || em.exp_peer_correction > 1)
         return {"exp_peer_correction", "must be between 0 and 1"};
     if (em.exp_join_view_turn != 0 && em.exp_join_view_turn != 1) return {"exp_join_view_turn", "must be 0 or 1"};
+    if (em.exp_join_along_track != 0 && em.exp_join_along_track != 1)
+        return {"exp_join_along_track", "must be 0 or 1"};
     if (em.exp_solve_at_rest != 0 && em.exp_solve_at_rest != 1) return {"exp_solve_at_rest", "must be 0 or 1"};
     if (!(em.exp_solve_sigma_m > 0)) return {"exp_solve_sigma_m", "must be positive"};
     if (!(em.exp_solve_sigma_deg > 0)) return {"exp_solve_sigma_deg", "must be positive"};

@@ -211,6 +211,10 @@ const ConfigKey kKeys[] = {
             "1: a join between two robots' experiences faces back by the turn between their views "
             "(a forward camera's match shift as a heading; 0 = it faces 0, as eq. 3.23; see docs/fleet.md)",
             kOurs),
+    int_key("exp_join_along_track", kRatslam, &em_field<&EM::exp_join_along_track>, 0, 1,
+            "1: a merge's join between two robots' experiences spans where along the track their views "
+            "place one from the other (0 = zero length, as eq. 3.23; see docs/fleet.md)",
+            kOurs),
     int_key("exp_solve_at_rest", kRatslam, &em_field<&EM::exp_solve_at_rest>, 0, 1,
             "1: a map at rest (a recording over, the offline merge, a settled fleet robot, a robot "
             "standing still a second) is solved by least squares after relaxation (0 = relaxation only, as OpenRatSLAM; see "

@@ -570,8 +570,8 @@ TEST(Fleet, WhereThePeersMapMeetsOursAgainAfterDriftingTheMergeClosesTheLoop) {
     };
     // B's matches of A's places 0 to 5 disagree with the merge's transform.
     EXPECT_GE(m.overlap_disagreeing, 5u);
-    // Each is joined (a zero-length link) to A's experience of the same place,
-    // and the relaxed map holds them there.
+    // Each is joined (a link of no time: a join) to A's experience of the
+    // same place, and the relaxed map holds them there.
     const ExperienceMap& em = f.a->map().experiences();
     int closing = 0;
     for (std::uint32_t i = 0; i < em.link_count(); ++i) {
@@ -579,14 +579,14 @@ TEST(Fleet, WhereThePeersMapMeetsOursAgainAfterDriftingTheMergeClosesTheLoop) {
         const Experience& from = em.experience(l.from);
         const Experience& to = em.experience(l.to);
         const Experience& bs = from.id.robot == 1 ? from : to;
-        if (from.id.robot == to.id.robot || l.d != 0.0 || std::lround(bs.t_created / f.world.dt) < 30) continue;
+        if (from.id.robot == to.id.robot || l.dt != 0.0 || std::lround(bs.t_created / f.world.dt) < 30) continue;
         ++closing;
         EXPECT_EQ(place(from), place(to)) << "link " << i;
         EXPECT_LT(std::hypot(from.x - to.x, from.y - to.y), 0.05) << "link " << i;
     }
     EXPECT_GE(closing, 5);
     // The merge's closing joins, and those either robot found after it where
-    // it stood at its experience (MapMeetings; zero length too).
+    // it stood at its experience (MapMeetings).
     EXPECT_GE(static_cast<std::uint32_t>(closing), m.closing_joins);
     EXPECT_LE(static_cast<std::uint32_t>(closing), m.closing_joins + f.a->meetings().joins + f.b->meetings().joins);
     EXPECT_EQ(structure_digest(f.a->map()), structure_digest(f.b->map()));

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <vector>
 
 #include "ratslam/merge_evidence.hpp"
@@ -295,6 +296,135 @@ TEST(MergeJoins, AJoinFacesBackByTheTurnBetweenTheTwoRobotsViews) {
     EXPECT_EQ(em.link(0).to, 1u);     // A's experience of the view
     EXPECT_EQ(em.link(0).d, 0.0);
     EXPECT_NEAR(em.link(0).facing, -0.1, 1e-12);  // A's heading is B's, turned back
+}
+
+// View errors along a track that fall and rise as a V, e = 0.02 + 0.1 |x - x0|,
+// sampled behind, at and ahead of the matched experience.
+double v_error(double x, double x0) { return 0.02 + 0.1 * std::fabs(x - x0); }
+
+TEST(MergeJoins, TheLeastOfAVThroughThreeViewErrorsIsWhereTheViewWasSeen) {
+    double at = 99.0;
+    for (double x0 : {0.13, -0.1, 0.0, 0.2}) {
+        ASSERT_TRUE(view_error_minimum(-0.4, v_error(-0.4, x0), v_error(0.0, x0), 0.5, v_error(0.5, x0), at)) << x0;
+        EXPECT_NEAR(at, x0, 1e-12);
+    }
+    // Past half the spacing the neighbour's view would have matched better:
+    // kept at half the spacing.
+    ASSERT_TRUE(view_error_minimum(-0.4, v_error(-0.4, 0.4), v_error(0.0, 0.4), 0.5, v_error(0.5, 0.4), at));
+    EXPECT_NEAR(at, 0.25, 1e-12);
+    ASSERT_TRUE(view_error_minimum(-0.4, v_error(-0.4, -0.3), v_error(0.0, -0.3), 0.5, v_error(0.5, -0.3), at));
+    EXPECT_NEAR(at, -0.2, 1e-12);
+    // No V: errors that do not fall towards the match, or a missing side.
+    EXPECT_FALSE(view_error_minimum(-0.4, 0.03, 0.05, 0.5, 0.04, at));
+    EXPECT_FALSE(view_error_minimum(-0.4, 0.05, 0.05, 0.5, 0.05, at));
+    EXPECT_FALSE(view_error_minimum(0.0, 0.07, 0.03, 0.5, 0.06, at));
+    EXPECT_FALSE(view_error_minimum(-0.4, 0.07, 0.03, 0.0, 0.06, at));
+}
+
+// One straight street both robots drove, its view a uniform grey that
+// brightens along it (50 levels a metre): a view's error against a track's
+// templates is then a V about where it was seen. Each robot's experiences
+// stand at the street positions `s` (m), linked in order by its odometry, in
+// its own map frame (the street at `origin`, heading `th`).
+struct Street {
+    Params p;
+    LocalView lv;
+    Street() : p(street_params()), lv(p.lv, 80, 12) {}
+    static Params street_params() {
+        Params p = small_map(8, 8);
+        p.lv.template_x_size = 40;
+        p.lv.template_y_size = 6;
+        p.lv.vt_shift_match = 4;
+        p.lv.vt_step_match = 1;
+        return p;
+    }
+    SharedMap track(std::uint16_t robot, const std::vector<double>& s, double ox, double oy, double th) const {
+        SharedMap m(p);
+        for (std::uint32_t k = 0; k < s.size(); ++k) {
+            const std::vector<std::uint8_t> pixels(240, static_cast<std::uint8_t>(40.0 + 50.0 * s[k]));
+            Experience e;
+            e.id = GlobalId{robot, k};
+            e.x = ox + s[k] * std::cos(th);
+            e.y = oy + s[k] * std::sin(th);
+            e.th = th;
+            e.template_index = m.templates().add(GlobalId{robot, k}, pixels.data(), TemplateStore::Info{});
+            m.add_experience(e);
+            if (k > 0) m.experiences().add_link(GlobalId{robot, k}, k - 1, k, LinkGeometry{s[k] - s[k - 1], 0.0, 0.0}, 1.0);
+        }
+        return m;
+    }
+};
+
+TEST(MergeJoins, TheTwoRobotsViewsPlaceTheirExperiencesAlongTheTrack) {
+    const Street street;
+    // A learned the street's views at 0, 0.8 and 1.9 m; B, in a frame turned
+    // and shifted from A's, at -0.6, 0.3, 1.2 and 2.1 m.
+    const SharedMap a = street.track(0, {0.0, 0.8, 1.9}, 1.0, 2.0, 0.5);
+    const SharedMap b = street.track(1, {-0.6, 0.3, 1.2, 2.1}, -3.0, 0.4, -1.0);
+    // B's 1.2 m is 0.4 m ahead of A's 0.8 m: both tracks have a neighbour
+    // either side, and both robots' estimates say so.
+    EXPECT_NEAR(along_track_offset(street.lv, a, 1, b, 2), 0.4, 1e-6);
+    // B's 0.3 m is 0.5 m behind A's 0.8 m, further than half of either
+    // track's spacing there: A's estimate is kept at -0.4 m (its neighbour
+    // behind is 0.8 m off), B's at -0.45 m (0.9 m).
+    EXPECT_NEAR(along_track_offset(street.lv, a, 1, b, 1), -0.425, 1e-6);
+    // A's 0 m is the start of its track: B's track alone places B's 0.3 m.
+    EXPECT_NEAR(along_track_offset(street.lv, a, 0, b, 1), 0.3, 1e-6);
+    // Neither robot has a neighbour either side: nothing to go by.
+    EXPECT_EQ(along_track_offset(street.lv, a, 0, b, 0), 0.0);
+    EXPECT_EQ(along_track_offset(street.lv, a, 2, b, 3), 0.0);
+
+    // A merged map's joins are no track: a third robot's experience joined
+    // to A's 0.8 m, 0.1 m ahead of it (as B's 1.2 m view would place it), is
+    // not A's neighbour, and A's estimate stays its own track's.
+    SharedMap joined = street.track(0, {0.0, 0.8, 1.9}, 1.0, 2.0, 0.5);
+    const std::vector<std::uint8_t> pixels(240, static_cast<std::uint8_t>(40.0 + 50.0 * 1.2));
+    Experience c;
+    c.id = GlobalId{2, 0};
+    c.x = 1.0 + 0.9 * std::cos(0.5);
+    c.y = 2.0 + 0.9 * std::sin(0.5);
+    c.th = 0.5;
+    c.template_index = joined.templates().add(GlobalId{2, 0}, pixels.data(), TemplateStore::Info{});
+    const std::uint32_t ci = joined.add_experience(c);
+    joined.experiences().add_link(GlobalId{2, 0}, 1, ci, LinkGeometry{0.1, 0.0, 0.0}, 0.0);
+    EXPECT_NEAR(along_track_offset(street.lv, joined, 1, b, 2), 0.4, 1e-6);
+}
+
+TEST(MergeJoins, AJoinSpansTheViewsOffsetAlongTheTrackWhereOnAndOnlyThen) {
+    const Street street;
+    const SharedMap a = street.track(0, {0.0, 0.8, 1.9}, 1.0, 2.0, 0.5);
+    const SharedMap b = street.track(1, {-0.6, 0.3, 1.2, 2.1}, -3.0, 0.4, -1.0);
+    Params p = street.p;
+    p.lv.vt_match_threshold = 0.5;  // every view of the street matches
+    MergeCandidate c;
+    ASSERT_TRUE(experience_candidate(street.lv, a, b, 2, p, MergeEvidenceParams{}, c));
+    ASSERT_EQ(c.peer_template, 1u);  // B's 1.2 m looks most like A's 0.8 m
+    EXPECT_NEAR(c.along, 0.4, 1e-6);
+    p.em.exp_join_along_track = 0;
+    MergeCandidate c0;
+    ASSERT_TRUE(experience_candidate(street.lv, a, b, 2, p, MergeEvidenceParams{}, c0));
+    EXPECT_EQ(c0.along, 0.0);
+
+    // The join: A's experience (pose a, facing 0.7) lies `along` behind B's
+    // along A's heading, B facing forward_turn further round. Its geometry is
+    // the true relative pose of the two, for either sign of `along`.
+    for (double along : {0.4, -0.25}) {
+        MergedForJoins m;
+        std::vector<MergeCandidate> joins{b_match(0, 0, 5.0, 0.3), b_match(1, 1, 5.0, 0.3)};
+        joins[1].along = along;
+        joins[1].forward_turn = 0.1;
+        ASSERT_EQ(add_consistent_joins(m.map, joins, MergeEvidence(MergeEvidenceParams{}), joins[0], m.remap), 1u);
+        const Link& l = m.map.experiences().link(0);
+        const double ax = 2.0, ay = -1.0, ath = 0.7;
+        const LinkGeometry truth = ExperienceMap::geometry(ax + along * std::cos(ath), ay + along * std::sin(ath),
+                                                           ath + 0.1, ax, ay, ath);
+        EXPECT_NEAR(l.d, std::fabs(along), 1e-12) << along;
+        EXPECT_NEAR(l.d, truth.d, 1e-12) << along;
+        EXPECT_NEAR(std::cos(l.heading - truth.heading), 1.0, 1e-12) << along;
+        EXPECT_NEAR(l.facing, truth.facing, 1e-12) << along;
+        EXPECT_EQ(l.dt, 0.0);
+        EXPECT_TRUE(is_join(m.map.experiences(), l));  // still a join: it takes no time
+    }
 }
 
 }  // namespace

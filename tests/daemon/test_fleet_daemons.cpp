@@ -326,7 +326,10 @@ TEST(FleetDaemons, ThreeDaemonsDiscoverEachOtherMergeOnTheFlyAndEndWithTheOfflin
 }
 
 // Two daemons on loopback, robot r with config_text[r] (fleet_config's, its
-// peer list naming the other one), for 6 s: each one's last STATUS line.
+// peer list naming the other one), for 6 s, then on (up to 20 s in all) until
+// each one's status counts a dropped packet: each one's last STATUS line. (On
+// a loaded machine a daemon may start late and its last status of the 6 s
+// come before the peer's first announcement reached it.)
 std::vector<std::string> run_two(const TempDir& dir, int port0, std::vector<std::string> config_text) {
     std::vector<std::unique_ptr<NotifySocket>> sockets;
     std::vector<std::unique_ptr<DaemonProcess>> daemons;
@@ -344,7 +347,12 @@ std::vector<std::string> run_two(const TempDir& dir, int port0, std::vector<std:
     }
     // Long enough for many announcements (every 0.5 s) each way.
     std::vector<std::string> last(2);
-    for (int waited = 0; waited < 6000; waited += 20)
+    const auto dropped_some = [&last] {
+        for (const std::string& s : last)
+            if (field(s, "packets dropped").empty() || field(s, "packets dropped") == "0") return false;
+        return true;
+    };
+    for (int waited = 0; waited < 6000 || (waited < 20000 && !dropped_some()); waited += 20)
         for (int r = 0; r < 2; ++r)
             for (std::string m = sockets[r]->receive(10); !m.empty(); m = sockets[r]->receive(0))
                 if (m.rfind("STATUS=", 0) == 0) last[r] = m;

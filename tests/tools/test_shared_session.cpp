@@ -189,7 +189,7 @@ TEST(ToolsSharedSession, WhereBsMapMetAsAgainOffTheMergesTransformTheMergeCloses
     for (const Row& l : csv_rows(t / "mapAB" / "links.csv")) {
         const Row& from = experiences.at(std::stoul(l.cells[0]));
         const Row& to = experiences.at(std::stoul(l.cells[1]));
-        if (from.cells[1] == to.cells[1] || l.num(2) != 0.0) continue;
+        if (from.cells[1] == to.cells[1] || l.num(5) != 0.0) continue;  // a join takes no time
         ++joins;
         const auto pf = truth_at(truth[std::stoi(from.cells[1])], from.num(3));
         const auto pt = truth_at(truth[std::stoi(to.cells[1])], to.num(3));
@@ -197,7 +197,7 @@ TEST(ToolsSharedSession, WhereBsMapMetAsAgainOffTheMergesTransformTheMergeCloses
             << "the join of experiences " << l.cells[0] << " and " << l.cells[1];
     }
     // The merge's joins, and those found after it that were made where B
-    // stood at its experience (zero length too).
+    // stood at its experience.
     EXPECT_GE(joins, m.at("joins").get<int>());
     EXPECT_LE(joins, m.at("joins").get<int>() + m.at("meetings").at("joins").get<int>());
 }

@@ -137,6 +137,9 @@ public:
     // The current view's error against one stored template at its best
     // shift (no mean pre-filter): one template's worth of a match.
     float error_against(const TemplateStore& store, std::uint32_t index) const;
+    // The same for any template of this geometry (`view`, for example one of
+    // another robot's map) against `stored`.
+    float error_between(const std::uint8_t* view, const std::uint8_t* stored) const;
     // How far round a forward camera's `view` was turned from the stored
     // template it matched (`m`, from match), which OpenRatSLAM leaves out (its
     // relative_heading is 0 for a forward camera): the view's heading minus

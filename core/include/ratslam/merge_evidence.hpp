@@ -93,6 +93,11 @@ struct MergeCandidate {
     // panoramic camera 0): a join from our experience to the peer's faces
     // back by it.
     double forward_turn = 0.0;
+    // Where our experience lies along the peer's experience's heading from
+    // it (m, positive ahead), as the two robots' views place it
+    // (along_track_offset); the join from ours to the peer's spans it.
+    // experience_candidate fills it; 0 otherwise (a join of zero length).
+    double along = 0.0;
 };
 
 // Where this robot's match places the view it matched: the robot's map pose
@@ -141,12 +146,40 @@ private:
 bool experience_candidate(const LocalView& matcher, const SharedMap& a, const SharedMap& b, std::uint32_t b_experience,
                           const Params& params, const MergeEvidenceParams& evidence, MergeCandidate& c);
 
+// Beyond the thesis: where along the track a matched pair of experiences
+// lie from each other. Two robots learn a stretch's templates wherever their
+// previous template stopped matching, so the experiences of one view stand
+// anywhere up to half a template's spacing apart (lab, offline merge, 24
+// seeds: 0.127 m RMS along the track, 0.005 m across it), and a join of zero
+// length pulls them together by that much. The views say more: a view's
+// error against the templates of a track's consecutive experiences falls
+// towards the place it was seen and rises past it. The least of a V (two
+// lines of opposite, equal slope) through the errors behind, at and ahead of
+// the matched experience (at s_behind < 0, 0 and s_ahead > 0) is where the
+// view was seen; it is kept within half the spacing either side (beyond, the
+// neighbour's view would have matched better). False when the errors do not
+// fall towards 0 (no V).
+bool view_error_minimum(double s_behind, double e_behind, double e_here, double s_ahead, double e_ahead,
+                        double& at);
+// Where B's experience `b_experience` lies along A's experience
+// `a_experience`'s heading from it (m, positive ahead): the mean of the two
+// robots' estimates, each from view_error_minimum along one track (B's view
+// against A's experience and its two neighbours on A's track; A's view
+// against B's experience and its neighbours, negated), 0 when neither track
+// has a neighbour either side. A track's neighbours are the experiences its
+// robot's own links join to the experience, the nearest behind and the
+// nearest ahead along its heading (further along than across). Four
+// template comparisons; off the per-frame path.
+double along_track_offset(const LocalView& matcher, const SharedMap& a, std::uint32_t a_experience,
+                          const SharedMap& b, std::uint32_t b_experience);
+
 // The thesis joins two maps at the one matched view (eq. 3.23). Every other
 // place both robots saw, matched with a transform that agrees with the
 // merge's (`rule`), is as good a join: linking them all holds B's part in
 // place along the whole overlap instead of pivoting it about one point.
 // `candidates` index B's experiences in B's map, `remap` is the merge's.
-// Adds a zero-length link for each, facing back by the match's forward_turn
+// Adds a link for each, spanning the match's `along` and facing back by its
+// forward_turn
 // (skipping the one `used`, pairs already linked, and stopping if the link
 // arena is full); returns how many.
 std::uint32_t add_consistent_joins(SharedMap& merged, const std::vector<MergeCandidate>& candidates,

@@ -181,6 +181,11 @@ struct ExperienceMapParams {
     // five robots the later merges come out worse (docs/fleet.md, "Which way
     // a join faces"), so it is off by default.
     int exp_join_view_turn = 0;
+    // 1: a merge's join between two robots' experiences (add_consistent_joins,
+    // add_closing_joins) spans where along the track the two views place one
+    // experience from the other (along_track_offset). 0: every such join has
+    // zero length (eq. 3.23).
+    int exp_join_along_track = 1;
     // 1: a map at rest (a recording over, the offline merge, a fleet robot
     // whose map has settled) is solved by least squares (solve_pose_graph:
     // every link weighed by the sigmas below, all at once) after
