@@ -201,7 +201,9 @@ namespace {
 
 // The join from B's experience to A's for candidate `c`: A's lies c.along
 // behind B's (ahead, if negative) along its heading, facing back by the
-// view's turn.
+// view's turn. Of zero length (no estimate, or the key off) it points at 0,
+// as the thesis's join and every join before exp_join_along_track did, so
+// those maps stay bit for bit.
 LinkGeometry join_geometry(const MergeCandidate& c) {
     const double facing = -c.forward_turn;
     if (c.along == 0.0) return LinkGeometry{0.0, 0.0, facing};

@@ -579,7 +579,7 @@ TEST(Fleet, WhereThePeersMapMeetsOursAgainAfterDriftingTheMergeClosesTheLoop) {
         const Experience& from = em.experience(l.from);
         const Experience& to = em.experience(l.to);
         const Experience& bs = from.id.robot == 1 ? from : to;
-        if (from.id.robot == to.id.robot || l.dt != 0.0 || std::lround(bs.t_created / f.world.dt) < 30) continue;
+        if (!is_join(em, l) || std::lround(bs.t_created / f.world.dt) < 30) continue;
         ++closing;
         EXPECT_EQ(place(from), place(to)) << "link " << i;
         EXPECT_LT(std::hypot(from.x - to.x, from.y - to.y), 0.05) << "link " << i;

@@ -151,8 +151,9 @@ bool merge_into(SharedMap& a, const SharedMap& b, std::uint32_t a_template, std:
 // relaxation, ExperienceMap::relax_shared). A join (a link of zero time
 // between two robots' experiences: eq. 3.23's, of zero length, or one
 // spanning the views' offset along the track, exp_join_along_track) makes
-// its two ends one place; each experience is a place of its own until joined. A robot's own
-// links always take time, so one is never taken for a join.
+// its two ends one place; each experience is a place of its own until
+// joined. A robot's own links always take time, so one is never taken for a
+// join.
 bool is_join(const ExperienceMap& map, const Link& l);
 // For each link of `map`, how many links (it included, joins aside) run
 // between the same two places, either way round; 1 for a join. A single

@@ -179,9 +179,8 @@ double along_track_offset(const LocalView& matcher, const SharedMap& a, std::uin
 // place along the whole overlap instead of pivoting it about one point.
 // `candidates` index B's experiences in B's map, `remap` is the merge's.
 // Adds a link for each, spanning the match's `along` and facing back by its
-// forward_turn
-// (skipping the one `used`, pairs already linked, and stopping if the link
-// arena is full); returns how many.
+// forward_turn (skipping the one `used`, pairs already linked, and stopping
+// if the link arena is full); returns how many.
 std::uint32_t add_consistent_joins(SharedMap& merged, const std::vector<MergeCandidate>& candidates,
                                    const MergeEvidence& rule, const MergeCandidate& used, const MergeResult& remap);
 
