@@ -37,7 +37,7 @@ int call(int (*entry)(int, char**), std::vector<std::string> args) {
 void usage(std::FILE* f) {
     std::fputs(
         "usage: ratslam demo [--scenario NAME] [--robot NAME] [--out DIR] [--seed N | --seeds LIST]\n"
-        "                    [--set KEY=VALUE]...\n"
+        "                    [--set KEY=VALUE]... [--wheels shared|own]\n"
         "  Brain-to-brain mapping on a simulated scenario (default: lab): robots A and B map\n"
         "  their parts; B maps on from A's map and merges where it sees A's places (sequential\n"
         "  session), A's and B's own maps are merged offline, and A and B map at the same\n"
@@ -50,6 +50,8 @@ void usage(std::FILE* f) {
         "  brain-to-brain figures also in DIR/demo.json.\n"
         "  --set KEY=VALUE  a configuration key over every dataset's config.ini (repeatable;\n"
         "                e.g. --set exp_settle_frames=0, to see what a parameter does)\n"
+        "  --wheels shared|own  the simulated robots' wheel errors: the scenario's for every\n"
+        "                robot (shared, the default) or each robot its own (ratslam sim --help)\n"
         "  --seeds LIST  the brain-to-brain job once per seed (N, N-M or N,M,...; at most 100),\n"
         "                each into DIR/seed-N, then a table of all: per mode, how many seeds\n"
         "                merged, came within 10% of the single robot and corrected robot A's\n"
@@ -67,6 +69,7 @@ void step(const std::string& what) {
 struct DemoOptions {
     std::string scenario = "lab", robot;
     std::vector<std::string> settings;  // --set KEY=VALUE over each dataset's configuration
+    sim::RunOverrides simulation;       // --wheels
 };
 
 int replay_into(const std::string& dataset, const std::string& out, std::uint16_t robot_id,
@@ -488,7 +491,7 @@ int run_seed(const std::filesystem::path& root, const DemoOptions& options, unsi
     bool unknown = false;
     std::printf("== simulate '%s' (seed %llu) into %s\n", scenario.c_str(), seed, data.c_str());
     std::fflush(stdout);
-    if (!sim::generate(scenario, data, seed, &error, &unknown)) {
+    if (!sim::generate(scenario, data, seed, &error, &unknown, options.simulation)) {
         std::fprintf(stderr, "ratslam demo: %s\n", error.c_str());
         return unknown ? 2 : 1;
     }
@@ -551,6 +554,13 @@ int demo_main(int argc, char** argv) {
             single_run_option = "--seed";
         } else if (a == "--set" && has_value) {
             if (!add_setting("demo", argv[++i], options.settings)) return 2;
+        } else if (a == "--wheels" && has_value) {
+            const std::string v = argv[++i];
+            if (v != "shared" && v != "own") {
+                std::fprintf(stderr, "ratslam demo: --wheels expects shared or own, got '%s'\n", v.c_str());
+                return 2;
+            }
+            options.simulation.own_wheels = v == "own";
         } else if (a == "--seeds" && has_value) {
             seed_list = argv[++i];
             per_seed = true;

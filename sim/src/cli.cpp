@@ -15,13 +15,16 @@ namespace ratslam::sim {
 namespace {
 
 void usage(std::ostream& os) {
-    os << "usage: ratslam sim SCENARIO --out DIR [--seed N] [--compass-bias-deg ROBOT=DEG]...\n"
+    os << "usage: ratslam sim SCENARIO --out DIR [--seed N] [--compass-bias-deg ROBOT=DEG]... [--wheels shared|own]\n"
           "       ratslam sim --list\n"
           "Generates simulated datasets (frames, odometry, ground truth) into DIR/<robot>/.\n"
           "  --out DIR   output directory (replaced atomically)\n"
           "  --seed N    random seed, a non-negative integer (default 1)\n"
           "  --compass-bias-deg ROBOT=DEG  robot ROBOT's compass reads DEG degrees (-180 to 180)\n"
           "              off its true heading at every frame (repeatable; default none)\n"
+          "  --wheels shared|own  every robot the scenario's wheel errors (shared, the default:\n"
+          "              a scale error and a rotation bias of one sign for all) or each its own,\n"
+          "              drawn within plus or minus those from the seed and its name\n"
           "  --list      list the scenarios\n";
 }
 
@@ -98,6 +101,11 @@ int cli_main(int argc, char** argv) {
             if (!parse_compass_bias(v, robot, bias))
                 return bad("--compass-bias-deg: '" + v + "' is not ROBOT=DEG with DEG from -180 to 180");
             overrides.compass_bias.emplace_back(robot, bias);
+        } else if (a == "--wheels" || a.rfind("--wheels=", 0) == 0) {
+            std::string v;
+            if (!value("--wheels", v)) return bad("--wheels needs shared or own");
+            if (v != "shared" && v != "own") return bad("--wheels: '" + v + "' is neither shared nor own");
+            overrides.own_wheels = v == "own";
         } else if (!a.empty() && a[0] == '-') {
             return bad("unknown option '" + a + "'");
         } else if (scenario.empty()) {

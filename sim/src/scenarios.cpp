@@ -530,6 +530,15 @@ bool build_scenario(const std::string& name, std::uint64_t seed, Scenario& out) 
     return false;
 }
 
+OdometryNoise own_wheels(const OdometryNoise& shared, std::uint64_t seed, const std::string& name) {
+    Rng rng(derive_seed(seed, tag_hash(("wheels:" + name).c_str())));
+    OdometryNoise own = shared;
+    const double scale = std::fabs(shared.vtrans_scale), bias = std::fabs(shared.vrot_bias);
+    own.vtrans_scale = rng.uniform(-scale, scale);
+    own.vrot_bias = rng.uniform(-bias, bias);
+    return own;
+}
+
 bool apply_overrides(Scenario& sc, const RunOverrides& overrides, std::string* error) {
     auto find = [&](const std::string& name) -> RobotRun* {
         for (RobotRun& r : sc.runs)
@@ -546,6 +555,8 @@ bool apply_overrides(Scenario& sc, const RunOverrides& overrides, std::string* e
         return false;
     }
     for (const auto& [name, bias] : overrides.compass_bias) find(name)->compass.bias = bias;
+    if (overrides.own_wheels)
+        for (RobotRun& r : sc.runs) r.odometry = own_wheels(r.odometry, sc.seed, r.name);
     return true;
 }
 
@@ -637,6 +648,9 @@ bool generate(const std::string& scenario, const std::string& out_dir, std::uint
         per_run += run.name + ".end=" + fmt("%.4f", b.x) + "," + fmt("%.4f", b.y) + "," + fmt("%.4f", wrap_angle(b.th)) + "\n";
         per_run += run.name + ".description=" + run.description + "\n";
         if (run.compass.bias != 0.0) per_run += run.name + ".compass_bias_deg=" + fmt("%.9g", run.compass.bias / kDeg) + "\n";
+        if (overrides.own_wheels)
+            per_run += run.name + ".wheels=vtrans_scale " + fmt("%+.4f", run.odometry.vtrans_scale) + ", vrot_bias " +
+                       fmt("%+.4f", run.odometry.vrot_bias) + " rad/s\n";
     }
     listing += "robots=" + robots + "\n";
     listing += std::string("single=") + (has_single ? "single" : "") + "\n";

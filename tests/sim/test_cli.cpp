@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -57,6 +58,9 @@ TEST(Cli, BadArgumentsExitTwoWithAMessage) {
         {{"loop", "--out", "/tmp/x", "--compass-bias-deg", "A=180.5"}, "DEG from -180 to 180"},
         {{"loop", "--out", "/tmp/x", "--compass-bias-deg", "A=nan"}, "'A=nan' is not ROBOT=DEG"},
         {{"loop", "--out", "/tmp/x", "--compass-bias-deg", "B=10"}, "scenario 'loop' has no robot 'B' (robots: A)"},
+        {{"loop", "--out", "/tmp/x", "--wheels"}, "--wheels needs shared or own"},
+        {{"loop", "--out", "/tmp/x", "--wheels", "mine"}, "'mine' is neither shared nor own"},
+        {{"loop", "--out", "/tmp/x", "--wheels="}, "'' is neither shared nor own"},
     };
     for (const Case& c : cases) {
         const Result r = run(c.args);
@@ -113,6 +117,39 @@ TEST(Cli, ACompassBiasTurnsOnlyThatRobotsCompassReadings) {
     EXPECT_NE(listing.find("A.compass_bias_deg=12.5\n"), std::string::npos) << listing;
     EXPECT_NE(listing.find("B.compass_bias_deg=-30\n"), std::string::npos) << listing;
     EXPECT_EQ(listing.find("single.compass_bias_deg"), std::string::npos) << listing;
+}
+
+TEST(Cli, OwnWheelsGiveEachRobotItsOwnOdometryErrors) {
+    // Each recording's odometry is exactly what its robot drives with its own
+    // wheels; the frames and the compass do not depend on the wheels.
+    simtest::TempDir tmp;
+    ASSERT_EQ(run({"lab", "--out", tmp / "shared"}).code, 0);
+    const Result r = run({"lab", "--out", tmp / "own", "--wheels", "own"});
+    ASSERT_EQ(r.code, 0) << r.err;
+    ratslam::sim::Scenario sc;
+    ASSERT_TRUE(ratslam::sim::build_scenario("lab", 1, sc));
+    const std::string listing = simtest::read_file(tmp / "own/scenario.txt");
+    for (const ratslam::sim::RobotRun& run : sc.runs) {
+        const ratslam::sim::OdometryNoise own = ratslam::sim::own_wheels(run.odometry, 1, run.name);
+        const auto driven = ratslam::sim::drive(run.route, run.robot, own, run.compass, run.seed);
+        const std::string robot = run.name;
+        EXPECT_EQ(simtest::read_file(tmp / ("own/" + robot + "/odometry.csv")), ratslam::sim::odometry_csv(driven))
+            << robot;
+        EXPECT_NE(simtest::read_file(tmp / ("own/" + robot + "/odometry.csv")),
+                  simtest::read_file(tmp / ("shared/" + robot + "/odometry.csv")))
+            << robot;
+        EXPECT_EQ(simtest::read_file(tmp / ("own/" + robot + "/compass.csv")),
+                  simtest::read_file(tmp / ("shared/" + robot + "/compass.csv")))
+            << robot;
+        EXPECT_EQ(simtest::read_file(tmp / ("own/" + robot + "/frames/000100.pgm")),
+                  simtest::read_file(tmp / ("shared/" + robot + "/frames/000100.pgm")))
+            << robot;
+        char line[128];
+        std::snprintf(line, sizeof line, "%s.wheels=vtrans_scale %+.4f, vrot_bias %+.4f rad/s\n", robot.c_str(),
+                      own.vtrans_scale, own.vrot_bias);
+        EXPECT_NE(listing.find(line), std::string::npos) << listing;
+    }
+    EXPECT_EQ(simtest::read_file(tmp / "shared/scenario.txt").find(".wheels="), std::string::npos);
 }
 
 TEST(Cli, GeneratesTheLoopScenario) {

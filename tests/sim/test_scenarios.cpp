@@ -1,8 +1,11 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include "ratslam_sim/scenarios.hpp"
@@ -262,6 +265,47 @@ TEST(Scenarios, SameSeedIsByteIdenticalDifferentSeedDiffers) {
     // Runs of one scenario see different lighting.
     EXPECT_NE(a.at("A/SOURCE.md").substr(a.at("A/SOURCE.md").find("- Lighting")),
               a.at("B/SOURCE.md").substr(a.at("B/SOURCE.md").find("- Lighting")));
+}
+
+TEST(Scenarios, OwnWheelsAreDrawnPerRobotAndSeedWithinTheSharedErrors) {
+    ratslam::sim::OdometryNoise shared;
+    shared.vtrans_scale = 0.03;
+    shared.vtrans_sigma = 0.01;
+    shared.vrot_scale = 0.005;
+    shared.vrot_bias = -0.02;  // a bound, whatever its sign
+    shared.vrot_sigma = 0.015;
+    double lowest_scale = 1, highest_scale = -1, lowest_bias = 1, highest_bias = -1;
+    std::set<double> scales;
+    for (std::uint64_t seed = 1; seed <= 50; ++seed) {
+        for (const char* robot : {"A", "B", "C", "single"}) {
+            const ratslam::sim::OdometryNoise own = ratslam::sim::own_wheels(shared, seed, robot);
+            const ratslam::sim::OdometryNoise again = ratslam::sim::own_wheels(shared, seed, robot);
+            EXPECT_EQ(own.vtrans_scale, again.vtrans_scale);
+            EXPECT_EQ(own.vrot_bias, again.vrot_bias);
+            EXPECT_LE(std::fabs(own.vtrans_scale), 0.03);
+            EXPECT_LE(std::fabs(own.vrot_bias), 0.02);
+            // The noise and the rotation's scale stay the scenario's.
+            EXPECT_EQ(own.vtrans_sigma, shared.vtrans_sigma);
+            EXPECT_EQ(own.vrot_scale, shared.vrot_scale);
+            EXPECT_EQ(own.vrot_sigma, shared.vrot_sigma);
+            lowest_scale = std::min(lowest_scale, own.vtrans_scale);
+            highest_scale = std::max(highest_scale, own.vtrans_scale);
+            lowest_bias = std::min(lowest_bias, own.vrot_bias);
+            highest_bias = std::max(highest_bias, own.vrot_bias);
+            scales.insert(own.vtrans_scale);
+        }
+    }
+    // 200 draws: every robot and seed its own, spread over both signs.
+    EXPECT_EQ(scales.size(), 200u);
+    EXPECT_LT(lowest_scale, -0.025);
+    EXPECT_GT(highest_scale, 0.025);
+    EXPECT_LT(lowest_bias, -0.015);
+    EXPECT_GT(highest_bias, 0.015);
+    // A scenario without the error gives its robots none.
+    ratslam::sim::OdometryNoise exact;
+    const ratslam::sim::OdometryNoise own = ratslam::sim::own_wheels(exact, 7, "A");
+    EXPECT_EQ(own.vtrans_scale, 0.0);
+    EXPECT_EQ(own.vrot_bias, 0.0);
 }
 
 TEST(Scenarios, AliasedWorldRepeatsItsTextures) {

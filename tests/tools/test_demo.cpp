@@ -199,9 +199,16 @@ TEST(ToolsDemo, RefusesABadSeedList) {
         EXPECT_EQ(r.code, 2) << bad;
         EXPECT_THAT(r.err, HasSubstr("--seed expects a non-negative whole number")) << bad;
     }
+    for (const char* bad : {"", "mine", "Own"}) {
+        const RunResult r = run_ratslam({"demo", "--wheels", bad, "--out", out.string()}, logs);
+        EXPECT_EQ(r.code, 2) << bad;
+        EXPECT_THAT(r.err, HasSubstr(std::string("--wheels expects shared or own, got '") + bad + "'")) << bad;
+    }
     EXPECT_FALSE(fs::exists(out));
-    // A scenario of one robot has no modes to compare.
-    const RunResult r = run_ratslam({"demo", "--scenario", "loop", "--seeds", "1", "--out", out.string()}, logs);
+    // A scenario of one robot has no modes to compare (its robot simulated
+    // with the wheels asked for).
+    const RunResult r =
+        run_ratslam({"demo", "--scenario", "loop", "--seeds", "1", "--wheels", "own", "--out", out.string()}, logs);
     EXPECT_EQ(r.code, 2);
     EXPECT_THAT(r.err, HasSubstr("scenario 'loop' has no robots A and B"));
     EXPECT_FALSE(fs::exists(out / "seeds.json"));
@@ -209,6 +216,7 @@ TEST(ToolsDemo, RefusesABadSeedList) {
     EXPECT_TRUE(fs::is_directory(out / "seed-1" / "data"));
     EXPECT_FALSE(fs::exists(out / "seed-1" / "map-single"));
     EXPECT_FALSE(fs::exists(out / "seed-1" / "map-A"));
+    EXPECT_THAT(read_text(out / "seed-1" / "data" / "scenario.txt"), HasSubstr("\nA.wheels=vtrans_scale "));
 }
 
 }  // namespace

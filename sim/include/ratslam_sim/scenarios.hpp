@@ -95,7 +95,19 @@ struct RunOverrides {
     // true heading at every frame, as a badly calibrated compass or one near
     // steel reads. The built-in robots' compasses have none.
     std::vector<std::pair<std::string, double>> compass_bias;
+    // Each robot its own wheel calibration. The scenarios give every robot
+    // the same wheel errors (a scale error and a rotation bias of one sign
+    // for all), so a merge of two robots' maps never meets two robots whose
+    // wheels disagree, as real robots' do. With this, each robot's scale
+    // error and rotation bias are drawn uniformly within plus or minus the
+    // scenario's own, from the seed and the robot's name (own_wheels()).
+    bool own_wheels = false;
 };
+// The wheel errors of robot `name` of a scenario of seed `seed` whose robots
+// otherwise share `shared` (RunOverrides::own_wheels): its vtrans_scale within
+// +-|shared.vtrans_scale|, its vrot_bias within +-|shared.vrot_bias|, the
+// rest as shared.
+OdometryNoise own_wheels(const OdometryNoise& shared, std::uint64_t seed, const std::string& name);
 // Applies `overrides` to the scenario's runs. False, with *error naming the
 // robot and the scenario's robots, when a name is none of them; nothing is
 // changed then.
