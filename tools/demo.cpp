@@ -436,6 +436,8 @@ int brain_to_brain(const std::filesystem::path& root, const DemoOptions& options
         m.e_fleet_b = evaluate_map(m.fleet_b, b, {{0, a}});
     }
     figures = demo_figures(scenario, seed, m);
+    figures.wheels = options.simulation.own_wheels ? "own" : "shared";
+    figures.settings = options.settings;
     report(figures);
     std::string error;
     if (!io::write_file_atomic((root / "demo.json").string(), figures_json(figures), error)) {

@@ -38,6 +38,8 @@ nlohmann::ordered_json run_json(const DemoFigures& d) {
     nlohmann::ordered_json j;
     j["scenario"] = d.scenario;
     j["seed"] = d.seed;
+    j["wheels"] = d.wheels;
+    j["settings"] = d.settings;
     j["single"] = {{"experiences", d.single_experiences}, {"rmse_m", d.single}};
     j["a_alone_m"] = d.a_alone;
     j["b_alone_m"] = d.b_alone;
@@ -91,6 +93,8 @@ std::string figures_json(const DemoFigures& d) { return run_json(d).dump(2) + "\
 std::string seeds_json(const std::vector<DemoFigures>& runs) {
     nlohmann::ordered_json j;
     j["scenario"] = runs.empty() ? std::string() : runs.front().scenario;
+    j["wheels"] = runs.empty() ? std::string() : runs.front().wheels;
+    j["settings"] = runs.empty() ? std::vector<std::string>() : runs.front().settings;
     j["within_single_bound"] = kWithinSingle;
     j["runs"] = nlohmann::ordered_json::array();
     for (const DemoFigures& d : runs) j["runs"].push_back(run_json(d));

@@ -28,6 +28,10 @@ struct ModeFigures {
 struct DemoFigures {
     std::string scenario;
     unsigned long long seed = 0;
+    // What the maps were made with: the simulated robots' wheels ("shared" or
+    // "own", ratslam sim --wheels) and the --set KEY=VALUE settings.
+    std::string wheels = "shared";
+    std::vector<std::string> settings;
     std::size_t single_experiences = 0;
     double single = 0.0;   // m, the single robot's map
     double a_alone = 0.0;  // m, robot A's own map

@@ -88,6 +88,8 @@ TEST(ToolsDemo, TheMainJobMapsMergesEvaluatesAndPlotsBrainToBrain) {
     ASSERT_TRUE(run.is_object());
     EXPECT_EQ(run["scenario"], "lab");
     EXPECT_EQ(run["seed"], 1);
+    EXPECT_EQ(run["wheels"], "shared");
+    EXPECT_EQ(run["settings"], nlohmann::json::array());
     EXPECT_NEAR(run["single"]["rmse_m"].get<double>(), printed_rmse(r.out, "single robot, whole route"), 5e-4);
     const std::pair<const char*, const char*> rows[] = {{"sequential", "A and B, sequential session"},
                                                         {"offline", "A and B, offline merge"},
@@ -138,16 +140,19 @@ TEST(ToolsDemo, ComparesSeedsAndCountsWhatEachModeAchieved) {
     TempDir t;
     const fs::path out = t / "demo";
     const RunResult r = run_ratslam({"demo", "--scenario", "circle", "--seeds", "5,6", "--out", out.string(), "--set",
-                                     "vt_peer_match_threshold=0"},
+                                     "vt_peer_match_threshold=0", "--wheels", "own"},
                                     t / "logs");
     ASSERT_EQ(r.code, 0) << r.err;
     const nlohmann::json all = read_json(out / "seeds.json");
     ASSERT_TRUE(all.is_object());
     ASSERT_EQ(all["runs"].size(), 2u);
     EXPECT_EQ(all["scenario"], "circle");
+    EXPECT_EQ(all["wheels"], "own");
+    EXPECT_EQ(all["settings"], nlohmann::json::array({"vt_peer_match_threshold=0"}));
     for (int i = 0; i < 2; ++i) {
         const nlohmann::json& run = all["runs"][i];
         EXPECT_EQ(run["seed"], 5 + i);
+        EXPECT_EQ(run["wheels"], "own");
         // Each seed's own run, with its own demo.json and pictures.
         EXPECT_EQ(run, read_json(out / ("seed-" + std::to_string(5 + i)) / "demo.json"));
         EXPECT_TRUE(fs::is_regular_file(out / ("seed-" + std::to_string(5 + i)) / "brain-to-brain.png"));
