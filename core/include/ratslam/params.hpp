@@ -177,10 +177,11 @@ struct ExperienceMapParams {
     // 0: a forward camera's joins face 0, as the thesis's join (eq. 3.23) and
     // OpenRatSLAM's forward match have it. A panoramic meeting's join faces
     // back by the match's relative heading either way. On lab's two robots
-    // the joins' facing is truer and so are the maps; on roads' chains of
-    // five robots the later merges come out worse (docs/fleet.md, "Which way
-    // a join faces"), so it is off by default.
-    int exp_join_view_turn = 0;
+    // the joins' facing is truer and so are the maps; so are roads' with
+    // each robot its own wheels. Its chains of five came out worse only with
+    // the simulator's robots sharing one rotation bias (docs/fleet.md, "Which
+    // way a join faces").
+    int exp_join_view_turn = 1;
     // 1: a merge's join between two robots' experiences (add_consistent_joins,
     // add_closing_joins) spans where along the track the two views place one
     // experience from the other (along_track_offset). 0: every such join has

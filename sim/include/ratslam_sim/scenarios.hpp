@@ -42,7 +42,7 @@ struct RatslamTuning {
     // config.ini).
     double exp_peer_correction;
     // Joins facing back by the turn between the robots' views
-    // (exp_join_view_turn; 0 = its default, off, and then not written).
+    // (exp_join_view_turn; 0 = its default, on, and then not written).
     int exp_join_view_turn;
     // Visual odometry's metres per profile difference ([visual_odometry]):
     // what the simulated camera in these scenes needs, not OpenRatSLAM's
