@@ -436,7 +436,7 @@ int brain_to_brain(const std::filesystem::path& root, const DemoOptions& options
         m.e_fleet_b = evaluate_map(m.fleet_b, b, {{0, a}});
     }
     figures = demo_figures(scenario, seed, m);
-    figures.wheels = options.simulation.own_wheels ? "own" : "shared";
+    figures.wheels = sim::wheels_word(options.simulation.own_wheels);
     figures.settings = options.settings;
     report(figures);
     std::string error;
@@ -558,11 +558,10 @@ int demo_main(int argc, char** argv) {
             if (!add_setting("demo", argv[++i], options.settings)) return 2;
         } else if (a == "--wheels" && has_value) {
             const std::string v = argv[++i];
-            if (v != "shared" && v != "own") {
+            if (!sim::parse_wheels(v, &options.simulation.own_wheels)) {
                 std::fprintf(stderr, "ratslam demo: --wheels expects shared or own, got '%s'\n", v.c_str());
                 return 2;
             }
-            options.simulation.own_wheels = v == "own";
         } else if (a == "--seeds" && has_value) {
             seed_list = argv[++i];
             per_seed = true;

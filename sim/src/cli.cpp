@@ -104,8 +104,7 @@ int cli_main(int argc, char** argv) {
         } else if (a == "--wheels" || a.rfind("--wheels=", 0) == 0) {
             std::string v;
             if (!value("--wheels", v)) return bad("--wheels needs shared or own");
-            if (v != "shared" && v != "own") return bad("--wheels: '" + v + "' is neither shared nor own");
-            overrides.own_wheels = v == "own";
+            if (!parse_wheels(v, &overrides.own_wheels)) return bad("--wheels: '" + v + "' is neither shared nor own");
         } else if (!a.empty() && a[0] == '-') {
             return bad("unknown option '" + a + "'");
         } else if (scenario.empty()) {

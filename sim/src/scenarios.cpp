@@ -539,6 +539,14 @@ OdometryNoise own_wheels(const OdometryNoise& shared, std::uint64_t seed, const 
     return own;
 }
 
+bool parse_wheels(const std::string& word, bool* own_wheels) {
+    if (word != wheels_word(false) && word != wheels_word(true)) return false;
+    *own_wheels = word == wheels_word(true);
+    return true;
+}
+
+const char* wheels_word(bool own_wheels) { return own_wheels ? "own" : "shared"; }
+
 bool apply_overrides(Scenario& sc, const RunOverrides& overrides, std::string* error) {
     auto find = [&](const std::string& name) -> RobotRun* {
         for (RobotRun& r : sc.runs)

@@ -108,6 +108,10 @@ struct RunOverrides {
 // +-|shared.vtrans_scale|, its vrot_bias within +-|shared.vrot_bias|, the
 // rest as shared.
 OdometryNoise own_wheels(const OdometryNoise& shared, std::uint64_t seed, const std::string& name);
+// The words of --wheels (ratslam sim and demo): "shared" or "own" into
+// *own_wheels; false, *own_wheels untouched, for any other word.
+bool parse_wheels(const std::string& word, bool* own_wheels);
+const char* wheels_word(bool own_wheels);
 // Applies `overrides` to the scenario's runs. False, with *error naming the
 // robot and the scenario's robots, when a name is none of them; nothing is
 // changed then.
