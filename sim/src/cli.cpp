@@ -24,7 +24,8 @@ void usage(std::ostream& os) {
           "              off its true heading at every frame (repeatable; default none)\n"
           "  --wheels shared|own  every robot the scenario's wheel errors (shared, the default:\n"
           "              a scale error and a rotation bias of one sign for all) or each its own,\n"
-          "              drawn within plus or minus those from the seed and its name\n"
+          "              drawn within plus or minus those from the seed and its name (the\n"
+          "              single robot on the first robot's wheels)\n"
           "  --list      list the scenarios\n";
 }
 

@@ -20,15 +20,24 @@ namespace ratslam::sim {
 // ---------------------------------------------------------------------------
 namespace {
 constexpr RatslamTuning kTuning[] = {
-    // scenario   crop x_min,x_max,y_min,y_max  tmpl x,y  shift step  thresh  peer   pano  norm  patch  dim  cell  dpc  inject  loops  gate m, per m  doubt  peer corr  turn  vtrans_scaling
-    {"loop",      0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,     0,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      0.036, 0,         0,     44},
+    // scenario   crop x_min,x_max,y_min,y_max  tmpl x,y  shift step  thresh  peer   pano  norm  patch  dim  cell  dpc  inject  decay  loops  gate m, per m  doubt  peer corr  turn  vtrans_scaling
+    {"loop",      0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,     0,    0.4,  0,     30,  0.5,  2.0, 0.15,   0,     20,    0.0, 0.0,      0.036, 0,         0,     44},
     // A peer's panoramic views match a little worse than the robot's own (its
     // lighting): at 0.06 seed 5's offline merge found no run (B's templates
     // along A's arc matched A's in order, but at 0.060 to 0.064 between runs
     // of 3 and 4 within it). 0.066 merges every seed in every mode; of the
     // 24 offline maps 13 came out truer and 1 worse, of the fleet's the same
     // (docs/configuration.md, vt_peer_match_threshold).
-    {"circle",    0, 120, 0, 24,                60, 12,   4, 1,       0.06,   0.066, 1,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      0.036, 0,         0,     24},
+    // A template matched frame after frame injects on about five of them
+    // instead of the first only (vt_active_decay 0.5): the pose cells, which
+    // lag their odometry, come back to a place of a lap before a little
+    // further than one injection pulls them. With each robot its own wheels,
+    // 24 seeds: sequential / offline / fleet 0.058 / 0.037 / 0.047 ->
+    // 0.042 / 0.036 / 0.038 m; with shared wheels within 0.001 m. lab's
+    // forward views, seen from short of their place, pull the packet ahead
+    // (shared wheels: within 10% on 20 / 21 / 20 -> 17 / 21 / 18 seeds), so it
+    // keeps OpenRatSLAM's 1.0 (docs/fleet.md, "Each robot its own wheels").
+    {"circle",    0, 120, 0, 24,                60, 12,   4, 1,       0.06,   0.066, 1,    0.4,  0,     30,  0.5,  2.0, 0.15,   0.5,   20,    0.0, 0.0,      0.036, 0,         0,     24},
     // A forward camera sees a view of the lab from well short of its place:
     // the joins between the robots' experiences are off by 0.12 to 0.15 m RMS
     // against the ground truth (circle and roads 0.06 to 0.10 m), so they are
@@ -39,19 +48,19 @@ constexpr RatslamTuning kTuning[] = {
     // facing 3.8 -> 0.8 degrees RMS off the ground truth (offline), every
     // mode's mean truer, A's part corrected on 13 / 15 / 15 seeds instead of
     // 12 / 13 / 10 (docs/fleet.md, "Which way a join faces").
-    {"lab",       0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,     0,    0.4,  0,     30,  0.5,  2.0, 0.15,   20,    0.0, 0.0,      0.036, 0.15,      1,     44},
+    {"lab",       0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,     0,    0.4,  0,     30,  0.5,  2.0, 0.15,   0,     20,    0.0, 0.0,      0.036, 0.15,      1,     44},
     // Outdoors the robot's own views of the very place match at up to the
     // threshold (0.03): no match of its own is doubtful there. A peer's views
     // of it match worse (its lighting): at 0.03 seeds 2, 5 and 7 of 24 never
     // merged; 0.05 merges all 24, at 0.06 some streets alias (see
     // docs/configuration.md, vt_peer_match_threshold).
-    {"roads",     0, 64, 0, 48,                 32, 12,   4, 1,       0.03,   0.05,  0,    0.4,  0,     30,  0.6,  2.0, 0.15,   20,    0.0, 0.0,      0.0,   0,         0,     39},
+    {"roads",     0, 64, 0, 48,                 32, 12,   4, 1,       0.03,   0.05,  0,    0.4,  0,     30,  0.6,  2.0, 0.15,   0,     20,    0.0, 0.0,      0.0,   0,         0,     39},
     // The corridors repeat every 3 m: without the gate, views 3 m (or a half
     // ring) away close loops that odometry cannot have drifted into.
     // No doubtful matches: its repeated views make "another template matches
     // best" the rule, not a sign of a wrong match (at 0.036 seed 1's single
     // robot went 0.97 -> 4.35 m).
-    {"aliased",   0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,     0,    0.4,  0,     30,  0.8,  2.0, 0.15,   20,    0.5, 0.15,     0.0,   0,         0,     30},
+    {"aliased",   0, 64, 0, 48,                 32, 12,   4, 1,       0.06,   0,     0,    0.4,  0,     30,  0.8,  2.0, 0.15,   0,     20,    0.5, 0.15,     0.0,   0,         0,     30},
 };
 // vtrans_scaling: the median of `ratslam calibrate-vo` over robots A and B of
 // seeds 1 to 24 (loop: its robots of seeds 1 to 6) at the default 100; each
@@ -499,6 +508,7 @@ std::string config_ini_text(const RatslamTuning& t, const CameraModel& camera, d
     d("pc_cell_x_size", t.pc_cell_x_size);
     d("exp_delta_pc_threshold", t.exp_delta_pc_threshold);
     d("pc_vt_inject_energy", t.pc_vt_inject_energy);
+    if (t.vt_active_decay > 0.0) d("vt_active_decay", t.vt_active_decay);
     i("exp_loops", t.exp_loops);
     if (t.exp_closure_gate_m > 0.0) {
         d("exp_closure_gate_m", t.exp_closure_gate_m);
@@ -563,8 +573,13 @@ bool apply_overrides(Scenario& sc, const RunOverrides& overrides, std::string* e
         return false;
     }
     for (const auto& [name, bias] : overrides.compass_bias) find(name)->compass.bias = bias;
-    if (overrides.own_wheels)
-        for (RobotRun& r : sc.runs) r.odometry = own_wheels(r.odometry, sc.seed, r.name);
+    if (overrides.own_wheels) {
+        // The single robot on the first robot's wheels (RunOverrides::own_wheels).
+        std::string first;
+        for (const RobotRun& r : sc.runs)
+            if (r.name != "single" && first.empty()) first = r.name;
+        for (RobotRun& r : sc.runs) r.odometry = own_wheels(r.odometry, sc.seed, r.name == "single" ? first : r.name);
+    }
     return true;
 }
 

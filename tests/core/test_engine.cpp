@@ -799,6 +799,39 @@ TEST(Engine, ViewCellDecayGrowsWhileActiveAndRestoresOverTime) {
     EXPECT_FLOAT_EQ(engine.robot().template_decay()[0], 2.5f);
 }
 
+TEST(Engine, AKnownTemplateInjectsWhileItsDecayLeavesEnergy) {
+    // pc_vt_inject_energy * (30 - exp(1.2 * decay)) / 30, the decay growing by
+    // vt_active_decay a frame it matches (less pc_vt_restore 0.05): at 1.0 a
+    // template matched frame after frame injects on its first frame only
+    // (decay 2, then 2.95, past ln(30) / 1.2 = 2.83); at 0.5 on five (1.0,
+    // 1.45, 1.9, 2.35, 2.8, then 3.25). A frame injects if its pose cells
+    // differ from a twin's whose view that frame is new (a new template never
+    // injects).
+    const Image x = random_image(32, 8, 1), y = random_image(32, 8, 2), z = random_image(32, 8, 3);
+    const Odometry still{0.0, 0.0};
+    auto activity = [&](double active, int matches, bool last_new) {
+        Params p = LoopWorld::params();
+        p.pc.pc_vt_no_inject_newest = 0;
+        p.pc.vt_active_decay = active;
+        p.pc.pc_vt_restore = 0.05;
+        auto e = std::make_unique<Engine>(p, 0, 32, 8);
+        e->process(x.view(), 0.0, &still);
+        e->process(y.view(), 0.1, &still);
+        for (int i = 0; i < matches; ++i)
+            e->process((last_new && i == matches - 1 ? z : x).view(), 0.2 + 0.1 * i, &still);
+        const PoseCells& pc = e->robot().pose_cells();
+        return std::vector<float>(pc.activity(), pc.activity() + pc.cell_count());
+    };
+    auto injects = [&](double active, int nth_match) {
+        return activity(active, nth_match, false) != activity(active, nth_match, true);
+    };
+    EXPECT_TRUE(injects(1.0, 1));
+    EXPECT_FALSE(injects(1.0, 2));
+    EXPECT_FALSE(injects(1.0, 3));
+    for (int k = 1; k <= 5; ++k) EXPECT_TRUE(injects(0.5, k)) << "match " << k;
+    EXPECT_FALSE(injects(0.5, 6));
+}
+
 std::vector<std::uint8_t> run_and_encode(const LoopWorld& world, int frames, int save_at,
                                          std::vector<std::uint8_t>* snapshot,
                                          const Params& p = LoopWorld::params()) {

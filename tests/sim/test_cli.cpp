@@ -130,7 +130,10 @@ TEST(Cli, OwnWheelsGiveEachRobotItsOwnOdometryErrors) {
     ASSERT_TRUE(ratslam::sim::build_scenario("lab", 1, sc));
     const std::string listing = simtest::read_file(tmp / "own/scenario.txt");
     for (const ratslam::sim::RobotRun& run : sc.runs) {
-        const ratslam::sim::OdometryNoise own = ratslam::sim::own_wheels(run.odometry, 1, run.name);
+        // The single robot drives the whole route on robot A's wheels (its
+        // noise its own): the merge is compared with A mapping it alone.
+        const std::string wheels_of = run.name == "single" ? "A" : run.name;
+        const ratslam::sim::OdometryNoise own = ratslam::sim::own_wheels(run.odometry, 1, wheels_of);
         const auto driven = ratslam::sim::drive(run.route, run.robot, own, run.compass, run.seed);
         const std::string robot = run.name;
         EXPECT_EQ(simtest::read_file(tmp / ("own/" + robot + "/odometry.csv")), ratslam::sim::odometry_csv(driven))
@@ -149,6 +152,7 @@ TEST(Cli, OwnWheelsGiveEachRobotItsOwnOdometryErrors) {
                       own.vtrans_scale, own.vrot_bias);
         EXPECT_NE(listing.find(line), std::string::npos) << listing;
     }
+    EXPECT_NE(simtest::read_file(tmp / "own/single/odometry.csv"), simtest::read_file(tmp / "own/A/odometry.csv"));
     EXPECT_EQ(simtest::read_file(tmp / "shared/scenario.txt").find(".wheels="), std::string::npos);
 }
 

@@ -120,6 +120,12 @@ void check_dataset(const std::string& dir, const Scenario& sc, Loaded& out) {
     if (peer_threshold > 0.0) {
         EXPECT_EQ(std::stod(out.config["vt_peer_match_threshold"]), peer_threshold);
     }
+    // A template's decay only where the scenario sets one (else OpenRatSLAM's 1.0).
+    const double decay = tuning_for(sc.name)->vt_active_decay;
+    ASSERT_EQ(out.config.count("vt_active_decay"), decay > 0.0 ? 1u : 0u);
+    if (decay > 0.0) {
+        EXPECT_EQ(std::stod(out.config["vt_active_decay"]), decay);
+    }
     // [ratslam] last, so that keys added at the end of the file are its own.
     const std::string ini = simtest::read_file(dir + "/config.ini");
     EXPECT_EQ(ini.rfind("[visual_odometry]\ncamera_fov_deg=", 0), 0u);

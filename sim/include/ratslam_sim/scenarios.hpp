@@ -31,6 +31,9 @@ struct RatslamTuning {
     double pc_cell_x_size;
     double exp_delta_pc_threshold;
     double pc_vt_inject_energy;
+    // A template's decay per consecutive matched frame (vt_active_decay; 0 =
+    // OpenRatSLAM's 1.0, and then not written to config.ini).
+    double vt_active_decay;
     int exp_loops;
     // Loop-closure gate (0 = off, and then not written to config.ini).
     double exp_closure_gate_m, exp_closure_gate_per_m;
@@ -101,6 +104,8 @@ struct RunOverrides {
     // wheels disagree, as real robots' do. With this, each robot's scale
     // error and rotation bias are drawn uniformly within plus or minus the
     // scenario's own, from the seed and the robot's name (own_wheels()).
+    // The single robot drives on the first robot's wheels (its noise its
+    // own), so a merge is compared with that robot mapping the route alone.
     bool own_wheels = false;
 };
 // The wheel errors of robot `name` of a scenario of seed `seed` whose robots
