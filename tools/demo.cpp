@@ -262,8 +262,9 @@ int run_sequential(const std::string& b, const std::string& map_a, DemoMaps& m) 
     if (int rc = replay_into(b, m.seq.dir, 1, m.settings, map_a + "/map.rsm", &m.session); rc != 0) return rc;
     m.seq.merged = m.session.merged;
     if (m.session.merged)
-        std::printf("B merged into A's map at its frame %llu (t %.2f s, at %.2f, %.2f in A's frame): %u consistent "
+        std::printf("B merged into A's map %s frame %llu (t %.2f s, at %.2f, %.2f in A's frame): %u consistent "
                     "matches, %u joins (%u closing), %u matches rejected\n",
+                    m.session.merge.at_rest ? "at rest after its last" : "at its",
                     static_cast<unsigned long long>(m.session.merge.frame), m.session.merge.t, m.session.merge.own_x,
                     m.session.merge.own_y, m.session.merge.evidence, m.session.merge.joins, m.session.merge.closing_joins,
                     m.session.merge_rejected);

@@ -109,9 +109,10 @@ std::string summary_text(const ReplaySummary& s) {
         out += fmt("refused (full)     templates %u, experiences %u, links %u\n", s.templates_refused,
                    s.experiences_refused, s.links_refused);
     if (s.shared && s.merged)
-        out += fmt("merge              frame %llu (t %.2f s) onto robot %u's template %u:%u, %u matches, %u rejected\n",
-                   static_cast<unsigned long long>(s.merge.frame), s.merge.t, s.merge.peer_template.robot,
-                   s.merge.peer_template.robot, s.merge.peer_template.seq, s.merge.evidence, s.merge_rejected);
+        out += fmt("merge              %sframe %llu (t %.2f s) onto robot %u's template %u:%u, %u matches, %u rejected\n",
+                   s.merge.at_rest ? "at rest after the last " : "", static_cast<unsigned long long>(s.merge.frame),
+                   s.merge.t, s.merge.peer_template.robot, s.merge.peer_template.robot, s.merge.peer_template.seq,
+                   s.merge.evidence, s.merge_rejected);
     if (s.shared && s.merged && s.meetings.joins > 0)
         out += fmt("met again          %u joins to the peer's places after the merge (%u closing, in %u closures)\n",
                    s.meetings.joins, s.meetings.closing_joins, s.meetings.closures);
@@ -155,6 +156,7 @@ std::string summary_json(const ReplaySummary& s) {
         if (s.merged) {
             m["frame"] = s.merge.frame;
             m["t"] = s.merge.t;
+            m["at_rest"] = s.merge.at_rest;
             m["peer_robot"] = s.merge.peer_template.robot;
             m["peer_template"] = {s.merge.peer_template.robot, s.merge.peer_template.seq};
             m["own_template"] = {s.merge.own_template.robot, s.merge.own_template.seq};
@@ -195,7 +197,7 @@ bool load_resume(const std::string& path, Robot& robot, int w, int h) {
 
 void usage(std::FILE* f) {
     std::fputs(
-        "usage: ratslam replay DATASET [--config FILE] [--set KEY=VALUE]... [--out DIR] [--resume MAP [--moved] | --shared MAP]\n"
+        "usage: ratslam replay DATASET [--config FILE] [--set KEY=VALUE]... [--out DIR] [--resume MAP [--moved] | --shared MAP [--no-look-back]]\n"
         "                      [--merge-matches N] [--compass-deg D] [--robot-id N] [--odometry wheel|visual] [--no-progress] [--quiet]\n"
         "                      [--image-topic TOPIC] [--odom-topic TOPIC]\n"
         "  DATASET   a dataset directory (frames/, odometry.csv), a video file or a ROS 1 bag (.bag)\n"
@@ -212,7 +214,10 @@ void usage(std::FILE* f) {
         "            own frame until its views match that map's templates in a consistent run\n"
         "            (--merge-matches N distinct views, default 5), then merge and map on in it;\n"
         "            --compass-deg D: a match of views the robots' compasses (compass.csv) say\n"
-        "            were seen facing more than D degrees apart is no evidence (default 45; 0: off)\n"
+        "            were seen facing more than D degrees apart is no evidence (default 45; 0: off).\n"
+        "            Not merged by the last frame, the robot looks back at rest: its experiences,\n"
+        "            in the order it made them, matched against that map's templates, as\n"
+        "            ratslam merge does (--no-look-back: not)\n"
         "  --odometry visual  ignore the odometry columns and use visual odometry (a compass,\n"
         "            compass.csv, still gives each template its heading)\n"
         "  --image-topic, --odom-topic  a bag's topics; default from the config's topic_root as\n"
@@ -391,6 +396,28 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     // A sequential session's two maps at the frame it merged, for the figures of
     // a merge step by step (the thesis's figures 20 to 27 (b) and (c)).
     std::vector<std::uint8_t> own_at_merge, shared_at_merge;
+    // A merge (live, or at rest after the last frame): everything recorded so
+    // far refers to the own map, so it moves into the shared one.
+    auto moved_into_shared = [&]() {
+        const std::vector<std::uint32_t>& to = session.remap().experience_map;
+        for (RelativePose& p : poses)
+            if (p.experience != kNone) p.experience = to[p.experience];
+        for (ClosureRecord& c : closures) c.from = to[c.from], c.to = to[c.to];
+        own_at_merge = encode_map(*robot, reader.width(), reader.height());
+        robot = &session.merged_robot();
+        shared_at_merge = encode_map(*robot, reader.width(), reader.height());
+        const MergeEvent& e = session.event();
+        if (o.quiet) return;
+        std::fprintf(stderr,
+                     "ratslam replay: merged into robot %u's map %s frame %llu (t %.2f s, at %.2f,%.2f in its frame): "
+                     "view matches its template %u:%u, %u consistent matches, %u rejected; "
+                     "g = (%.3f m, %.3f m, %.1f deg), f = (%d, %d, %d) cells\n",
+                     session.peer_robot(), e.at_rest ? "at rest after its last" : "at",
+                     static_cast<unsigned long long>(e.frame), e.t, e.own_x, e.own_y, e.peer_template.robot,
+                     e.peer_template.seq, e.evidence, e.inconsistent, e.transform.tx, e.transform.ty,
+                     e.transform.rot * 180.0 / 3.14159265358979323846, e.transform.dx, e.transform.dy,
+                     e.transform.dth);
+    };
     const Clock::time_point t0 = Clock::now();
     while (reader.next(frame, error)) {
         const ImageView view{frame.pixels.data(), frame.width, frame.height, frame.width};
@@ -414,25 +441,7 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
         if (session.merged()) session.after_merged_frame(r);
         if (!o.shared_map.empty() && !session.merged()) {
             if (session.after_frame(*robot, r, frame.t, error)) {
-                // Everything recorded so far refers to the own map: move it
-                // into the shared one.
-                const std::vector<std::uint32_t>& to = session.remap().experience_map;
-                for (RelativePose& p : poses)
-                    if (p.experience != kNone) p.experience = to[p.experience];
-                for (ClosureRecord& c : closures) c.from = to[c.from], c.to = to[c.to];
-                own_at_merge = encode_map(*robot, reader.width(), reader.height());
-                robot = &session.merged_robot();
-                shared_at_merge = encode_map(*robot, reader.width(), reader.height());
-                const MergeEvent& e = session.event();
-                if (!o.quiet)
-                    std::fprintf(stderr,
-                                 "ratslam replay: merged into robot %u's map at frame %llu (t %.2f s, at %.2f,%.2f in "
-                                 "its frame): view matches its template %u:%u, %u consistent matches, %u rejected; "
-                                 "g = (%.3f m, %.3f m, %.1f deg), f = (%d, %d, %d) cells\n",
-                                 session.peer_robot(), static_cast<unsigned long long>(e.frame), e.t, e.own_x, e.own_y,
-                                 e.peer_template.robot, e.peer_template.seq, e.evidence, e.inconsistent,
-                                 e.transform.tx, e.transform.ty, e.transform.rot * 180.0 / 3.14159265358979323846,
-                                 e.transform.dx, e.transform.dy, e.transform.dth);
+                moved_into_shared();
             } else if (!error.empty()) {
                 std::fprintf(stderr, "ratslam replay: merge failed: %s\n", error.c_str());
                 return 1;
@@ -443,6 +452,16 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     if (!error.empty()) {
         std::fprintf(stderr, "ratslam replay: %s\n", error.c_str());
         return 1;
+    }
+    // At rest, as a fleet member looks back: the maps searched for the place
+    // the live views never merged on.
+    if (!o.shared_map.empty() && !session.merged() && o.look_back) {
+        if (session.look_back(*robot, times.empty() ? 0.0 : times.back(), error)) {
+            moved_into_shared();
+        } else if (!error.empty()) {
+            std::fprintf(stderr, "ratslam replay: merge failed: %s\n", error.c_str());
+            return 1;
+        }
     }
     session.finish();
     // The recording is over and the robot at rest, where the daemon solves its
@@ -565,6 +584,8 @@ int replay_main(int argc, char** argv) {
             if (v == nullptr || !parse_odometry("replay", v, o.visual_odometry)) return 2;
         } else if (a == "--moved") {
             o.moved = true;
+        } else if (a == "--no-look-back") {
+            o.look_back = false;
         } else if (a == "--no-progress") {
             o.progress = false;
         } else if (a == "--quiet") {
@@ -583,6 +604,10 @@ int replay_main(int argc, char** argv) {
     }
     if (o.moved && o.resume_map.empty()) {
         std::fprintf(stderr, "ratslam replay: --moved goes with --resume\n");
+        return 2;
+    }
+    if (!o.look_back && o.shared_map.empty()) {
+        std::fprintf(stderr, "ratslam replay: --no-look-back goes with --shared\n");
         return 2;
     }
     return run_replay(o);

@@ -28,6 +28,7 @@ struct ReplayOptions {
     std::uint16_t robot_id = 0;
     bool visual_odometry = false;
     bool moved = false;       // with resume_map: the first frame is an odometry gap
+    bool look_back = true;    // with shared_map: unmerged at the end, look for the place in the maps (--no-look-back)
     bool progress = true;     // a progress bar when stderr is a terminal
     bool quiet = false;       // no summary on stdout
 };

@@ -92,16 +92,39 @@ bool SharedSession::after_frame(const Robot& own, const FrameResult& r, double t
     map_transform(matched_view_pose(own.map_pose(), m.relative_heading),
                   pose_of(peer.experiences().experience(peer.templates().info(m.index).first_experience)), c.seen);
     if (!evidence_->add(c)) return false;
+    return merge(own, *evidence_, frame, t, false, error);
+}
 
-    const MergeCandidate& e = evidence_->latest();
+bool SharedSession::look_back(const Robot& own, double t, std::string& error) {
+    if (merged() || peer_ == nullptr) return false;
+    // The offline merge's rule (merge_offline): this robot's experiences, in
+    // the order it made them, stand for its frames, each matched against the
+    // peer's templates.
+    const LocalView matcher(params_.lv, width_, height_);
+    MergeEvidence run(evidence_->params());
+    for (std::uint32_t x = 0; x < own.map().experiences().size(); ++x) {
+        MergeCandidate c;
+        if (!experience_candidate(matcher, peer_->map(), own.map(), x, params_, run.params(), c)) {
+            run.miss(x);
+            continue;
+        }
+        if (!run.add(c)) continue;
+        const std::uint64_t frame = own.counters().frames > 0 ? own.counters().frames - 1 : 0;
+        return merge(own, run, frame, t, true, error);
+    }
+    return false;
+}
+
+bool SharedSession::merge(const Robot& own, const MergeEvidence& run, std::uint64_t frame, double t, bool at_rest,
+                          std::string& error) {
+    const MergeCandidate& e = run.latest();
     // Before merging: every experience this robot made so far, matched
     // against the peer's templates, for the extra joins below.
     const LocalView matcher(params_.lv, width_, height_);
     std::vector<MergeCandidate> joins;
     for (std::uint32_t x = 0; x < own.map().experiences().size(); ++x) {
         MergeCandidate j;
-        if (experience_candidate(matcher, peer_->map(), own.map(), x, params_, evidence_->params(), j))
-            joins.push_back(j);
+        if (experience_candidate(matcher, peer_->map(), own.map(), x, params_, run.params(), j)) joins.push_back(j);
     }
     const std::uint32_t peer_experience = peer_->map().templates().info(e.peer_template).first_experience;
     if (!merge_into(peer_->map(), own.map(), e.peer_template, e.own_template, e.own_experience, peer_experience,
@@ -110,19 +133,19 @@ bool SharedSession::after_frame(const Robot& own, const FrameResult& r, double t
     // Every consistent match joins the maps too, then every run of matches
     // where B's map met A's again after drifting (closing joins): in that
     // order, as the offline merge does.
-    event_.joins = 1 + add_consistent_joins(peer_->map(), joins, *evidence_, e, remap_);
+    event_.joins = 1 + add_consistent_joins(peer_->map(), joins, run, e, remap_);
     std::vector<MapClosure> closures;
-    event_.closing_joins = add_closing_joins(peer_->map(), joins, evidence_->params(), e, remap_, closures);
+    event_.closing_joins = add_closing_joins(peer_->map(), joins, run.params(), e, remap_, closures);
     event_.joins += event_.closing_joins;
     merged_ = std::make_unique<Robot>(params_, own.id(), peer_->map(), width_, height_);
     if (!move_robot(own, *merged_, e.transform, remap_, error)) {
         merged_.reset();
         return false;
     }
-    widen_closure_gate(*merged_, evidence_->params().max_translation);
+    widen_closure_gate(*merged_, run.params().max_translation);
     // The places both saw that the merge did not join may be where the maps
     // meet again, a meeting the next frames complete (MapMeetings).
-    meetings_ = std::make_unique<MapMeetings>(evidence_->params());
+    meetings_ = std::make_unique<MapMeetings>(run.params());
     std::vector<MapMeetings::MergeMatch> matched;  // ours, the peer's
     for (const MergeCandidate& j : joins)
         matched.emplace_back(remap_.experience_map[j.own_experience],
@@ -130,10 +153,11 @@ bool SharedSession::after_frame(const Robot& own, const FrameResult& r, double t
     meetings_->add_merge_matches(*merged_, matched);
     event_.frame = frame;
     event_.t = t;
+    event_.at_rest = at_rest;
     event_.peer_template = peer_->map().templates().info(e.peer_template).id;
     event_.own_template = own.map().templates().info(e.own_template).id;
-    event_.evidence = static_cast<std::uint32_t>(evidence_->count());
-    event_.inconsistent = evidence_->inconsistent();
+    event_.evidence = static_cast<std::uint32_t>(run.count());
+    event_.inconsistent = run.inconsistent();
     event_.transform = e.transform;
     const Experience& where = peer_->map().experiences().experience(remap_.experience_map[e.own_experience]);
     event_.own_x = where.x;

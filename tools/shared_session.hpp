@@ -24,6 +24,7 @@ struct MergeEvent {
     std::uint32_t inconsistent = 0;  // matches rejected before it
     std::uint32_t joins = 0;         // links joining the maps (the matched view's and every consistent match's)
     std::uint32_t closing_joins = 0;  // of joins, where B's map met A's again after drifting (add_closing_joins)
+    bool at_rest = false;  // found by look_back() after the last frame, not by the live evidence
     MergeTransform transform;
     double own_x = 0.0, own_y = 0.0;  // B's experience where it happened, in the shared frame
     GlobalId own_experience, peer_experience;  // the two experiences the merge joined
@@ -40,6 +41,15 @@ public:
     // true when this frame merged: from then on use merged_robot().
     bool after_frame(const Robot& own, const FrameResult& r, double t, std::string& error);
 
+    // At rest, after the recording's last frame, when the live evidence never
+    // merged: this robot's map and the peer's are searched for the place both
+    // saw, by the offline merge's rule (merge_offline: the robot's
+    // experiences, in the order it made them, matched against the peer's
+    // templates), as a fleet member looks back at rest. Merges as
+    // after_frame() does (the event marked at_rest) and returns true if a
+    // run was found; false otherwise, with `error` set if the merge failed.
+    bool look_back(const Robot& own, double t, std::string& error);
+
     // After each frame of the merged robot (merged_robot().process): joins
     // where it meets the peer's places again after the merge (MapMeetings).
     void after_merged_frame(const FrameResult& r);
@@ -54,10 +64,18 @@ public:
     Robot& merged_robot() { return *merged_; }
     const MergeResult& remap() const { return remap_; }
     const MergeEvent& event() const { return event_; }
-    std::uint32_t rejected() const { return evidence_ ? evidence_->inconsistent() : 0; }
+    // Matches the merge's evidence rejected (the live run's, or the look back's).
+    std::uint32_t rejected() const {
+        if (merged()) return event_.inconsistent;
+        return evidence_ ? evidence_->inconsistent() : 0;
+    }
     std::uint16_t peer_robot() const { return peer_robot_; }
 
 private:
+    // Merges the own robot into the peer's map on the run's latest match.
+    bool merge(const Robot& own, const MergeEvidence& run, std::uint64_t frame, double t, bool at_rest,
+               std::string& error);
+
     Params params_;
     int width_ = 0, height_ = 0;
     std::uint16_t peer_robot_ = 0;

@@ -31,12 +31,14 @@ struct Session {
 };
 
 // Maps robot A, then robot B from A's map; measures where the merge happened.
-// `b_args`: more options for B's session.
+// `b_args`: more options for B's session; `sim_args`: for the simulator.
 Session run_sequential(const TempDir& t, const std::string& scenario, int seed = 1,
-                       const std::vector<std::string>& b_args = {}) {
+                       const std::vector<std::string>& b_args = {}, const std::vector<std::string>& sim_args = {}) {
     Session s;
     const fs::path logs = t / "logs";
-    RunResult r = run_ratslam({"sim", scenario, "--out", (t / "sim").string(), "--seed", std::to_string(seed)}, logs);
+    std::vector<std::string> sim = {"sim", scenario, "--out", (t / "sim").string(), "--seed", std::to_string(seed)};
+    sim.insert(sim.end(), sim_args.begin(), sim_args.end());
+    RunResult r = run_ratslam(sim, logs);
     EXPECT_EQ(r.code, 0) << r.err;
     const fs::path a = t / "sim" / "A", b = t / "sim" / "B";
     r = run_ratslam({"replay", a.string(), "--out", (t / "mapA").string(), "--quiet", "--no-progress"}, logs);
@@ -61,8 +63,16 @@ Session run_sequential(const TempDir& t, const std::string& scenario, int seed =
             break;
         }
     EXPECT_GE(t_a, 0.0);
+    // Merged at rest, after the last frame: where B made the experience that
+    // matched.
+    double t_b = m.at("t").get<double>();
+    if (m.at("at_rest").get<bool>()) {
+        const unsigned b_seq = m.at("own_experience").at(1).get<unsigned>();
+        for (const Row& e : csv_rows(t / "mapAB" / "experiences.csv"))
+            if (e.cells[1] == "1" && std::stoul(e.cells[2]) == b_seq) t_b = e.num(3);
+    }
     const auto pa = truth_at(csv_rows(a / "groundtruth.csv"), t_a);
-    const auto pb = truth_at(csv_rows(b / "groundtruth.csv"), m.at("t").get<double>());
+    const auto pb = truth_at(csv_rows(b / "groundtruth.csv"), t_b);
     s.merge_error_m = std::hypot(pa.first - pb.first, pa.second - pb.second);
     return s;
 }
@@ -482,6 +492,43 @@ TEST(ToolsSharedSession, KeepsBothMapsAsTheyWereAtTheMergeForItsFigures) {
     EXPECT_FALSE(fs::exists(shared));
 }
 
+// lab seed 11 with each robot its own wheels: B's live views never make a run
+// that stands on A's map. At rest after its last frame B looks back through
+// the two maps, as `ratslam merge` does, and merges there, on the place both
+// saw; with --no-look-back the map stays its own.
+TEST(ToolsSharedSession, UnmergedByItsLastFrameBLooksBackAtRestAndMergesWhereBothWere) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
+#endif
+    TempDir with, without;
+    const std::vector<std::string> own_wheels = {"--wheels", "own"};
+    const Session off = run_sequential(without, "lab", 11, {"--no-look-back"}, own_wheels);
+    ASSERT_EQ(off.code, 0) << off.err;
+    EXPECT_FALSE(off.summary.at("merge").at("merged").get<bool>());
+    const Session s = run_sequential(with, "lab", 11, {}, own_wheels);
+    ASSERT_EQ(s.code, 0) << s.err;
+    const nlohmann::json& m = s.summary.at("merge");
+    ASSERT_TRUE(m.at("merged").get<bool>());
+    EXPECT_TRUE(m.at("at_rest").get<bool>());
+    EXPECT_EQ(m.at("frame").get<std::size_t>(), s.summary.at("frames").get<std::size_t>() - 1);
+    EXPECT_THAT(s.err, HasSubstr("merged into robot 0's map at rest after its last frame"));
+    EXPECT_GE(m.at("evidence").get<int>(), 5);
+    RecordProperty("merge_place_error_m", std::to_string(s.merge_error_m));
+    EXPECT_GE(s.merge_error_m, 0.0);
+    EXPECT_LT(s.merge_error_m, 0.5) << "merged on views of different places";
+    // One map of both robots, every experience of A's kept.
+    std::size_t from_a = 0, from_b = 0;
+    for (const Row& e : csv_rows(with / "mapAB" / "experiences.csv")) (e.cells[1] == "0" ? from_a : from_b)++;
+    EXPECT_EQ(from_a, csv_rows(with / "mapA" / "experiences.csv").size());
+    EXPECT_EQ(from_b, csv_rows(without / "mapAB" / "experiences.csv").size());
+    // A live merge is not marked at rest.
+    TempDir live;
+    const Session l = run_sequential(live, "lab");
+    ASSERT_EQ(l.code, 0) << l.err;
+    ASSERT_TRUE(l.summary.at("merge").at("merged").get<bool>());
+    EXPECT_FALSE(l.summary.at("merge").at("at_rest").get<bool>());
+}
+
 TEST(ToolsSharedSession, AliasedWorldDoesNotMergeFalsely) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "accuracy runs in the optimised build (the -O0 maps are bit-identical)";
@@ -514,6 +561,9 @@ TEST(ToolsSharedSession, RefusesTheSameRobotIdAndCombiningWithResume) {
     EXPECT_EQ(r.code, 2);
     r = run_ratslam({"replay", a.string(), "--shared", map, "--robot-id", "1", "--merge-matches", "0"}, logs);
     EXPECT_EQ(r.code, 2);
+    r = run_ratslam({"replay", a.string(), "--no-look-back", "--robot-id", "1"}, logs);
+    EXPECT_EQ(r.code, 2);
+    EXPECT_THAT(r.err, HasSubstr("--no-look-back goes with --shared"));
     // A robot whose pose cells are another size cannot map on from this map.
     r = run_ratslam({"replay", a.string(), "--shared", map, "--robot-id", "1", "--set", "pc_cell_x_size=0.6", "--out",
                      (t / "o").string()},
