@@ -175,9 +175,9 @@ std::uint32_t SharedSession::finish() {
     if (merged_ == nullptr || meetings_ == nullptr) return 0;
     const std::uint32_t joins = meetings_->finish(*merged_);
     // A frame relaxes what the frame before it joined; no frame follows the
-    // last, so these joins get the relaxation a frame would have given them
-    // before the map is written.
-    if (joins > 0) merged_->map().experiences().relax_bounded(params_.em.exp_loops);
+    // last, so these joins (and a merge's made at rest) get the relaxation a
+    // frame would have given them before the map is written.
+    if (joins > 0 || event_.at_rest) merged_->map().experiences().relax_bounded(params_.em.exp_loops);
     return joins;
 }
 

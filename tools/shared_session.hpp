@@ -55,7 +55,8 @@ public:
     void after_merged_frame(const FrameResult& r);
     // After the recording's last frame: a meeting still waiting for a better
     // frame is joined on its best one (MapMeetings::finish), and the map is
-    // relaxed once with those joins, as the next frame would have relaxed it.
+    // relaxed once with those joins (and a merge's made at rest by
+    // look_back()), as the next frame would have relaxed it.
     // Returns the joins added.
     std::uint32_t finish();
     MeetingCounters meetings() const { return meetings_ ? meetings_->counters() : MeetingCounters{}; }

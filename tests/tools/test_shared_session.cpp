@@ -2,6 +2,7 @@
 // saved map, merges when its views match A's in a consistent run, and maps on in
 // the shared map. The merge must happen where the two paths really share a place,
 // and an aliased world must not merge falsely.
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -521,6 +522,28 @@ TEST(ToolsSharedSession, UnmergedByItsLastFrameBLooksBackAtRestAndMergesWhereBot
     for (const Row& e : csv_rows(with / "mapAB" / "experiences.csv")) (e.cells[1] == "0" ? from_a : from_b)++;
     EXPECT_EQ(from_a, csv_rows(with / "mapA" / "experiences.csv").size());
     EXPECT_EQ(from_b, csv_rows(without / "mapAB" / "experiences.csv").size());
+    // Unsolved at rest (exp_solve_at_rest 0), the joins are relaxed as the
+    // frame after a merge would have: measured, their ends lie 0.021 m off the
+    // joins' vectors (median), 0.051 m unrelaxed.
+    TempDir unsolved;
+    const Session u = run_sequential(unsolved, "lab", 11, {"--set", "exp_solve_at_rest=0"}, own_wheels);
+    ASSERT_EQ(u.code, 0) << u.err;
+    ASSERT_TRUE(u.summary.at("merge").at("at_rest").get<bool>());
+    const std::vector<Row> experiences = csv_rows(unsolved / "mapAB" / "experiences.csv");
+    std::vector<double> residuals;
+    for (const Row& link : csv_rows(unsolved / "mapAB" / "links.csv")) {
+        // links.csv: from,to,d,heading,...; experiences.csv: id,robot,seq,t,x,y,th,...
+        const Row& from = experiences.at(std::stoul(link.cells[0]));
+        const Row& to = experiences.at(std::stoul(link.cells[1]));
+        if (from.cells[1] == to.cells[1]) continue;
+        const double direction = from.num(6) + link.num(3);
+        residuals.push_back(std::hypot(from.num(4) + link.num(2) * std::cos(direction) - to.num(4),
+                                       from.num(5) + link.num(2) * std::sin(direction) - to.num(5)));
+    }
+    ASSERT_GE(residuals.size(), 5u);
+    std::sort(residuals.begin(), residuals.end());
+    RecordProperty("join_residual_median_m", std::to_string(residuals[residuals.size() / 2]));
+    EXPECT_LT(residuals[residuals.size() / 2], 0.035) << "the joins made at rest were not relaxed";
     // A live merge is not marked at rest.
     TempDir live;
     const Session l = run_sequential(live, "lab");
