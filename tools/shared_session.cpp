@@ -92,40 +92,44 @@ bool SharedSession::after_frame(const Robot& own, const FrameResult& r, double t
     map_transform(matched_view_pose(own.map_pose(), m.relative_heading),
                   pose_of(peer.experiences().experience(peer.templates().info(m.index).first_experience)), c.seen);
     if (!evidence_->add(c)) return false;
-    return merge(own, *evidence_, frame, t, false, error);
+    return merge(own, *evidence_, own_candidates(own), frame, t, false, error);
+}
+
+std::vector<MergeCandidate> SharedSession::own_candidates(const Robot& own) const {
+    // Every experience this robot made so far, matched against the peer's
+    // templates (experience_candidate), in the order it made them.
+    const LocalView matcher(params_.lv, width_, height_);
+    std::vector<MergeCandidate> out;
+    for (std::uint32_t x = 0; x < own.map().experiences().size(); ++x) {
+        MergeCandidate c;
+        if (experience_candidate(matcher, peer_->map(), own.map(), x, params_, evidence_->params(), c))
+            out.push_back(c);
+    }
+    return out;
 }
 
 bool SharedSession::look_back(const Robot& own, double t, std::string& error) {
     if (merged() || peer_ == nullptr) return false;
     // The offline merge's rule (merge_offline): this robot's experiences, in
-    // the order it made them, stand for its frames, each matched against the
-    // peer's templates.
-    const LocalView matcher(params_.lv, width_, height_);
+    // the order it made them, stand for its frames; a gap of max_gap_frames
+    // is counted in experiences.
+    const std::vector<MergeCandidate> candidates = own_candidates(own);
     MergeEvidence run(evidence_->params());
-    for (std::uint32_t x = 0; x < own.map().experiences().size(); ++x) {
-        MergeCandidate c;
-        if (!experience_candidate(matcher, peer_->map(), own.map(), x, params_, run.params(), c)) {
-            run.miss(x);
-            continue;
-        }
+    std::uint32_t next = 0;  // the experience the run has reached
+    for (const MergeCandidate& c : candidates) {
+        // The experiences between two candidates matched nothing: misses.
+        for (; next < c.own_experience; ++next) run.miss(next);
+        next = c.own_experience + 1;
         if (!run.add(c)) continue;
         const std::uint64_t frame = own.counters().frames > 0 ? own.counters().frames - 1 : 0;
-        return merge(own, run, frame, t, true, error);
+        return merge(own, run, candidates, frame, t, true, error);
     }
     return false;
 }
 
-bool SharedSession::merge(const Robot& own, const MergeEvidence& run, std::uint64_t frame, double t, bool at_rest,
-                          std::string& error) {
+bool SharedSession::merge(const Robot& own, const MergeEvidence& run, const std::vector<MergeCandidate>& joins,
+                          std::uint64_t frame, double t, bool at_rest, std::string& error) {
     const MergeCandidate& e = run.latest();
-    // Before merging: every experience this robot made so far, matched
-    // against the peer's templates, for the extra joins below.
-    const LocalView matcher(params_.lv, width_, height_);
-    std::vector<MergeCandidate> joins;
-    for (std::uint32_t x = 0; x < own.map().experiences().size(); ++x) {
-        MergeCandidate j;
-        if (experience_candidate(matcher, peer_->map(), own.map(), x, params_, run.params(), j)) joins.push_back(j);
-    }
     const std::uint32_t peer_experience = peer_->map().templates().info(e.peer_template).first_experience;
     if (!merge_into(peer_->map(), own.map(), e.peer_template, e.own_template, e.own_experience, peer_experience,
                     e.transform, remap_, error))

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "ratslam/engine.hpp"
 #include "ratslam/map_meetings.hpp"
@@ -73,9 +74,13 @@ public:
     std::uint16_t peer_robot() const { return peer_robot_; }
 
 private:
-    // Merges the own robot into the peer's map on the run's latest match.
-    bool merge(const Robot& own, const MergeEvidence& run, std::uint64_t frame, double t, bool at_rest,
-               std::string& error);
+    // The own robot's experiences that match the peer's templates, the joins
+    // of a merge (and the look back's evidence).
+    std::vector<MergeCandidate> own_candidates(const Robot& own) const;
+    // Merges the own robot into the peer's map on the run's latest match,
+    // joined at every one of `joins` that agrees with it.
+    bool merge(const Robot& own, const MergeEvidence& run, const std::vector<MergeCandidate>& joins,
+               std::uint64_t frame, double t, bool at_rest, std::string& error);
 
     Params params_;
     int width_ = 0, height_ = 0;

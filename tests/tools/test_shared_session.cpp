@@ -78,6 +78,21 @@ Session run_sequential(const TempDir& t, const std::string& scenario, int seed =
     return s;
 }
 
+// How far a link's `to` lies from where the link from `from` places it (m):
+// links.csv from,to,d,heading,...; experiences.csv id,robot,seq,t,x,y,th,...
+double link_residual_m(const std::vector<Row>& experiences, const Row& link) {
+    const Row& from = experiences.at(std::stoul(link.cells[0]));
+    const Row& to = experiences.at(std::stoul(link.cells[1]));
+    const double direction = from.num(6) + link.num(3);
+    return std::hypot(from.num(4) + link.num(2) * std::cos(direction) - to.num(4),
+                      from.num(5) + link.num(2) * std::sin(direction) - to.num(5));
+}
+
+// Do a link's two ends belong to two robots?
+bool joins_two_robots(const std::vector<Row>& experiences, const Row& link) {
+    return experiences.at(std::stoul(link.cells[0])).cells[1] != experiences.at(std::stoul(link.cells[1])).cells[1];
+}
+
 // `ratslam eval` of the session's merged map (t/mapAB), each robot's
 // experiences against its own ground truth.
 nlohmann::json merged_map_eval(const TempDir& t) {
@@ -394,14 +409,9 @@ TEST(ToolsSharedSession, AJoinMadeAfterTheLastFrameIsRelaxedBeforeTheMapIsWritte
     const std::vector<Row> experiences = csv_rows(t / "mapAB" / "experiences.csv");
     const std::vector<Row> links = csv_rows(t / "mapAB" / "links.csv");
     ASSERT_FALSE(links.empty());
-    // links.csv: from,to,d,heading,facing,dt; experiences.csv: id,robot,seq,t,x,y,th,...
     const Row& join = links.back();
-    const Row& from = experiences.at(std::stoul(join.cells[0]));
-    const Row& to = experiences.at(std::stoul(join.cells[1]));
-    ASSERT_NE(from.cells[1], to.cells[1]) << "the last link joins no two robots' experiences";
-    const double direction = from.num(6) + join.num(3);
-    const double off = std::hypot(from.num(4) + join.num(2) * std::cos(direction) - to.num(4),
-                                  from.num(5) + join.num(2) * std::sin(direction) - to.num(5));
+    ASSERT_TRUE(joins_two_robots(experiences, join)) << "the last link joins no two robots' experiences";
+    const double off = link_residual_m(experiences, join);
     RecordProperty("last_join_residual_m", std::to_string(off));
     EXPECT_LT(off, 0.035) << "the join made after the last frame was not relaxed";
 }
@@ -531,15 +541,8 @@ TEST(ToolsSharedSession, UnmergedByItsLastFrameBLooksBackAtRestAndMergesWhereBot
     ASSERT_TRUE(u.summary.at("merge").at("at_rest").get<bool>());
     const std::vector<Row> experiences = csv_rows(unsolved / "mapAB" / "experiences.csv");
     std::vector<double> residuals;
-    for (const Row& link : csv_rows(unsolved / "mapAB" / "links.csv")) {
-        // links.csv: from,to,d,heading,...; experiences.csv: id,robot,seq,t,x,y,th,...
-        const Row& from = experiences.at(std::stoul(link.cells[0]));
-        const Row& to = experiences.at(std::stoul(link.cells[1]));
-        if (from.cells[1] == to.cells[1]) continue;
-        const double direction = from.num(6) + link.num(3);
-        residuals.push_back(std::hypot(from.num(4) + link.num(2) * std::cos(direction) - to.num(4),
-                                       from.num(5) + link.num(2) * std::sin(direction) - to.num(5)));
-    }
+    for (const Row& link : csv_rows(unsolved / "mapAB" / "links.csv"))
+        if (joins_two_robots(experiences, link)) residuals.push_back(link_residual_m(experiences, link));
     ASSERT_GE(residuals.size(), 5u);
     std::sort(residuals.begin(), residuals.end());
     RecordProperty("join_residual_median_m", std::to_string(residuals[residuals.size() / 2]));
