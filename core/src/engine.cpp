@@ -290,6 +290,39 @@ bool Robot::still_here(std::uint32_t templ) const {
     return templ != kNone && templ == map_.experiences().experience(pose_.experience).template_index;
 }
 
+double Robot::travel_past_first_sight(const RelativePose& at, std::uint32_t target) const {
+    // A forward camera sees a view along a stretch of the route short of
+    // where the view was learned, and the robot makes its second experience
+    // of the view at the first frame the view matches (lab: up to 0.9 m
+    // short). Stepping onto that experience later along a link the map has,
+    // at the frame the view matches best, the robot is as far past it as its
+    // odometry since the link's start says: put on it, the robot would lose
+    // that much travel, and the next link would say so (lab seed 23's robot
+    // A lost 1.1 m on a step back onto its second experience of its start
+    // view; its map 0.36 m, 0.04 m with the travel kept). A closure's new
+    // link, an experience made where its view was learned and a panoramic
+    // view (matched at its place only) put the robot on the experience, as
+    // OpenRatSLAM does.
+    if (p_.em.exp_step_keeps_travel == 0 || p_.lv.vt_panoramic != 0) return 0.0;
+    const ExperienceMap& em = map_.experiences();
+    if (!em.linked(at.experience, target)) return 0.0;
+    const Experience& there = em.experience(target);
+    if (where_learned(there.template_index) == target) return 0.0;
+    const MapPose here = compose(em.experience(at.experience), at);
+    const double past = std::cos(there.th) * (here.x - there.x) + std::sin(there.th) * (here.y - there.y);
+    return std::max(past, 0.0);
+}
+
+std::uint32_t Robot::where_learned(std::uint32_t templ) const {
+    // The first experience of the template's learner: the one made with it.
+    const ExperienceMap& em = map_.experiences();
+    const std::uint16_t learner = map_.templates().info(templ).id.robot;
+    for (std::uint32_t e = map_.templates().info(templ).first_experience; e != kNone;
+         e = em.experience(e).next_same_template)
+        if (em.experience(e).id.robot == learner) return e;
+    return kNone;
+}
+
 Action Robot::settle_switch(FrameResult& result) {
     if (pending_.target == pose_.experience) {  // only a crafted state or a merge could make it so
         pending_ = PendingSwitch{};
@@ -300,7 +333,8 @@ Action Robot::settle_switch(FrameResult& result) {
     const RelativePose best = pending_.at_best;
     const double c = std::cos(best.dth), s = std::sin(best.dth);
     const double ex = pose_.dx - best.dx, ey = pose_.dy - best.dy;
-    const RelativePose after{pending_.target, c * ex + s * ey, -s * ex + c * ey, wrap_angle(pose_.dth - best.dth)};
+    const double past = travel_past_first_sight(best, pending_.target);
+    const RelativePose after{pending_.target, past + c * ex + s * ey, -s * ex + c * ey, wrap_angle(pose_.dth - best.dth)};
     const double time_after = time_since_experience_ - pending_.time_at_best;
     const std::uint32_t target = pending_.target;
     pose_ = best;

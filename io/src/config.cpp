@@ -200,6 +200,10 @@ const ConfigKey kKeys[] = {
             "experience however far the pose cells move (0 = make another experience of that "
             "template, as OpenRatSLAM)",
             kOurs),
+    int_key("exp_step_keeps_travel", kRatslam, &em_field<&EM::exp_step_keeps_travel>, 0, 1,
+            "1: a step along the map onto an experience made where its view was first seen keeps the "
+            "robot as far past it as its odometry says (forward cameras; 0 = put on it, as OpenRatSLAM)",
+            kOurs),
     u32_key("exp_relax_max_updates", kRatslam, &em_field<&EM::exp_relax_max_updates>, 0,
             "most relaxation link updates per frame, 0 = no limit (see \"Relaxation on large maps\")",
             kOurs),

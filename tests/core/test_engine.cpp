@@ -760,6 +760,84 @@ TEST(ClosureGate, TheBoundGrowsWithTheDistanceTravelled) {
     EXPECT_LT(map_err, 0.5 * odo_err) << "map " << map_err << " odometry " << odo_err;
 }
 
+// exp_step_keeps_travel. Robot 0 drives a lap of LoopWorld whose place 20
+// shows place 5's view, poorly (as a forward camera sees a view from short
+// of its place): a second experience of template 5, made where its view was
+// first seen. On lap 2 it follows lap 1's experiences to place `place`,
+// sees place `view`'s view there poorly, then better and better over four
+// quarter steps (best a whole step past the place), then a novel view a
+// quarter step on. Returns the novel view's experience's link from the
+// experience the robot switched to on `view`'s view, and that experience.
+struct StepPast {
+    std::uint32_t target = kNone;  // the switch waiting on `view`'s first frame
+    const Link* onward = nullptr;  // target -> the novel view's experience
+    std::unique_ptr<Engine> engine;
+};
+Image blend(const Image& view, double far, std::uint64_t seed) {
+    const Image other = random_image(view.width, view.height, 5000 + seed);
+    Image out = view;
+    for (std::size_t i = 0; i < out.pixels.size(); ++i)
+        out.pixels[i] = static_cast<std::uint8_t>(std::lround((1.0 - far) * view.pixels[i] + far * other.pixels[i]));
+    return out;
+}
+StepPast step_past(const Params& p, int place, int view) {
+    const LoopWorld w;
+    StepPast run;
+    run.engine = std::make_unique<Engine>(p, 0, w.width, w.height);
+    Engine& engine = *run.engine;
+    const Odometry lap = w.odometry(), quarter{w.vtrans() / 4, w.vrot() / 4};
+    int frame = 0;
+    for (; frame < w.places; ++frame)
+        engine.process((frame == 20 ? blend(w.views[5], 0.1, 1) : w.frame(frame)).view(), frame * w.dt, &lap);
+    for (; frame < w.places + place; ++frame) engine.process(w.frame(frame).view(), frame * w.dt, &lap);
+    engine.process(blend(w.views[static_cast<std::size_t>(view)], 0.1, 2).view(), frame * w.dt, &lap);
+    run.target = engine.robot().state().pending.target;
+    for (int q = 1; q <= 4; ++q)
+        engine.process(blend(w.views[static_cast<std::size_t>(view)], 0.1 - 0.025 * q, 2 + q).view(), ++frame * w.dt,
+                       &quarter);
+    const FrameResult novel = engine.process(random_image(w.width, w.height, 7777).view(), ++frame * w.dt, &quarter);
+    const ExperienceMap& em = engine.map().experiences();
+    if (run.target != kNone && novel.action == Action::CreateExperience)
+        for (std::uint32_t l = 0; l < em.link_count(); ++l)
+            if (em.link(l).from == run.target && em.link(l).to == novel.experience) run.onward = &em.link(l);
+    return run;
+}
+
+TEST(StepKeepsTravel, PastAnExperienceMadeWhereItsViewWasFirstSeenTheRobotKeepsItsTravel) {
+    const double step = LoopWorld().step_length();
+    for (const int keep : {1, 0}) {
+        Params p = LoopWorld::params();
+        p.em.exp_step_keeps_travel = keep;
+        const StepPast run = step_past(p, 20, 5);
+        const ExperienceMap& em = run.engine->map().experiences();
+        ASSERT_EQ(em.experience(20).template_index, em.experience(5).template_index) << "a second experience of view 5";
+        ASSERT_EQ(run.target, 20u) << "a step along lap 1's link 19 -> 20";
+        ASSERT_TRUE(em.linked(19, 20));
+        ASSERT_NE(run.onward, nullptr);
+        // The best match was a whole step past place 20, the novel view a
+        // quarter further: kept, the link spans both; put on experience 20
+        // at its best match, the robot lost the whole step.
+        EXPECT_NEAR(run.onward->d, (keep != 0 ? 1.25 : 0.25) * step, 0.05 * step) << keep;
+    }
+}
+
+TEST(StepKeepsTravel, AnExperienceMadeWithItsViewOrAPanoramicViewPutsTheRobotOnIt) {
+    const double step = LoopWorld().step_length();
+    // Place 19's experience was made with its template: its view is seen
+    // from there (the robot's best match past it is the view's noise).
+    const StepPast learned = step_past(LoopWorld::params(), 19, 19);
+    ASSERT_EQ(learned.target, 19u);
+    ASSERT_NE(learned.onward, nullptr);
+    EXPECT_NEAR(learned.onward->d, 0.25 * step, 0.05 * step);
+    // A panoramic view is matched at its place only.
+    Params panoramic = LoopWorld::params();
+    panoramic.lv.vt_panoramic = 1;
+    const StepPast around = step_past(panoramic, 20, 5);
+    ASSERT_EQ(around.target, 20u);
+    ASSERT_NE(around.onward, nullptr);
+    EXPECT_NEAR(around.onward->d, 0.25 * step, 0.05 * step);
+}
+
 TEST(Engine, NewestOwnTemplatesDoNotInject) {
     // Views X, Y, X: the second X is a known template, but one of the robot's
     // own ten newest, so it must not inject: the pose cells end exactly as

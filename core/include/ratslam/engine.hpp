@@ -224,6 +224,8 @@ private:
     Experience map_origin() const;
     void lose_track();
     Action settle_switch(FrameResult& result);
+    double travel_past_first_sight(const RelativePose& at, std::uint32_t target) const;
+    std::uint32_t where_learned(std::uint32_t templ) const;
     Action switch_to(std::uint32_t target, std::uint32_t templ, float error, FrameResult& result);
     std::uint32_t create_experience(std::uint32_t templ, double t);
     void link_to(std::uint32_t target, FrameResult& result);

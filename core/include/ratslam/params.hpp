@@ -154,6 +154,14 @@ struct ExperienceMapParams {
     // whichever is nearest in pose-cell space, up to the stretch's length
     // from where the view was learned. See docs/configuration.md.
     int exp_stay_on_same_view = 1;
+    // 1: a switch along a link the map has, onto an experience made where
+    // its view was first seen rather than where it was learned, leaves the
+    // robot as far past that experience as its odometry says it has come
+    // (a forward camera sees a view from a stretch short of its place; lab
+    // over 24 seeds, each robot its own wheels: one robot 0.084 -> 0.076 m).
+    // 0, and any panoramic camera: the robot is put on the experience, as
+    // OpenRatSLAM does. See docs/configuration.md.
+    int exp_step_keeps_travel = 1;
     // Most link updates one frame's relaxation makes (0 = no limit). While
     // exp_loops x links fits, a frame relaxes exactly as OpenRatSLAM does;
     // beyond that, each frame continues the same link-order sweeps for this
