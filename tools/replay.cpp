@@ -102,6 +102,9 @@ std::string summary_text(const ReplaySummary& s) {
     if (s.closures_gated > 0) out += fmt("closures gated     %u (refused: beyond odometry's drift)\n", s.closures_gated);
     if (s.switches_doubted > 0)
         out += fmt("switches doubted   %u (dropped: a view matched from short of its place)\n", s.switches_doubted);
+    if (s.steps_keeping_travel > 0)
+        out += fmt("travel kept        %u steps, %.2f m (past a view's first sight)\n", s.steps_keeping_travel,
+                   s.travel_kept_m);
     if (s.odometry_gaps > 0)
         out += fmt("odometry gaps      %u (lost track at %u; at the others the view went on)\n", s.odometry_gaps,
                    s.tracks_lost);
@@ -146,6 +149,8 @@ std::string summary_json(const ReplaySummary& s) {
     j["switches_doubted"] = s.switches_doubted;
     j["odometry_gaps"] = s.odometry_gaps;
     j["tracks_lost"] = s.tracks_lost;
+    j["steps_keeping_travel"] = s.steps_keeping_travel;
+    j["travel_kept_m"] = s.travel_kept_m;
     j["refused"] = {{"templates", s.templates_refused}, {"experiences", s.experiences_refused},
                     {"links", s.links_refused}};
     nlohmann::ordered_json stages = nlohmann::ordered_json::object();
@@ -392,7 +397,8 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     StageTimer timer(n);
     ProgressBar progress(n, o.progress);
     io::Frame frame;
-    std::uint32_t odometry_gaps = 0, tracks_lost = 0, solves_standing_still = 0;
+    std::uint32_t odometry_gaps = 0, tracks_lost = 0, solves_standing_still = 0, steps_keeping_travel = 0;
+    double travel_kept_m = 0.0;
     // A sequential session's two maps at the frame it merged, for the figures of
     // a merge step by step (the thesis's figures 20 to 27 (b) and (c)).
     std::vector<std::uint8_t> own_at_merge, shared_at_merge;
@@ -436,6 +442,10 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
         poses.push_back(robot->relative_pose());
         if (r.loop_closure) closures.push_back(ClosureRecord{frame.t, frame.index, r.closure_from, r.closure_to});
         if (r.lost_track) ++tracks_lost;
+        if (r.travel_kept > 0.0) {
+            ++steps_keeping_travel;
+            travel_kept_m += r.travel_kept;
+        }
         // Between frames, as the daemon does: a robot standing still has its map solved.
         if (robot->solve_if_at_rest().solved) ++solves_standing_still;
         if (session.merged()) session.after_merged_frame(r);
@@ -487,6 +497,8 @@ int run_replay(const ReplayOptions& o, ReplaySummary* summary_out) {
     s.switches_doubted = c.switches_doubted;
     s.odometry_gaps = odometry_gaps;
     s.tracks_lost = tracks_lost;
+    s.steps_keeping_travel = steps_keeping_travel;
+    s.travel_kept_m = travel_kept_m;
     s.stages = timer.summary();
     s.wall_s = wall;
     s.shared = !o.shared_map.empty();

@@ -75,6 +75,8 @@ struct ReplaySummary {
     std::uint32_t switches_doubted = 0;  // doubtful waiting switches dropped (exp_doubtful_match, _peer_m)
     std::uint32_t odometry_gaps = 0;  // frames after a gap in the odometry (odometry_gaps.csv)
     std::uint32_t tracks_lost = 0;    // gaps that left the current experience
+    std::uint32_t steps_keeping_travel = 0;  // steps onto a view's first sight that kept the travel past it
+    double travel_kept_m = 0.0;              // that travel, summed
     std::vector<StageTiming> stages;  // visual odometry (if used), local view, pose cells, experience map, frame
     double wall_s = 0.0;
     bool shared = false, merged = false;

@@ -334,6 +334,7 @@ Action Robot::settle_switch(FrameResult& result) {
     const double c = std::cos(best.dth), s = std::sin(best.dth);
     const double ex = pose_.dx - best.dx, ey = pose_.dy - best.dy;
     const double past = travel_past_first_sight(best, pending_.target);
+    result.travel_kept = past;
     const RelativePose after{pending_.target, past + c * ex + s * ey, -s * ex + c * ey, wrap_angle(pose_.dth - best.dth)};
     const double time_after = time_since_experience_ - pending_.time_at_best;
     const std::uint32_t target = pending_.target;

@@ -771,6 +771,7 @@ TEST(ClosureGate, TheBoundGrowsWithTheDistanceTravelled) {
 struct StepPast {
     std::uint32_t target = kNone;  // the switch waiting on `view`'s first frame
     const Link* onward = nullptr;  // target -> the novel view's experience
+    double kept = 0.0;             // the frame's travel_kept (the switch settles on the novel view)
     std::unique_ptr<Engine> engine;
 };
 Image blend(const Image& view, double far, std::uint64_t seed) {
@@ -796,6 +797,7 @@ StepPast step_past(const Params& p, int place, int view) {
         engine.process(blend(w.views[static_cast<std::size_t>(view)], 0.1 - 0.025 * q, 2 + q).view(), ++frame * w.dt,
                        &quarter);
     const FrameResult novel = engine.process(random_image(w.width, w.height, 7777).view(), ++frame * w.dt, &quarter);
+    run.kept = novel.travel_kept;
     const ExperienceMap& em = engine.map().experiences();
     if (run.target != kNone && novel.action == Action::CreateExperience)
         for (std::uint32_t l = 0; l < em.link_count(); ++l)
@@ -818,6 +820,7 @@ TEST(StepKeepsTravel, PastAnExperienceMadeWhereItsViewWasFirstSeenTheRobotKeepsI
         // quarter further: kept, the link spans both; put on experience 20
         // at its best match, the robot lost the whole step.
         EXPECT_NEAR(run.onward->d, (keep != 0 ? 1.25 : 0.25) * step, 0.05 * step) << keep;
+        EXPECT_NEAR(run.kept, keep != 0 ? step : 0.0, 0.05 * step) << keep;
     }
 }
 
@@ -829,6 +832,7 @@ TEST(StepKeepsTravel, AnExperienceMadeWithItsViewOrAPanoramicViewPutsTheRobotOnI
     ASSERT_EQ(learned.target, 19u);
     ASSERT_NE(learned.onward, nullptr);
     EXPECT_NEAR(learned.onward->d, 0.25 * step, 0.05 * step);
+    EXPECT_EQ(learned.kept, 0.0);
     // A panoramic view is matched at its place only.
     Params panoramic = LoopWorld::params();
     panoramic.lv.vt_panoramic = 1;
@@ -836,6 +840,7 @@ TEST(StepKeepsTravel, AnExperienceMadeWithItsViewOrAPanoramicViewPutsTheRobotOnI
     ASSERT_EQ(around.target, 20u);
     ASSERT_NE(around.onward, nullptr);
     EXPECT_NEAR(around.onward->d, 0.25 * step, 0.05 * step);
+    EXPECT_EQ(around.kept, 0.0);
 }
 
 TEST(Engine, NewestOwnTemplatesDoNotInject) {

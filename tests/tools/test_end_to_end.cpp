@@ -63,6 +63,40 @@ TEST(ToolsEndToEnd, LoopScenarioClosesTheLoopAndBeatsOdometry) {
     EXPECT_EQ(e.at("loop_closures").at("correct").get<unsigned>(), closures);
 }
 
+// exp_step_keeps_travel on lab seed 23, robot A with its own wheels: the
+// end of its first turn sees its start view from 1.06 m short of the start
+// and makes a second experience of it there; its second turn steps back onto
+// that experience from 1.1 m past it. Put on it (0, OpenRatSLAM) the robot
+// loses that travel and the map bends (trajectory ATE 0.358 m against 0.063 m).
+TEST(ToolsEndToEnd, LabRobotAKeepsItsTravelPastItsStartViewsFirstSightAndCountsIt) {
+    TempDir t;
+    const fs::path logs = t / "logs";
+    RunResult r =
+        run_ratslam({"sim", "lab", "--out", (t / "sim").string(), "--seed", "23", "--wheels", "own"}, logs);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const fs::path a = t / "sim" / "A";
+    auto replay = [&](int keep) {
+        const fs::path out = t / ("keep" + std::to_string(keep));
+        const RunResult rr = run_ratslam({"replay", a.string(), "--out", out.string(), "--set",
+                                          "exp_step_keeps_travel=" + std::to_string(keep), "--quiet", "--no-progress"},
+                                         logs);
+        EXPECT_EQ(rr.code, 0) << rr.err;
+        return out;
+    };
+    const fs::path kept = replay(1), lost = replay(0);
+    const nlohmann::json with = read_json(kept / "summary.json"), without = read_json(lost / "summary.json");
+    EXPECT_GE(with.at("steps_keeping_travel").get<unsigned>(), 1u);
+    EXPECT_GT(with.at("travel_kept_m").get<double>(), 0.5);
+    EXPECT_THAT(read_text(kept / "summary.txt"), HasSubstr("travel kept"));
+    EXPECT_EQ(without.at("steps_keeping_travel").get<unsigned>(), 0u);
+    EXPECT_EQ(without.at("travel_kept_m").get<double>(), 0.0);
+    const double ate_kept = trajectory_ate(t.path(), kept, a, "kept-eval");
+    const double ate_lost = trajectory_ate(t.path(), lost, a, "lost-eval");
+    RecordProperty("ate_kept", std::to_string(ate_kept));
+    RecordProperty("ate_lost", std::to_string(ate_lost));
+    EXPECT_LT(ate_kept, 0.5 * ate_lost) << "kept " << ate_kept << " m, put on the experience " << ate_lost << " m";
+}
+
 TEST(ToolsEndToEnd, EvalOfTheMapFileMatchesEvalOfTheReplayDirectory) {
     TempDir t;
     const fs::path logs = t / "logs";

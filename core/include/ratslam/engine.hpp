@@ -62,6 +62,7 @@ struct FrameResult {
     bool closure_gated = false;        // a closure refused by the loop-closure gate
     bool switch_doubted = false;       // a doubtful waiting switch dropped (exp_doubtful_match, _peer_m)
     bool lost_track = false;           // an odometry gap left the current experience
+    double travel_kept = 0.0;          // m past a view's first sight kept on a step (exp_step_keeps_travel)
     std::uint32_t closure_from = kNone;
     std::uint32_t closure_to = kNone;
     std::uint64_t link_updates = 0;    // relaxation's link updates (at most exp_relax_max_updates)
