@@ -37,21 +37,15 @@ bool merge_offline(Robot& base, const Robot& other, const Params& params, const 
     SharedMap& a = base.map();
     const SharedMap& b = other.map();
     const LocalView matcher(params.lv, base.local_view().image_width(), base.local_view().image_height());
-    MergeEvidence run(evidence);
-    // B's experiences in the order B made them stand for B's frames: a gap
-    // of max_gap_frames is counted in experiences here.
-    bool ready = false;
+    // B's experiences in the order B made them stand for B's frames.
     std::vector<MergeCandidate> candidates;
     for (std::uint32_t e = 0; e < b.experiences().size(); ++e) {
         MergeCandidate c;
-        if (experience_candidate(matcher, a, b, e, params, evidence, c)) {
-            ++report.candidates;
-            candidates.push_back(c);
-            if (!ready) ready = run.add(c);
-        } else if (!ready) {
-            run.miss(e);
-        }
+        if (experience_candidate(matcher, a, b, e, params, evidence, c)) candidates.push_back(c);
     }
+    report.candidates = static_cast<std::uint32_t>(candidates.size());
+    MergeEvidence run(evidence);
+    const bool ready = find_run(candidates, run);
     report.rejected = run.inconsistent();
     if (!ready) return false;
 

@@ -111,20 +111,12 @@ std::vector<MergeCandidate> SharedSession::own_candidates(const Robot& own) cons
 bool SharedSession::look_back(const Robot& own, double t, std::string& error) {
     if (merged() || peer_ == nullptr) return false;
     // The offline merge's rule (merge_offline): this robot's experiences, in
-    // the order it made them, stand for its frames; a gap of max_gap_frames
-    // is counted in experiences.
+    // the order it made them, stand for its frames.
     const std::vector<MergeCandidate> candidates = own_candidates(own);
     MergeEvidence run(evidence_->params());
-    std::uint32_t next = 0;  // the experience the run has reached
-    for (const MergeCandidate& c : candidates) {
-        // The experiences between two candidates matched nothing: misses.
-        for (; next < c.own_experience; ++next) run.miss(next);
-        next = c.own_experience + 1;
-        if (!run.add(c)) continue;
-        const std::uint64_t frame = own.counters().frames > 0 ? own.counters().frames - 1 : 0;
-        return merge(own, run, candidates, frame, t, true, error);
-    }
-    return false;
+    if (!find_run(candidates, run)) return false;
+    const std::uint64_t frame = own.counters().frames > 0 ? own.counters().frames - 1 : 0;
+    return merge(own, run, candidates, frame, t, true, error);
 }
 
 bool SharedSession::merge(const Robot& own, const MergeEvidence& run, const std::vector<MergeCandidate>& joins,

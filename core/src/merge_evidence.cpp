@@ -111,6 +111,16 @@ bool experience_candidate(const LocalView& matcher, const SharedMap& a, const Sh
     return true;
 }
 
+bool find_run(const std::vector<MergeCandidate>& candidates, MergeEvidence& run) {
+    std::uint32_t next = 0;  // the experience the run has reached
+    for (const MergeCandidate& c : candidates) {
+        for (; next < c.own_experience; ++next) run.miss(next);
+        next = c.own_experience + 1;
+        if (run.add(c)) return true;
+    }
+    return false;
+}
+
 bool view_error_minimum(double s_behind, double e_behind, double e_here, double s_ahead, double e_ahead,
                         double& at) {
     if (!(s_behind < 0.0 && s_ahead > 0.0)) return false;

@@ -465,6 +465,16 @@ TEST(MapFile, AMapSavedWhileASwitchWaitsResumesExactly) {
               encode_map(engine.robot(), loop.world.width, loop.world.height));
 }
 
+// `view` seen from further off: `far` of it is another scene (random, of
+// `seed`).
+Image blend(const Image& view, double far, std::uint64_t seed) {
+    const Image other = random_image(view.width, view.height, 5000 + seed);
+    Image out = view;
+    for (std::size_t i = 0; i < out.pixels.size(); ++i)
+        out.pixels[i] = static_cast<std::uint8_t>(std::lround((1.0 - far) * view.pixels[i] + far * other.pixels[i]));
+    return out;
+}
+
 // exp_doubtful_match: a loop of distinct places (LoopWorld) whose robot comes
 // back to place 0 in short steps, seeing it first from short of it: place 0's
 // view blended with a scene of its own, a poor match of template 0.
@@ -478,14 +488,7 @@ struct DoubtfulReturn {
     }
     // Place 0 seen from short of it: `far` of the view is another scene (its
     // error against template 0 about 0.3 * far: 0.14 gives 0.041).
-    Image short_of_place0(double far, std::uint64_t seed) const {
-        const Image& a = world.views[0];
-        const Image b = random_image(world.width, world.height, 5000 + seed);
-        Image out = a;
-        for (std::size_t i = 0; i < out.pixels.size(); ++i)
-            out.pixels[i] = static_cast<std::uint8_t>(std::lround((1.0 - far) * a.pixels[i] + far * b.pixels[i]));
-        return out;
-    }
+    Image short_of_place0(double far, std::uint64_t seed) const { return blend(world.views[0], far, seed); }
     Image novel(std::uint64_t seed) const { return random_image(world.width, world.height, 9000 + seed); }
     Image place(int k) const { return world.frame(k); }
 };
@@ -774,13 +777,6 @@ struct StepPast {
     double kept = 0.0;             // the frame's travel_kept (the switch settles on the novel view)
     std::unique_ptr<Engine> engine;
 };
-Image blend(const Image& view, double far, std::uint64_t seed) {
-    const Image other = random_image(view.width, view.height, 5000 + seed);
-    Image out = view;
-    for (std::size_t i = 0; i < out.pixels.size(); ++i)
-        out.pixels[i] = static_cast<std::uint8_t>(std::lround((1.0 - far) * view.pixels[i] + far * other.pixels[i]));
-    return out;
-}
 StepPast step_past(const Params& p, int place, int view) {
     const LoopWorld w;
     StepPast run;
@@ -798,10 +794,8 @@ StepPast step_past(const Params& p, int place, int view) {
                        &quarter);
     const FrameResult novel = engine.process(random_image(w.width, w.height, 7777).view(), ++frame * w.dt, &quarter);
     run.kept = novel.travel_kept;
-    const ExperienceMap& em = engine.map().experiences();
     if (run.target != kNone && novel.action == Action::CreateExperience)
-        for (std::uint32_t l = 0; l < em.link_count(); ++l)
-            if (em.link(l).from == run.target && em.link(l).to == novel.experience) run.onward = &em.link(l);
+        run.onward = find_link(engine.map().experiences(), run.target, novel.experience);
     return run;
 }
 

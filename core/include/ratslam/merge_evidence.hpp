@@ -145,6 +145,12 @@ private:
 // `matcher` must have the maps' template geometry. Off the per-frame path.
 bool experience_candidate(const LocalView& matcher, const SharedMap& a, const SharedMap& b, std::uint32_t b_experience,
                           const Params& params, const MergeEvidenceParams& evidence, MergeCandidate& c);
+// The offline merge's run over a whole map: `candidates` (experience_candidate's,
+// in the order of B's experiences) stand for B's frames, and the experiences
+// between two of them for frames that matched nothing (a gap of
+// max_gap_frames is counted in experiences). Feeds them to `run` until it is
+// enough: true then, run.latest() the merge's match.
+bool find_run(const std::vector<MergeCandidate>& candidates, MergeEvidence& run);
 
 // Beyond the thesis: where along the track a matched pair of experiences
 // lie from each other. Two robots learn a stretch's templates wherever their
